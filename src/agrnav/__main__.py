@@ -1,0 +1,3 @@
+from agrnav.cli import main
+
+raise SystemExit(main())

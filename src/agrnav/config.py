@@ -1,0 +1,193 @@
+"""Frozen dataclass configs: YAML in and out, strict keys, named presets.
+
+Every config in the package is a frozen dataclass whose fields carry their unit in the name
+(`voxel_m`, `max_vel_mps`). Field docs live in `field(metadata={"help": ...})` so the CLI can show
+them. Loading is strict in the nanoGPT spirit: an unknown key is an error that names it, and a
+value of the wrong type is an error that names the field, the expected type and the value found.
+
+    @dataclass(frozen=True)
+    class CameraConfig:
+        width_px: int = field(default=640, metadata={"help": "image width"})
+
+    cfg = from_dict(CameraConfig, {"width_px": 320}, source="camera.yaml")
+    save_yaml(cfg, "out/camera.yaml");  load_yaml(CameraConfig, "out/camera.yaml") == cfg
+
+Presets are registered by name per config class (`register_preset`) and looked up with `preset`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, Callable, TypeVar
+
+import yaml
+
+from agrnav.errors import BadConfigError
+
+T = TypeVar("T")
+
+_PRESETS: dict[type, dict[str, Callable[[], Any]]] = {}
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, where: str) -> Any:
+    """Convert a YAML value to the annotated type `tp`, or raise naming `where`."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _convert(value, a, where)
+            except BadConfigError as e:
+                errors.append(str(e))
+        raise BadConfigError(f"{where}: expected {tp}, found {value!r}")
+    if typing.get_origin(tp) is typing.Literal:
+        if value not in args:
+            raise BadConfigError(f"{where}: expected one of {list(args)}, found {value!r}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):
+            return value
+        if not isinstance(value, dict):
+            raise BadConfigError(f"{where}: expected a mapping for {_type_name(tp)}, found {value!r}")
+        return from_dict(tp, value, source=where)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise BadConfigError(f"{where}: expected a list, found {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if args and len(args) != len(value):
+            raise BadConfigError(f"{where}: expected {len(args)} items, found {len(value)} ({value!r})")
+        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(args, value)))
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise BadConfigError(f"{where}: expected a mapping, found {value!r}")
+        kt, vt = args if args else (Any, Any)
+        return {_convert(k, kt, f"{where} key"): _convert(v, vt, f"{where}[{k!r}]") for k, v in value.items()}
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise BadConfigError(f"{where}: expected bool, found {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise BadConfigError(f"{where}: expected int, found {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise BadConfigError(f"{where}: expected float, found {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise BadConfigError(f"{where}: expected str, found {value!r}")
+        return value
+    if isinstance(tp, type) and not isinstance(value, tp):
+        raise BadConfigError(f"{where}: expected {_type_name(tp)}, found {value!r}")
+    return value
+
+
+def from_dict(cls: type[T], data: dict, source: str = "<dict>") -> T:
+    """Build config `cls` from a plain mapping; unknown keys and wrong types raise BadConfigError."""
+    if not dataclasses.is_dataclass(cls):
+        raise TypeError(f"{cls!r} is not a dataclass")
+    if not isinstance(data, dict):
+        raise BadConfigError(f"{source}: expected a mapping for {cls.__name__}, found {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise BadConfigError(
+            f"{source}: unknown key(s) {unknown} for {cls.__name__}; expected keys: {sorted(fields)}")
+    kwargs = {name: _convert(value, hints[name], f"{source}: {cls.__name__}.{name}")
+              for name, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except BadConfigError:
+        raise
+    except (TypeError, ValueError) as e:
+        raise BadConfigError(f"{source}: {cls.__name__}: {e}") from None
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        return value.item()
+    return value
+
+
+def to_dict(cfg: Any) -> dict:
+    """A plain (YAML/JSON-safe) mapping of a config dataclass, nested configs included."""
+    return _plain(cfg)
+
+
+def load_yaml(cls: type[T], path: str | Path) -> T:
+    """Load config `cls` from a YAML file; a missing file, bad YAML or unknown key names the file."""
+    p = Path(path)
+    if not p.is_file():
+        raise BadConfigError(f"{p}: config file not found")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        raise BadConfigError(f"{p}: not valid YAML ({e})") from None
+    if data is None:
+        data = {}
+    return from_dict(cls, data, source=str(p))
+
+
+def save_yaml(cfg: Any, path: str | Path) -> Path:
+    """Write a config as YAML (keys in field order); returns the path."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    return p
+
+
+def replace(cfg: T, **changes: Any) -> T:
+    """`dataclasses.replace` with the same strict checking as `from_dict`."""
+    merged = {**{f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.init}, **changes}
+    return from_dict(type(cfg), merged, source=f"replace({type(cfg).__name__})")
+
+
+def register_preset(cls: type, name: str) -> Callable[[Callable[[], T]], Callable[[], T]]:
+    """Decorator: register a zero-argument factory as preset `name` of config class `cls`."""
+    def deco(fn: Callable[[], T]) -> Callable[[], T]:
+        table = _PRESETS.setdefault(cls, {})
+        if name in table:
+            raise ValueError(f"preset {name!r} of {cls.__name__} registered twice")
+        table[name] = fn
+        return fn
+    return deco
+
+
+def preset(cls: type[T], name: str) -> T:
+    """The named preset of config class `cls`; an unknown name lists the known ones."""
+    table = _PRESETS.get(cls, {})
+    if name not in table:
+        raise BadConfigError(f"unknown preset {name!r} for {cls.__name__}; known presets: {sorted(table)}")
+    return table[name]()
+
+
+def preset_names(cls: type) -> list[str]:
+    return sorted(_PRESETS.get(cls, {}))
+
+
+def field_help(cls: type) -> dict[str, str]:
+    """Field name -> help text from `metadata={"help": ...}` (used by the CLI)."""
+    return {f.name: f.metadata.get("help", "") for f in dataclasses.fields(cls)}

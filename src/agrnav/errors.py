@@ -1,0 +1,34 @@
+"""The project's small exception hierarchy.
+
+Every error names what was wrong (a file, an argument, a config key), what was expected and what
+was found, so that a user can fix the input without reading the code.
+"""
+
+from __future__ import annotations
+
+
+class AgrnavError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class BadArgumentError(AgrnavError, ValueError):
+    """A function or CLI argument has a wrong value, shape or type."""
+
+
+class BadInputFileError(AgrnavError, ValueError):
+    """A file on disk is missing, truncated or holds values outside the format."""
+
+
+class BadConfigError(AgrnavError, ValueError):
+    """A configuration (YAML file or dataclass) has an unknown key, a wrong type or a bad value."""
+
+
+class CheckpointMismatchError(AgrnavError):
+    """A checkpoint does not fit the model it is loaded into (keys, shapes, architecture)."""
+
+
+def expect(condition: bool, what: str, expected: object, found: object,
+           error: type[AgrnavError] = BadArgumentError) -> None:
+    """Raise `error` naming `what`, the expected and the found value, unless `condition` holds."""
+    if not condition:
+        raise error(f"{what}: expected {expected}, found {found}")
