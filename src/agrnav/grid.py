@@ -56,7 +56,7 @@ class GridSpec:
 
     # ----- construction -------------------------------------------------------------------
     @classmethod
-    def from_bounds(cls, min_m, max_m, voxel_m: float) -> "GridSpec":
+    def from_bounds(cls, min_m, max_m, voxel_m: float) -> GridSpec:
         """The grid of `voxel_m` cubes covering the box [min_m, max_m] (rounded up to whole voxels)."""
         lo = np.asarray(min_m, dtype=float)
         hi = np.asarray(max_m, dtype=float)
@@ -70,7 +70,7 @@ class GridSpec:
         return cls(tuple(lo), voxel_m, shape)
 
     @classmethod
-    def centered(cls, center_m, voxel_m: float, shape) -> "GridSpec":
+    def centered(cls, center_m, voxel_m: float, shape) -> GridSpec:
         """A grid of `shape` whose x-y centre is `center_m[:2]` and whose floor (z min) is `center_m[2]`.
 
         This is the robot-centred window: the robot stands in the middle of the x-y plane and the
@@ -157,7 +157,7 @@ class GridSpec:
         return {"origin_m": list(self.origin_m), "voxel_m": self.voxel_m, "shape": list(self.shape)}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "GridSpec":
+    def from_dict(cls, d: dict) -> GridSpec:
         try:
             return cls(tuple(d["origin_m"]), float(d["voxel_m"]), tuple(int(n) for n in d["shape"]))
         except KeyError as e:

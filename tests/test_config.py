@@ -1,0 +1,65 @@
+from dataclasses import dataclass, field
+
+import pytest
+
+from agrnav import config
+from agrnav.errors import BadConfigError
+
+
+@dataclass(frozen=True)
+class Inner:
+    max_vel_mps: float = field(default=2.5, metadata={"help": "speed limit"})
+    shape: tuple[int, int, int] = (64, 64, 16)
+
+
+@dataclass(frozen=True)
+class Outer:
+    name: str = "x"
+    inner: Inner = Inner()
+    weights: dict[str, float] = field(default_factory=dict)
+    mode: str | None = None
+    flag: bool = False
+
+
+def test_yaml_round_trip(tmp_path):
+    cfg = Outer(name="room", inner=Inner(1.5, (8, 8, 4)), weights={"road": 1.0}, mode="a", flag=True)
+    path = config.save_yaml(cfg, tmp_path / "c.yaml")
+    assert config.load_yaml(Outer, path) == cfg
+
+
+def test_unknown_key_is_named(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: a\ninner:\n  max_vel_mps: 1.0\n  max_speed: 3\n")
+    with pytest.raises(BadConfigError, match=r"max_speed") as e:
+        config.load_yaml(Outer, p)
+    assert str(p) in str(e.value)
+
+
+@pytest.mark.parametrize("data,word", [
+    ({"flag": "yes"}, "flag"),
+    ({"inner": {"max_vel_mps": "fast"}}, "max_vel_mps"),
+    ({"inner": {"shape": [1, 2]}}, "shape"),
+    ({"name": 3}, "name"),
+])
+def test_wrong_types_are_named(data, word):
+    with pytest.raises(BadConfigError, match=word):
+        config.from_dict(Outer, data)
+
+
+def test_int_accepted_for_float_and_missing_file(tmp_path):
+    assert config.from_dict(Inner, {"max_vel_mps": 2}).max_vel_mps == 2.0
+    with pytest.raises(BadConfigError, match="not found"):
+        config.load_yaml(Outer, tmp_path / "nope.yaml")
+
+
+def test_presets_by_name():
+    @dataclass(frozen=True)
+    class P:
+        n: int = 1
+
+    config.register_preset(P, "tiny")(lambda: P(2))
+    assert config.preset(P, "tiny") == P(2)
+    with pytest.raises(BadConfigError, match="tiny"):
+        config.preset(P, "huge")
+    assert config.field_help(Inner)["max_vel_mps"] == "speed limit"
+    assert config.replace(P(), n=5) == P(5)
