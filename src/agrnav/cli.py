@@ -1,18 +1,260 @@
-"""The one `agrnav` command. Each subcommand is a thin wrapper over a library function."""
+"""The one `agrnav` command. Each subcommand is a thin wrapper over a library function.
+
+Heavy modules (torch, numba-compiled kernels, matplotlib) are imported inside the handlers so
+that `agrnav --help` answers at once.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 
 from agrnav import __version__
-from agrnav.errors import AgrnavError
+from agrnav.errors import AgrnavError, BadArgumentError
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, found {text!r}") from None
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number > 0, found {n}")
+    return n
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, found {text}")
+    return v
+
+
+def _csv_list(text: str) -> list[str]:
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list, found {text!r}")
+    return items
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, indent=2, default=str))
+
+
+# ----- agrnav data synth -----------------------------------------------------------------------
+def _cmd_data_synth(args) -> int:
+    from tqdm import tqdm
+
+    from agrnav.datasets.synthetic import generate_dataset
+
+    with tqdm(total=args.frames, desc="synth frames", unit="frame") as bar:
+        out = generate_dataset(args.out, frames=args.frames, grid=tuple(args.grid), voxel_m=args.voxel_m,
+                               seed=args.seed, progress=lambda n=1: bar.update(n))
+    print(f"wrote {args.frames} frames to {out}")
+    return 0
+
+
+# ----- agrnav ssc ... ----------------------------------------------------------------------------
+def _sequences_or_split(args):
+    return {"sequences": args.sequences} if args.sequences else {"split": args.split}
+
+
+def _cmd_ssc_evaluate(args) -> int:
+    from agrnav.training.evaluate import format_metrics_table
+
+    if (args.predictions is None) == (args.checkpoint is None):
+        raise BadArgumentError("agrnav ssc evaluate: expected exactly one of --predictions DIR or --checkpoint "
+                               f"CKPT, found predictions={args.predictions!r} checkpoint={args.checkpoint!r}")
+    if args.predictions is not None:
+        from agrnav.training.evaluate import evaluate_prediction_files
+
+        result = evaluate_prediction_files(args.data, args.predictions, shape=tuple(args.grid),
+                                           **_sequences_or_split(args))
+    else:
+        from agrnav.training.evaluate_checkpoint import evaluate_checkpoint
+
+        result = evaluate_checkpoint(args.checkpoint, args.data, write_predictions_to=args.write_predictions,
+                                     **_sequences_or_split(args))
+    print(format_metrics_table(result))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=2, default=float))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _cmd_ssc_train(args) -> int:
+    from agrnav.training.train import load_train_config, train
+
+    cfg = load_train_config(args.config, overrides=args.override or [], resume=args.resume)
+    out = train(cfg)
+    print(f"training finished; checkpoints in {out}")
+    return 0
+
+
+def _cmd_ssc_speed(args) -> int:
+    from agrnav.training import speed
+
+    models = args.compare or [args.model]
+    results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=args.dtype,
+                            batch=args.batch, warmup=args.warmup, iters=args.iters)
+    print(speed.format_table(results))
+    return 0
+
+
+def _cmd_ssc_export(args) -> int:
+    from agrnav.training.export import export_onnx
+
+    out = export_onnx(args.checkpoint, grid=tuple(args.grid), out_path=args.out, opset=args.opset)
+    print(f"wrote {out}")
+    return 0
+
+
+# ----- agrnav plan / bench / demo ----------------------------------------------------------------
+def _cmd_plan(args) -> int:
+    from agrnav.planning.demo import plan_world
+
+    summary = plan_world(args.world, seed=args.seed, method=args.method, observed_only=args.observed_only,
+                         out_dir=args.out)
+    _print_json(summary)
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from agrnav.bench.navigation import bench_config_from_args, run_benchmark
+
+    cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
+                                 workers=args.workers, out_dir=args.out, resume=args.resume,
+                                 backend=args.backend, address=args.address, config_file=args.config)
+    out = run_benchmark(cfg, progress=True)
+    summary = Path(out) / "summary.md"
+    if summary.is_file():
+        print(summary.read_text())
+    print(f"results in {out}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from agrnav.bench.navigation import demo
+
+    summary = demo(args.out, seed=args.seed)
+    _print_json(summary)
+    return 0
+
+
+def _cmd_list(args) -> int:
+    from agrnav.world.generators import world_names
+
+    print("worlds:  ", ", ".join(world_names()))
+    try:
+        from agrnav.sim.methods import method_names
+
+        print("methods: ", ", ".join(method_names()))
+    except ImportError:
+        pass
+    try:
+        from agrnav.perception import model_names
+
+        print("models:  ", ", ".join(model_names()))
+    except ImportError:
+        pass
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="agrnav", description=__doc__)
+    parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
+                                     "places: scene completion, map update, planning, benchmark.")
     parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    # data
+    data = sub.add_parser("data", help="datasets").add_subparsers(dest="data_command", metavar="SUBCOMMAND")
+    p = data.add_parser("synth", help="generate a synthetic scene-completion dataset in SemanticKITTI format")
+    p.add_argument("--out", required=True, help="output root (sequences/NN/voxels/ and index.json go here)")
+    p.add_argument("--frames", type=_positive_int, default=100, help="number of frames (default 100)")
+    p.add_argument("--grid", type=_positive_int, nargs=3, default=[64, 64, 16], metavar=("X", "Y", "Z"),
+                   help="grid shape in voxels (default 64 64 16)")
+    p.add_argument("--voxel-m", type=_positive_float, default=0.2, help="voxel size in metres (default 0.2)")
+    p.add_argument("--seed", type=int, default=0, help="dataset seed (frames use disjoint world seeds)")
+    p.set_defaults(func=_cmd_data_synth)
+
+    # ssc
+    ssc = sub.add_parser("ssc", help="semantic scene completion: train, evaluate, speed, export")
+    ssc_sub = ssc.add_subparsers(dest="ssc_command", metavar="SUBCOMMAND")
+    p = ssc_sub.add_parser("evaluate", help="scene-completion metrics of prediction files or of a checkpoint")
+    p.add_argument("--data", required=True, help="dataset root holding sequences/NN/voxels/")
+    p.add_argument("--predictions", help="root holding sequences/NN/predictions/*.label")
+    p.add_argument("--checkpoint", help="checkpoint folder (model.safetensors + config.yaml) to run instead")
+    p.add_argument("--write-predictions", help="with --checkpoint: also write prediction files under this root")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--split", default="valid", choices=["train", "valid", "test"], help="standard split")
+    g.add_argument("--sequences", nargs="+", help="explicit sequence folders, e.g. 08 or 00 01")
+    p.add_argument("--grid", type=_positive_int, nargs=3, default=[256, 256, 32], metavar=("X", "Y", "Z"),
+                   help="grid shape of the files (default 256 256 32)")
+    p.add_argument("--json", help="write the metrics as JSON to this file")
+    p.set_defaults(func=_cmd_ssc_evaluate)
+
+    p = ssc_sub.add_parser("train", help="train a scene-completion network from a YAML config or preset")
+    p.add_argument("--config", required=True, help="YAML file, or a preset name: semantic_kitti, synthetic, tiny")
+    p.add_argument("--override", nargs="*", metavar="KEY=VALUE", help="override config fields, e.g. epochs=2")
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in out_dir")
+    p.set_defaults(func=_cmd_ssc_train)
+
+    p = ssc_sub.add_parser("speed", help="latency, FPS, parameters, MACs and peak memory of models")
+    p.add_argument("--model", default="sconet", help="registered model name")
+    p.add_argument("--compare", type=_csv_list, help="several models timed in one process, e.g. sconet,lmscnet_ss")
+    p.add_argument("--grid", type=_positive_int, nargs=3, default=[256, 256, 32], metavar=("X", "Y", "Z"))
+    p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    p.add_argument("--dtype", default="fp32", choices=["fp32", "fp16", "bf16"])
+    p.add_argument("--batch", type=_positive_int, default=1)
+    p.add_argument("--warmup", type=_positive_int, default=3)
+    p.add_argument("--iters", type=_positive_int, default=10)
+    p.set_defaults(func=_cmd_ssc_speed)
+
+    p = ssc_sub.add_parser("export", help="export a checkpoint to ONNX (for TensorRT on a Jetson)")
+    p.add_argument("--checkpoint", required=True, help="checkpoint folder")
+    p.add_argument("--format", default="onnx", choices=["onnx"])
+    p.add_argument("--grid", type=_positive_int, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    p.add_argument("--out", required=True, help="output .onnx path")
+    p.add_argument("--opset", type=_positive_int, default=17)
+    p.set_defaults(func=_cmd_ssc_export)
+
+    # plan
+    p = sub.add_parser("plan", help="map a world from a few camera frames, plan start -> goal, write PNG + JSON")
+    p.add_argument("--world", default="square_room", help="registered world (agrnav list)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", default="agrnav", choices=["agrnav", "zhang", "fan"])
+    p.add_argument("--observed-only", action="store_true",
+                   help="plan on the map built from camera frames (default: the full voxelised world)")
+    p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
+    p.set_defaults(func=_cmd_plan)
+
+    # bench
+    p = sub.add_parser("bench", help="the navigation benchmark (the paper's Table 1)")
+    p.add_argument("--envs", type=_csv_list, help="comma-separated worlds (default square_room,corridor)")
+    p.add_argument("--methods", type=_csv_list, help="comma-separated methods (default fan,zhang,opnet,agrnav)")
+    p.add_argument("--trials", type=_positive_int, help="trials per world and method (--trials 100 = paper)")
+    p.add_argument("--seed", type=int, help="benchmark seed; one seed reproduces the table")
+    p.add_argument("--workers", type=_positive_int, help="parallel worker processes")
+    p.add_argument("--out", help="output folder (default runs/bench)")
+    p.add_argument("--resume", action="store_true", help="skip trials already in OUT/results.jsonl")
+    p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
+    p.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("demo", help="one AGRNav episode in the square room: a figure and a short summary")
+    p.add_argument("--out", default="out/demo")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("list", help="registered worlds, methods and models")
+    p.set_defaults(func=_cmd_list)
     return parser
 
 
@@ -20,7 +262,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
-        parser.print_help()
+        # `agrnav`, `agrnav data`, `agrnav ssc`: show the help of the level reached.
+        name = args.command
+        if name is None:
+            parser.print_help()
+        else:
+            parser.parse_args([name, "--help"])
         return 0
     try:
         return int(args.func(args) or 0)
