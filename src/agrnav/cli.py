@@ -65,11 +65,11 @@ def _sequences_or_split(args):
 
 
 def _cmd_ssc_evaluate(args) -> int:
-    from agrnav.training.evaluate import format_metrics_table
-
     if (args.predictions is None) == (args.checkpoint is None):
         raise BadArgumentError("agrnav ssc evaluate: expected exactly one of --predictions DIR or --checkpoint "
                                f"CKPT, found predictions={args.predictions!r} checkpoint={args.checkpoint!r}")
+    from agrnav.training.evaluate import format_metrics_table
+
     if args.predictions is not None:
         from agrnav.training.evaluate import evaluate_prediction_files
 

@@ -1,0 +1,30 @@
+import subprocess
+import sys
+
+import pytest
+
+from agrnav.cli import build_parser, main
+
+
+def test_help_and_version_run_as_module():
+    out = subprocess.run([sys.executable, "-m", "agrnav", "--version"], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("agrnav ")
+
+
+@pytest.mark.parametrize("argv,word", [
+    (["data", "synth", "--out", "x", "--frames", "0"], "frames"),
+    (["data", "synth", "--out", "x", "--voxel-m", "-1"], "voxel-m"),
+    (["bench", "--trials", "0"], "trials"),
+    (["bench", "--trials", "abc"], "trials"),
+    (["plan", "--method", "teleport"], "method"),
+])
+def test_bad_arguments_are_named(argv, word, capsys):
+    with pytest.raises(SystemExit) as e:
+        build_parser().parse_args(argv)
+    assert e.value.code == 2
+    assert word in capsys.readouterr().err
+
+
+def test_evaluate_needs_exactly_one_source(capsys, tmp_path):
+    assert main(["ssc", "evaluate", "--data", str(tmp_path)]) == 2
+    assert "exactly one of --predictions" in capsys.readouterr().err
