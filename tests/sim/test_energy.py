@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+
+from agrnav.errors import BadArgumentError
+from agrnav.sim.energy import EnergyConfig, EnergyModel, Mode
+
+
+def test_paper_powers_are_the_defaults():
+    cfg = EnergyConfig()
+    assert (cfg.fly_w, cfg.hover_w, cfg.ground_w) == (987.61, 532.07, 197.52)
+
+
+def test_scripted_trajectory_energy_matches_hand_computation():
+    # 10 samples driving at 1 m/s, 4 samples hovering in place at 1 m, 6 samples flying at 2 m/s at 1 m.
+    dt = 0.1
+    ground = [(0.1 * k, 0.0, 0.0) for k in range(10)]
+    hover = [(1.0, 0.0, 1.0)] * 4
+    fly = [(1.0 + 0.2 * k, 0.0, 1.0) for k in range(6)]
+    p = np.array(ground + hover + fly)
+    v = np.zeros_like(p)
+    v[:10, 0] = 1.0
+    v[14:, 0] = 2.0
+    e = EnergyModel().trajectory_energy(p, dt, velocities_mps=v)
+    expected = 10 * 0.1 * 197.52 + 4 * 0.1 * 532.07 + 6 * 0.1 * 987.61
+    assert e.energy_j == pytest.approx(expected, rel=1e-12)
+    assert e.ground_time_s == pytest.approx(1.0)
+    assert e.hover_time_s == pytest.approx(0.4)
+    assert e.fly_time_s == pytest.approx(0.6)
+    assert e.air_time_s == pytest.approx(1.0)
+    assert e.duration_s == pytest.approx(2.0)
+    assert e.average_power_w == pytest.approx(expected / 2.0)
+
+
+def test_speed_from_finite_differences_when_no_velocity_given():
+    # Straight flight at 1 m height, 0.5 m per 0.1 s = 5 m/s -> fly everywhere.
+    p = np.array([(0.5 * k, 0.0, 1.0) for k in range(5)])
+    e = EnergyModel().trajectory_energy(p, 0.1)
+    assert e.fly_time_s == pytest.approx(0.5)
+    assert e.energy_j == pytest.approx(5 * 0.1 * 987.61)
+
+
+def test_mode_at_thresholds():
+    m = EnergyModel(EnergyConfig(ground_z_m=0.1, hover_speed_mps=0.2))
+    z = np.array([0.0, 0.0999999, 0.1, 0.1, 0.1, 3.0])
+    s = np.array([5.0, 0.0, 0.0, 0.1999999, 0.2, 2.5])
+    assert m.mode(z, s).tolist() == [Mode.GROUND, Mode.GROUND, Mode.HOVER, Mode.HOVER, Mode.FLY, Mode.FLY]
+    assert int(m.mode(0.05, 0.0)) == Mode.GROUND
+    assert int(m.mode(2.0, 0.0)) == Mode.HOVER
+
+
+def test_empty_path_is_zero_joules_and_single_sample_is_one_step():
+    m = EnergyModel()
+    e = m.trajectory_energy(np.zeros((0, 3)), 0.05)
+    assert e.energy_j == 0.0 and e.average_power_w == 0.0
+    assert m.trajectory_energy(np.zeros((1, 3)), 0.5).energy_j == pytest.approx(0.5 * 197.52)
+
+
+def test_step_energy_and_custom_powers():
+    m = EnergyModel(EnergyConfig(fly_w=10.0, hover_w=5.0, ground_w=1.0))
+    assert m.step_energy_j(1.0, 1.0, 2.0) == pytest.approx(20.0)
+    assert m.step_energy_j(1.0, 0.0, 2.0) == pytest.approx(10.0)
+    assert m.step_energy_j(0.0, 1.0, 2.0) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("kw", [{"fly_w": -1.0}, {"hover_w": 0.0}, {"ground_w": float("nan")},
+                                {"ground_z_m": -0.1}, {"hover_speed_mps": float("inf")}])
+def test_invalid_powers_raise_naming_the_field(kw):
+    with pytest.raises(BadArgumentError, match=list(kw)[0]):
+        EnergyConfig(**kw)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.1, float("nan")])
+def test_bad_dt_raises(dt):
+    with pytest.raises(BadArgumentError, match="dt_s"):
+        EnergyModel().trajectory_energy(np.zeros((3, 3)), dt)
+    with pytest.raises(BadArgumentError, match="dt_s"):
+        EnergyModel().step_energy_j(0.0, 0.0, dt)
+
+
+def test_bad_shapes_raise():
+    with pytest.raises(BadArgumentError, match="positions_m"):
+        EnergyModel().trajectory_energy(np.zeros((3, 2)), 0.1)
+    with pytest.raises(BadArgumentError, match="velocities_mps"):
+        EnergyModel().trajectory_energy(np.zeros((3, 3)), 0.1, velocities_mps=np.zeros((2, 3)))
