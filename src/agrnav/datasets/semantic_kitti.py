@@ -1,0 +1,459 @@
+"""SemanticKITTI scene-completion files: bit-packed voxel grids, raw-id labels, splits, a Dataset.
+
+Format (SemanticKITTI semantic scene completion task, Behley et al. ICCV 2019, section 4.2; pinned in
+../shared/FACTS.md section 3):
+
+- `root/sequences/NN/voxels/XXXXXX.{bin,invalid,occluded}`: one bit per voxel, packed 8 to a byte,
+  most significant bit first (numpy `packbits`/`unpackbits` default). `.bin` = input occupancy,
+  `.invalid` = voxels never observed (not scored), `.occluded` = voxels hidden from the scan.
+- `XXXXXX.label`: uint16 little-endian raw SemanticKITTI ids, one per voxel.
+- Voxel order: C order over [x, y, z], z fastest: flat = x * Y * Z + y * Z + z. The default grid is
+  256 x 256 x 32 (262,144 packed bytes, 4,194,304 label bytes); any shape works.
+- Predictions: `root/sequences/NN/predictions/XXXXXX.label`, raw ids via `LEARNING_MAP_INV`.
+- Splits: train 00-07, 09, 10; valid 08; test 11-21 (test has `.bin` only).
+
+Every file-level problem (wrong size, missing partner file, unknown raw id in strict mode, empty
+sequence folder, a root without `sequences/`) raises BadInputFileError naming the file and the
+expected and found value. torch is imported only when the Dataset produces tensors, so
+`import agrnav.datasets` works without it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agrnav.datasets.labels import (
+    IGNORE_INDEX,
+    learning_to_raw,
+    raw_to_completion,
+    raw_to_learning,
+    unknown_raw_ids,
+)
+from agrnav.errors import BadArgumentError, BadInputFileError
+
+DEFAULT_SHAPE: tuple[int, int, int] = (256, 256, 32)
+
+SPLITS: dict[str, tuple[str, ...]] = {
+    "train": ("00", "01", "02", "03", "04", "05", "06", "07", "09", "10"),
+    "valid": ("08",),
+    "test": tuple(f"{i:02d}" for i in range(11, 22)),
+}
+
+_LABEL_DTYPE = np.dtype("<u2")  # SemanticKITTI files are little-endian whatever the host is
+_FRAME_RE = re.compile(r"^\d{6}$")
+_SEQ_RE = re.compile(r"^\d{2}$")
+
+PathLike = str | Path
+
+
+# ----- sizes and names ---------------------------------------------------------------------------
+def _check_shape(shape, name: str = "shape") -> tuple[int, int, int]:
+    try:
+        s = tuple(int(n) for n in shape)
+        ok = len(s) == 3 and all(n >= 1 for n in s) and all(float(a) == int(a) for a in shape)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise BadArgumentError(f"{name}: expected 3 positive integers, found {shape!r}")
+    return s
+
+
+def packed_nbytes(shape=DEFAULT_SHAPE) -> int:
+    """Bytes of a bit-packed grid of `shape` (one bit per voxel, the last byte zero-padded)."""
+    s = _check_shape(shape)
+    return math.ceil(s[0] * s[1] * s[2] / 8)
+
+
+def label_nbytes(shape=DEFAULT_SHAPE) -> int:
+    """Bytes of a `.label` file of `shape` (uint16 per voxel)."""
+    s = _check_shape(shape)
+    return 2 * s[0] * s[1] * s[2]
+
+
+def frame_name(frame_id) -> str:
+    """'000005' for 5 or '000005'; anything else is a BadArgumentError."""
+    if isinstance(frame_id, (int, np.integer)) and not isinstance(frame_id, bool):
+        if not 0 <= int(frame_id) <= 999_999:
+            raise BadArgumentError(f"frame_id: expected an integer in [0, 999999], found {frame_id!r}")
+        return f"{int(frame_id):06d}"
+    if isinstance(frame_id, str) and _FRAME_RE.match(frame_id):
+        return frame_id
+    raise BadArgumentError(f"frame_id: expected an int or a 6-digit string like '000005', found {frame_id!r}")
+
+
+def sequence_name(sequence) -> str:
+    """'08' for 8 or '08'; anything else is a BadArgumentError."""
+    if isinstance(sequence, (int, np.integer)) and not isinstance(sequence, bool):
+        if not 0 <= int(sequence) <= 99:
+            raise BadArgumentError(f"sequence: expected an integer in [0, 99], found {sequence!r}")
+        return f"{int(sequence):02d}"
+    if isinstance(sequence, str) and _SEQ_RE.match(sequence):
+        return sequence
+    raise BadArgumentError(f"sequence: expected an int or a 2-digit string like '08', found {sequence!r}")
+
+
+def _read_exact(path: PathLike, nbytes: int, what: str) -> bytes:
+    p = Path(path)
+    if not p.is_file():
+        raise BadInputFileError(f"{p}: {what} file not found")
+    size = p.stat().st_size
+    if size != nbytes:
+        raise BadInputFileError(f"{p}: expected {nbytes} bytes for a {what} file, found {size} bytes")
+    data = p.read_bytes()
+    if len(data) != nbytes:  # the file changed between stat and read
+        raise BadInputFileError(f"{p}: expected {nbytes} bytes for a {what} file, found {len(data)} bytes")
+    return data
+
+
+def _grid_3d(array, name: str) -> np.ndarray:
+    a = np.asarray(array)
+    if a.ndim != 3:
+        raise BadArgumentError(f"{name}: expected a 3-D [X, Y, Z] grid, found shape {a.shape}")
+    return a
+
+
+# ----- bit-packed grids ------------------------------------------------------------------------------
+def pack_grid(grid) -> bytes:
+    """Bit-pack a 3-D grid (nonzero = 1) in C order, MSB first; bool, uint8, int or float all work."""
+    g = _grid_3d(grid, "pack_grid: grid")
+    return np.packbits(g.reshape(-1) != 0).tobytes()
+
+
+def unpack_grid(data: bytes, shape=DEFAULT_SHAPE) -> np.ndarray:
+    """bool [X, Y, Z] from the bytes of a bit-packed grid of `shape`."""
+    s = _check_shape(shape)
+    n = s[0] * s[1] * s[2]
+    if len(data) != math.ceil(n / 8):
+        raise BadArgumentError(f"unpack_grid: expected {math.ceil(n / 8)} bytes for shape {s}, found {len(data)}")
+    bits = np.unpackbits(np.frombuffer(data, dtype=np.uint8), count=n)
+    return bits.reshape(s).astype(bool)
+
+
+def read_bin(path: PathLike, shape=DEFAULT_SHAPE) -> np.ndarray:
+    """bool [X, Y, Z] from a bit-packed `.bin`, `.invalid` or `.occluded` file."""
+    s = _check_shape(shape)
+    return unpack_grid(_read_exact(path, packed_nbytes(s), f"bit-packed {s} grid"), s)
+
+
+def write_bin(path: PathLike, grid) -> Path:
+    """Write a 3-D grid (nonzero = occupied) as a bit-packed file; parent folders are created."""
+    data = pack_grid(grid)
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_bytes(data)
+    return p
+
+
+# Same format, names that say what the file holds.
+read_invalid = read_occluded = read_bin
+write_invalid = write_occluded = write_bin
+
+
+# ----- labels ----------------------------------------------------------------------------------------
+def read_label(path: PathLike, shape=DEFAULT_SHAPE) -> np.ndarray:
+    """uint16 [X, Y, Z] raw SemanticKITTI ids from a `.label` file (native byte order in memory)."""
+    s = _check_shape(shape)
+    data = _read_exact(path, label_nbytes(s), f"uint16 {s} label")
+    return np.frombuffer(data, dtype=_LABEL_DTYPE).astype(np.uint16).reshape(s)
+
+
+def write_label(path: PathLike, raw) -> Path:
+    """Write a 3-D grid of raw ids as a uint16 little-endian `.label` file.
+
+    Values must be integers in [0, 65535] (the raw-id range); they are not checked against the
+    label map, because the format itself allows any id (readers decide how strict to be).
+    """
+    r = _grid_3d(raw, "write_label: raw")
+    if r.dtype.kind not in "uib":
+        raise BadArgumentError(f"write_label: raw: expected an integer array of raw ids, found dtype {r.dtype}")
+    if r.size and (int(r.min()) < 0 or int(r.max()) > 65535):
+        raise BadArgumentError(
+            f"write_label: raw: expected values in [0, 65535], found [{int(r.min())}, {int(r.max())}]")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_bytes(np.ascontiguousarray(r, dtype=_LABEL_DTYPE).tobytes())
+    return p
+
+
+def completion_target(label_raw, invalid=None, strict: bool = False, source: PathLike | None = None) -> np.ndarray:
+    """uint8 [X, Y, Z] scene-completion target: completion LUT of the raw ids, invalid voxels -> 255.
+
+    With `strict`, raw ids outside the label map raise BadInputFileError naming `source`.
+    """
+    raw = _grid_3d(label_raw, "completion_target: label_raw")
+    if strict:
+        unknown = unknown_raw_ids(raw)
+        if unknown.size:
+            raise BadInputFileError(
+                f"{source if source is not None else 'label'}: expected raw ids from LEARNING_MAP, "
+                f"found unknown ids {unknown[:10].tolist()}"
+                + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
+    target = raw_to_completion(raw)
+    if invalid is not None:
+        inv = np.asarray(invalid)
+        if inv.shape != raw.shape:
+            raise BadArgumentError(f"completion_target: invalid: expected shape {raw.shape}, found {inv.shape}")
+        target[inv != 0] = IGNORE_INDEX
+    return target
+
+
+# ----- frames ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Frame:
+    """One scene-completion frame as stored: input occupancy, raw labels, invalid and occluded masks.
+
+    `label` and `invalid` are None for a frame without ground truth (the test split); `occluded`
+    is None when its file is absent (it is optional in the format).
+    """
+
+    input: np.ndarray
+    label: np.ndarray | None
+    invalid: np.ndarray | None
+    occluded: np.ndarray | None
+
+    def target(self, strict: bool = False, source: PathLike | None = None) -> np.ndarray | None:
+        """uint8 completion target (see `completion_target`), or None without ground truth."""
+        if self.label is None:
+            return None
+        return completion_target(self.label, self.invalid, strict=strict, source=source)
+
+
+def frame_paths(voxels_dir: PathLike, frame_id) -> dict[str, Path]:
+    """Paths of the four files of a frame: keys 'bin', 'label', 'invalid', 'occluded'."""
+    d = Path(voxels_dir)
+    name = frame_name(frame_id)
+    return {ext: d / f"{name}.{ext}" for ext in ("bin", "label", "invalid", "occluded")}
+
+
+def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labels: bool = False,
+               strict_labels: bool = False) -> Frame:
+    """Read a frame from `voxels_dir` (a `sequences/NN/voxels` folder).
+
+    `.bin` is required. `.label` and `.invalid` come as a pair: one without the other is an error
+    (the missing one is named). With `require_labels`, a frame without them is an error too. With
+    `strict_labels`, raw ids outside `LEARNING_MAP` are an error naming the `.label` file.
+    """
+    s = _check_shape(shape)
+    paths = frame_paths(voxels_dir, frame_id)
+    grid = read_bin(paths["bin"], s)
+    has_label, has_invalid = paths["label"].is_file(), paths["invalid"].is_file()
+    if has_label != has_invalid:
+        present, missing = ("label", "invalid") if has_label else ("invalid", "label")
+        raise BadInputFileError(
+            f"{paths[missing]}: expected a .{missing} file beside {paths[present].name}, found none")
+    if require_labels and not has_label:
+        raise BadInputFileError(f"{paths['label']}: expected ground-truth .label and .invalid files, found none")
+    label = read_label(paths["label"], s) if has_label else None
+    if label is not None and strict_labels:
+        unknown = unknown_raw_ids(label)
+        if unknown.size:
+            raise BadInputFileError(
+                f"{paths['label']}: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}")
+    invalid = read_bin(paths["invalid"], s) if has_invalid else None
+    occluded = read_bin(paths["occluded"], s) if paths["occluded"].is_file() else None
+    return Frame(grid, label, invalid, occluded)
+
+
+def write_frame(voxels_dir: PathLike, frame_id, input, label=None, invalid=None, occluded=None) -> dict[str, Path]:
+    """Write a frame's files (those given) into `voxels_dir`; returns the paths written.
+
+    `label` holds RAW ids (convert learning classes with `labels.learning_to_raw`). `label` and
+    `invalid` must be given together, because readers reject one without the other. All grids must
+    have the shape of `input`.
+    """
+    grid = _grid_3d(input, "write_frame: input")
+    if (label is None) != (invalid is None):
+        raise BadArgumentError("write_frame: expected label and invalid together (both or neither), found only "
+                               + ("label" if invalid is None else "invalid"))
+    for name, arr in (("label", label), ("invalid", invalid), ("occluded", occluded)):
+        if arr is not None and np.shape(arr) != grid.shape:
+            raise BadArgumentError(f"write_frame: {name}: expected shape {grid.shape}, found {np.shape(arr)}")
+    paths = frame_paths(voxels_dir, frame_id)
+    out = {"bin": write_bin(paths["bin"], grid)}
+    if label is not None:
+        out["label"] = write_label(paths["label"], label)
+        out["invalid"] = write_bin(paths["invalid"], invalid)
+    if occluded is not None:
+        out["occluded"] = write_bin(paths["occluded"], occluded)
+    return out
+
+
+# ----- folders and splits ----------------------------------------------------------------------------
+def sequences_dir(root: PathLike) -> Path:
+    """`root/sequences`, or BadInputFileError when the root has none."""
+    r = Path(root)
+    if not r.is_dir():
+        raise BadInputFileError(f"{r}: expected a SemanticKITTI root folder, found no such folder")
+    d = r / "sequences"
+    if not d.is_dir():
+        found = sorted(p.name for p in r.iterdir())[:10]
+        raise BadInputFileError(f"{d}: expected a 'sequences' folder in the dataset root, found only {found}")
+    return d
+
+
+def list_frames(voxels_dir: PathLike, labelled_only: bool = False) -> list[str]:
+    """Sorted frame ids (6-digit strings) of the `.bin` files in `voxels_dir` (or `.label` files if
+    `labelled_only`). A missing or empty folder is a BadInputFileError."""
+    d = Path(voxels_dir)
+    if not d.is_dir():
+        raise BadInputFileError(f"{d}: expected a voxels folder, found no such folder")
+    ext = ".label" if labelled_only else ".bin"
+    frames = sorted(p.stem for p in d.iterdir() if p.suffix == ext and _FRAME_RE.match(p.stem))
+    if not frames:
+        raise BadInputFileError(f"{d}: expected at least one XXXXXX{ext} frame file, found none")
+    return frames
+
+
+def resolve_sequences(root: PathLike, split: str | None = None, sequences: Sequence | None = None) -> list[str]:
+    """The sequence names to read from `root`, from a named split or an explicit list.
+
+    An explicit list must exist entirely. For a named split, sequences absent from the root are
+    skipped (a synthetic dataset only writes a few of them), but at least one must exist.
+    """
+    seq_dir = sequences_dir(root)
+    if split is not None and sequences is not None:
+        raise BadArgumentError(f"expected either split or sequences, found both ({split!r} and {list(sequences)!r})")
+    if sequences is not None:
+        names = [sequence_name(s) for s in sequences]
+        if not names:
+            raise BadArgumentError("sequences: expected at least one sequence, found an empty list")
+        for n in names:
+            if not (seq_dir / n).is_dir():
+                raise BadInputFileError(f"{seq_dir / n}: expected sequence folder {n!r}, found none")
+        return names
+    split = "train" if split is None else split
+    if split not in SPLITS:
+        raise BadArgumentError(f"split: expected one of {sorted(SPLITS)}, found {split!r}")
+    names = [n for n in SPLITS[split] if (seq_dir / n).is_dir()]
+    if not names:
+        found = sorted(p.name for p in seq_dir.iterdir() if p.is_dir())
+        raise BadInputFileError(
+            f"{seq_dir}: expected at least one sequence of split {split!r} {list(SPLITS[split])}, found {found}")
+    return names
+
+
+def prediction_path(out_root: PathLike, sequence, frame_id) -> Path:
+    """`out_root/sequences/NN/predictions/XXXXXX.label`."""
+    return Path(out_root) / "sequences" / sequence_name(sequence) / "predictions" / f"{frame_name(frame_id)}.label"
+
+
+def write_prediction(out_root: PathLike, sequence, frame_id, classes) -> Path:
+    """Write predicted learning classes (integers 0..19, [X, Y, Z]) as raw ids under
+    `out_root/sequences/NN/predictions/XXXXXX.label`; returns the path."""
+    c = _grid_3d(classes, "write_prediction: classes")
+    try:
+        raw = learning_to_raw(c)
+    except BadArgumentError as e:
+        raise BadArgumentError(f"write_prediction: {e}") from None
+    return write_label(prediction_path(out_root, sequence, frame_id), raw)
+
+
+def read_prediction(out_root: PathLike, sequence, frame_id, shape=DEFAULT_SHAPE) -> np.ndarray:
+    """uint8 [X, Y, Z] learning classes from a prediction file (raw ids mapped by `LEARNING_MAP`).
+
+    A raw id outside the map is a BadInputFileError naming the file: predictions are written
+    through `LEARNING_MAP_INV`, so such an id means the file is not what it claims to be.
+    """
+    path = prediction_path(out_root, sequence, frame_id)
+    if not path.is_file():
+        raise BadInputFileError(f"{path}: expected a prediction file for sequence {sequence_name(sequence)} "
+                                f"frame {frame_name(frame_id)}, found none")
+    raw = read_label(path, shape)
+    unknown = unknown_raw_ids(raw)
+    if unknown.size:
+        raise BadInputFileError(
+            f"{path}: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}")
+    return raw_to_learning(raw)
+
+
+# ----- augmentation ------------------------------------------------------------------------------------
+def flip_xy(input, target, flip_x: bool, flip_y: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Mirror input and target grids [..., X, Y, Z] along x and/or y (the x-y flip augmentation of
+    LMSCNet / SCONet training, FACTS.md section 1). Returns new contiguous arrays."""
+    a, b = np.asarray(input), np.asarray(target)
+    axes = tuple(ax for ax, f in ((-3, flip_x), (-2, flip_y)) if f)
+    if axes:
+        a, b = np.flip(a, axis=axes), np.flip(b, axis=axes)
+    return np.ascontiguousarray(a), np.ascontiguousarray(b)
+
+
+def flip_choice(seed: int, epoch: int, index: int) -> tuple[bool, bool]:
+    """The (flip_x, flip_y) of item `index` in `epoch`: a pure function of the three, so DataLoader
+    workers (each holding a copy of the dataset) draw the same flips as a single process would."""
+    rng = np.random.default_rng([int(seed), int(epoch), int(index)])
+    fx, fy = rng.random(2) < 0.5
+    return bool(fx), bool(fy)
+
+
+class SemanticKittiDataset:
+    """Scene-completion frames under `root/sequences/NN/voxels/` as a map-style torch Dataset.
+
+    Item i -> (input float32 tensor [1, X, Y, Z], target int64 tensor [X, Y, Z]): the target holds
+    learning classes via the completion LUT with invalid voxels and unscored raw ids at 255.
+    Frames without ground truth (the test split) get an all-255 target. `frames[i]` is the
+    (sequence, frame_id) of item i.
+
+    With `augment`, each item is mirrored along x and/or y, each with probability 1/2, identically
+    for input and target; the draw depends on (seed, epoch, index) only, so call `set_epoch` once
+    per epoch for fresh flips that are reproducible and independent of the number of workers.
+    """
+
+    def __init__(self, root: PathLike, split: str | None = None, sequences: Sequence | None = None,
+                 shape=DEFAULT_SHAPE, augment: bool = False, seed: int = 0, strict_labels: bool = False):
+        self.root = Path(root)
+        self.shape = _check_shape(shape)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise BadArgumentError(f"SemanticKittiDataset: seed: expected an int, found {seed!r}")
+        self.augment = bool(augment)
+        self.seed = int(seed)
+        self.epoch = 0
+        self.strict_labels = bool(strict_labels)
+        self.split = None if sequences is not None else ("train" if split is None else split)
+        self.sequences = resolve_sequences(self.root, split, sequences)
+        seq_dir = sequences_dir(self.root)
+        self.frames: list[tuple[str, str]] = []
+        for seq in self.sequences:
+            self.frames.extend((seq, f) for f in list_frames(seq_dir / seq / "voxels"))
+        # The test split is the one that ships no labels; everywhere else a missing .label is an error.
+        self.require_labels = self.split != "test"
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def voxels_dir(self, sequence: str) -> Path:
+        return self.root / "sequences" / sequence / "voxels"
+
+    def load_numpy(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """(input bool [X, Y, Z], target uint8 [X, Y, Z]) of item `index`, augmentation included."""
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"SemanticKittiDataset: index {index} out of range for {len(self)} frames")
+        index = index % len(self)
+        seq, fid = self.frames[index]
+        vdir = self.voxels_dir(seq)
+        frame = read_frame(vdir, fid, self.shape, require_labels=self.require_labels,
+                           strict_labels=self.strict_labels)
+        target = frame.target()  # read_frame already applied strict_labels
+        if target is None:
+            target = np.full(self.shape, IGNORE_INDEX, dtype=np.uint8)
+        grid = frame.input
+        if self.augment:
+            grid, target = flip_xy(grid, target, *flip_choice(self.seed, self.epoch, index))
+        return grid, target
+
+    def __getitem__(self, index: int):
+        import torch  # lazily: reading files and metrics must work without torch
+
+        grid, target = self.load_numpy(index)
+        x = torch.from_numpy(grid.astype(np.float32)).unsqueeze(0)  # [1, X, Y, Z]
+        y = torch.from_numpy(target.astype(np.int64))  # [X, Y, Z]
+        return x, y
+
