@@ -1,0 +1,151 @@
+"""Benchmark summary in the layout of the AGRNav paper's Table 1, with confidence intervals.
+
+Table 1 of the paper reports, per environment and method over 100 trials: success rate, travel
+time, path length and average power (energy / time). We add energy, the share of time spent in
+the air, and the counts of collisions and planner failures, each with a 95 % interval (Wilson for
+proportions, Student's t for means; agrnav.bench.stats), and print the paper's numbers beside
+ours, labelled as the paper's. Time, length, power, energy and air-time share are averaged over
+the successful trials only, as a failed trip has no arrival time; the success rate counts every
+trial, including trials that crashed or raised (a method that crashes has failed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from agrnav.bench.stats import mean_interval, wilson_interval
+
+#: AGRNav paper, Table 1 (simulation, 100 trials, max speed 2.5 m/s):
+#: success %, time s, length m, average power W.
+PAPER_TABLE1: dict[tuple[str, str], dict[str, float]] = {
+    ("square_room", "fan"): {"success_pct": 85.0, "time_s": 13.13, "path_length_m": 33.79, "avg_power_w": 919.07},
+    ("square_room", "zhang"): {"success_pct": 95.0, "time_s": 12.05, "path_length_m": 23.09, "avg_power_w": 793.30},
+    ("square_room", "opnet"): {"success_pct": 91.0, "time_s": 12.90, "path_length_m": 32.12, "avg_power_w": 888.04},
+    ("square_room", "agrnav"): {"success_pct": 98.0, "time_s": 11.02, "path_length_m": 21.82, "avg_power_w": 434.55},
+    ("corridor", "fan"): {"success_pct": 88.0, "time_s": 21.24, "path_length_m": 33.10, "avg_power_w": 565.24},
+    ("corridor", "zhang"): {"success_pct": 97.0, "time_s": 16.97, "path_length_m": 30.69, "avg_power_w": 519.20},
+    ("corridor", "opnet"): {"success_pct": 90.0, "time_s": 18.45, "path_length_m": 32.85, "avg_power_w": 534.11},
+    ("corridor", "agrnav"): {"success_pct": 98.0, "time_s": 17.50, "path_length_m": 29.82, "avg_power_w": 445.61},
+}
+
+#: Every outcome a trial row can carry (episode outcomes plus the runner's own).
+OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash", "error", "trial_timeout")
+_MEANS = ("time_s", "path_length_m", "avg_power_w", "energy_j", "air_time_share")
+
+
+def _ci(lo: float, hi: float) -> list[float | None]:
+    return [None if math.isnan(lo) else lo, None if math.isnan(hi) else hi]
+
+
+def _num(x: float) -> float | None:
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else x
+
+
+def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
+    """Per environment and method: counts, success rate and means with intervals (JSON-safe)."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["env"], r["method"]), []).append(r)
+    out: dict = {"confidence": confidence, "rows": []}
+    for (env, method), rs in sorted(groups.items()):
+        n = len(rs)
+        counts = {o: sum(1 for r in rs if r.get("outcome") == o) for o in OUTCOMES}
+        ok = [r for r in rs if r.get("outcome") == "success"]
+        lo, hi = wilson_interval(counts["success"], n, confidence)
+        entry = {
+            "env": env, "method": method, "trials": n, "outcomes": counts,
+            "success_pct": 100.0 * counts["success"] / n, "success_pct_ci": _ci(100 * lo, 100 * hi),
+            "collision_pct": 100.0 * counts["collision"] / n,
+            "collision_pct_ci": _ci(*(100 * v for v in wilson_interval(counts["collision"], n, confidence))),
+            "planner_failure_pct": 100.0 * counts["planner_failure"] / n,
+            "planner_failure_pct_ci": _ci(*(100 * v for v in
+                                            wilson_interval(counts["planner_failure"], n, confidence))),
+        }
+        for key in _MEANS:
+            if key == "air_time_share":
+                vals = [r["air_time_s"] / r["time_s"] for r in ok if r.get("time_s")]
+            else:
+                vals = [r[key] for r in ok if r.get(key) is not None]
+            m, mlo, mhi = mean_interval(vals, confidence)
+            entry[key] = _num(m)
+            entry[key + "_ci"] = _ci(mlo, mhi)
+        entry["paper"] = PAPER_TABLE1.get((env, method))
+        out["rows"].append(entry)
+    out["power_change_vs_fan"] = _power_change(out["rows"])
+    return out
+
+
+def _power_change(entries: list[dict]) -> list[dict]:
+    """Relative change of average power of each method against `fan` per env, ours and the paper's."""
+    res = []
+    by = {(e["env"], e["method"]): e for e in entries}
+    for (env, method), e in by.items():
+        fan = by.get((env, "fan"))
+        if method == "fan" or fan is None:
+            continue
+        ours = None
+        if e["avg_power_w"] is not None and fan["avg_power_w"]:
+            ours = 100.0 * (e["avg_power_w"] / fan["avg_power_w"] - 1.0)
+        p, pf = PAPER_TABLE1.get((env, method)), PAPER_TABLE1.get((env, "fan"))
+        paper = 100.0 * (p["avg_power_w"] / pf["avg_power_w"] - 1.0) if p and pf else None
+        res.append({"env": env, "method": method, "ours_pct": ours, "paper_pct": paper})
+    return res
+
+
+def _fmt(v, ci=None, digits: int = 2, scale: float = 1.0) -> str:
+    if v is None:
+        return "n/a"
+    s = f"{v * scale:.{digits}f}"
+    if ci and ci[0] is not None and ci[1] is not None:
+        s += f" [{ci[0] * scale:.{digits}f}, {ci[1] * scale:.{digits}f}]"
+    return s
+
+
+def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
+    """The summary as a Markdown page: our table, then the paper's Table 1 for the same cells."""
+    pct = int(round(100 * summary["confidence"]))
+    lines = [f"# {title}", "",
+             f"Ours: mean [{pct} % CI]; success by Wilson interval, means by Student's t over successful trials.", "",
+             "| env | method | trials | success % | time s | length m | avg power W | energy kJ | air time % "
+             "| collisions % | planner failures % | other failures |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for e in summary["rows"]:
+        o = e["outcomes"]
+        other = ", ".join(f"{k} {o[k]}" for k in ("timeout", "crash", "error", "trial_timeout") if o[k]) or "-"
+        lines.append(
+            f"| {e['env']} | {e['method']} | {e['trials']} | {_fmt(e['success_pct'], e['success_pct_ci'], 1)} "
+            f"| {_fmt(e['time_s'], e['time_s_ci'])} | {_fmt(e['path_length_m'], e['path_length_m_ci'])} "
+            f"| {_fmt(e['avg_power_w'], e['avg_power_w_ci'], 1)} "
+            f"| {_fmt(e['energy_j'], e['energy_j_ci'], 2, 1e-3)} "
+            f"| {_fmt(e['air_time_share'], e['air_time_share_ci'], 1, 100.0)} "
+            f"| {_fmt(e['collision_pct'], e['collision_pct_ci'], 1)} "
+            f"| {_fmt(e['planner_failure_pct'], e['planner_failure_pct_ci'], 1)} | {other} |")
+    lines += ["", "Paper's numbers (AGRNav paper, Table 1, 100 trials each; not produced by this code):", "",
+              "| env | method | success % | time s | length m | avg power W |", "|---|---|---|---|---|---|"]
+    for e in summary["rows"]:
+        p = e["paper"]
+        if p:
+            lines.append(f"| {e['env']} | {e['method']} | {p['success_pct']:.1f} | {p['time_s']:.2f} "
+                         f"| {p['path_length_m']:.2f} | {p['avg_power_w']:.2f} |")
+    if summary["power_change_vs_fan"]:
+        lines += ["", "Average power against `fan` in the same environment (negative = saves energy):", "",
+                  "| env | method | ours % | paper % |", "|---|---|---|---|"]
+        for c in summary["power_change_vs_fan"]:
+            lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
+                         f"| {_fmt(c['paper_pct'], None, 1)} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(rows: list[dict], out_dir: str | Path, confidence: float = 0.95,
+                  extra: dict | None = None) -> tuple[Path, Path]:
+    """Write summary.json and summary.md into `out_dir`; returns both paths."""
+    out = Path(out_dir)
+    summary = summarize(rows, confidence)
+    if extra:
+        summary.update(extra)
+    pj, pm = out / "summary.json", out / "summary.md"
+    pj.write_text(json.dumps(summary, indent=2, allow_nan=False))
+    pm.write_text(summary_markdown(summary))
+    return pj, pm

@@ -1,0 +1,52 @@
+import json
+
+import pytest
+
+from agrnav.bench.report import PAPER_TABLE1, summarize, write_summary
+
+
+def _row(env, method, trial, outcome, time_s=10.0, length=20.0, power=500.0, air=2.0):
+    return {"env": env, "method": method, "trial": trial, "outcome": outcome, "time_s": time_s,
+            "path_length_m": length, "avg_power_w": power, "energy_j": power * time_s, "air_time_s": air}
+
+
+def _rows():
+    rows = [_row("square_room", "fan", i, "success", 10 + i, 30.0, 900.0 + i) for i in range(3)]
+    rows.append(_row("square_room", "fan", 3, "collision", 99.0, 99.0, 99.0))
+    rows += [_row("square_room", "agrnav", i, "success", 9.0, 21.0, 450.0, air=0.9) for i in range(4)]
+    return rows
+
+
+def test_summary_counts_means_and_paper_numbers():
+    s = summarize(_rows())
+    fan = next(e for e in s["rows"] if e["method"] == "fan")
+    assert fan["trials"] == 4 and fan["outcomes"]["success"] == 3 and fan["outcomes"]["collision"] == 1
+    assert fan["success_pct"] == 75.0 and fan["collision_pct"] == 25.0
+    # means over successful trials only: the collision row's 99 s does not count
+    assert fan["time_s"] == pytest.approx(11.0) and fan["avg_power_w"] == pytest.approx(901.0)
+    lo, hi = fan["success_pct_ci"]
+    assert lo < 75.0 < hi
+    ag = next(e for e in s["rows"] if e["method"] == "agrnav")
+    assert ag["air_time_share"] == pytest.approx(0.1)
+    assert ag["time_s_ci"] == [pytest.approx(9.0), pytest.approx(9.0)]  # zero spread
+    assert ag["paper"] == PAPER_TABLE1[("square_room", "agrnav")]
+    ch = s["power_change_vs_fan"][0]
+    assert ch["ours_pct"] == pytest.approx(100 * (450 / 901 - 1))
+    assert ch["paper_pct"] == pytest.approx(100 * (434.55 / 919.07 - 1))
+
+
+def test_write_summary_files(tmp_path):
+    pj, pm = write_summary(_rows(), tmp_path)
+    data = json.loads(pj.read_text())
+    assert {e["method"] for e in data["rows"]} == {"fan", "agrnav"}
+    md = pm.read_text()
+    assert "| square_room | fan | 4 | 75.0 [" in md
+    assert "Paper's numbers" in md and "919.07" in md
+
+
+def test_no_success_gives_na_not_a_crash(tmp_path):
+    rows = [_row("corridor", "zhang", i, "timeout") for i in range(2)]
+    s = summarize(rows)
+    assert s["rows"][0]["time_s"] is None and s["rows"][0]["success_pct"] == 0.0
+    _, pm = write_summary(rows, tmp_path)
+    assert "n/a" in pm.read_text()
