@@ -65,3 +65,50 @@ def test_bad_step_inputs_raise():
         track_step(_state(), (0, 0, 0), (0, 0, 0), 0.0, RobotConfig())
     with pytest.raises(BadArgumentError, match="ref_position_m"):
         track_step(_state(), (0, float("nan"), 0), (0, 0, 0), 0.1, RobotConfig())
+
+
+# ----- collision of the body against the ground-truth world ---------------------------------------
+def _world(prims):
+    from agrnav.world.world import World
+
+    return World("crafted", 0, (-5, -5, 0), (5, 5, 5), tuple(prims), (-4, 0, 0), (4, 0, 0))
+
+
+def test_driving_on_the_floor_next_to_nothing_is_free():
+    from agrnav.sim.robot import step_collides
+
+    assert not step_collides(_world([]), (-1, 0, 0), (1, 0, 0), RobotConfig())
+
+
+def test_thin_wall_between_two_steps_is_detected():
+    from agrnav.sim.robot import step_collides
+    from agrnav.world.primitives import Box
+
+    w = _world([Box((0.0, -2, 0), (0.02, 2, 1.0), 13)])
+    # both end points are clear of the wall; only the sweep finds it
+    assert not w.collides_sphere(body_centers([[-0.5, 0, 0]], 0.3)[0], 0.3)
+    assert not w.collides_sphere(body_centers([[0.6, 0, 0]], 0.3)[0], 0.3)
+    assert step_collides(w, (-0.5, 0, 0), (0.6, 0, 0), RobotConfig())
+    # flying over the 1 m wall with the body's lowest point at 1.05 m clears it
+    assert not step_collides(w, (-0.5, 0, 1.05), (0.6, 0, 1.05), RobotConfig())
+    # at 0.95 m the body scrapes the top
+    assert step_collides(w, (-0.5, 0, 0.95), (0.6, 0, 0.95), RobotConfig())
+
+
+def test_lateral_clearance_equal_to_radius_is_touching_not_collision():
+    from agrnav.sim.robot import step_collides
+    from agrnav.world.primitives import Cylinder
+
+    w = _world([Cylinder((0.0, 0.0), 0.5, 0.0, 2.0, 18)])
+    assert not step_collides(w, (-2, 0.81, 0), (2, 0.81, 0), RobotConfig())
+    assert step_collides(w, (-2, 0.79, 0), (2, 0.79, 0), RobotConfig())
+
+
+def test_out_of_bounds_counts_walls_and_ceiling():
+    from agrnav.sim.robot import out_of_bounds
+
+    w = _world([])
+    cfg = RobotConfig()
+    assert not out_of_bounds(w, (0, 0, 0), cfg)
+    assert out_of_bounds(w, (4.8, 0, 0), cfg)
+    assert out_of_bounds(w, (0, 0, 4.5), cfg)
