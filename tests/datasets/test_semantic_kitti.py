@@ -350,6 +350,6 @@ def test_import_without_torch_side_effect():
     import subprocess
     import sys
 
-    code = "import sys, agrnav.datasets; print('torch' in sys.modules)"
+    code = "import sys, agrnav.datasets, agrnav.metrics; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

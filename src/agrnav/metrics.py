@@ -1,0 +1,158 @@
+"""Semantic scene-completion metrics: a streaming confusion matrix and the scores derived from it.
+
+Definitions from the SemanticKITTI scene-completion benchmark (Behley et al., ICCV 2019, section 4.2;
+SSCNet, Song et al., CVPR 2017, section 5 for the completion IoU), as pinned in
+../shared/FACTS.md section 3:
+
+- Scored voxels: target != 255 and invalid != 1.
+- Confusion matrix C (num_classes x num_classes), rows = prediction, columns = truth, summed over
+  all frames (not averaged per frame).
+- Per-class IoU_c = C[c,c] / (sum_row_c + sum_col_c - C[c,c]) = TP / (TP + FP + FN).
+- mIoU = mean of IoU_c over classes 1..C-1 (class 0 "empty" is not part of it); a class absent
+  from both prediction and truth has IoU 0 and still counts in the mean.
+- Completion (classes 1.. are "occupied", 0 is "empty"):
+  precision = C[1:,1:].sum() / C[1:,:].sum(), recall = C[1:,1:].sum() / C[:,1:].sum(),
+  IoU = C[1:,1:].sum() / (C.sum() - C[0,0]).
+
+Safe division: every ratio whose denominator is 0 is 0 (the numerator is then 0 as well, since each
+numerator here is a part of its denominator). Scores are fractions in [0, 1], not percentages.
+Memory is one num_classes^2 int64 matrix, independent of the number of frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agrnav.errors import BadArgumentError
+
+IGNORE_INDEX = 255
+
+
+def _safe_div(num, den):
+    num = np.asarray(num, dtype=np.float64)
+    den = np.asarray(den, dtype=np.float64)
+    out = np.zeros(np.broadcast(num, den).shape, dtype=np.float64)
+    np.divide(num, den, out=out, where=den != 0)
+    return out
+
+
+def scores_from_confusion(confusion) -> dict:
+    """The SSC scores of a confusion matrix (rows prediction, columns truth); see the module doc."""
+    c = np.asarray(confusion, dtype=np.int64)
+    if c.ndim != 2 or c.shape[0] != c.shape[1] or c.shape[0] < 2:
+        raise BadArgumentError(f"confusion: expected a square matrix of size >= 2, found shape {c.shape}")
+    tp = np.diag(c)
+    per_class = _safe_div(tp, c.sum(axis=1) + c.sum(axis=0) - tp)
+    occ_tp = c[1:, 1:].sum()
+    return {
+        "iou": float(_safe_div(occ_tp, c.sum() - c[0, 0])),
+        "precision": float(_safe_div(occ_tp, c[1:, :].sum())),
+        "recall": float(_safe_div(occ_tp, c[:, 1:].sum())),
+        "miou": float(per_class[1:].mean()),
+        "per_class_iou": [float(v) for v in per_class],
+    }
+
+
+class SSCConfusion:
+    """Streaming confusion matrix over scene-completion frames.
+
+        conf = SSCConfusion()
+        for pred, target, invalid in frames:
+            conf.update(pred, target, invalid)
+        conf.compute()["miou"]
+
+    `merge(other)` adds another accumulator (e.g. from another rank or worker).
+    """
+
+    def __init__(self, num_classes: int = 20):
+        if isinstance(num_classes, bool) or not isinstance(num_classes, (int, np.integer)) or num_classes < 2:
+            raise BadArgumentError(f"SSCConfusion: num_classes: expected an int >= 2, found {num_classes!r}")
+        if num_classes > IGNORE_INDEX:
+            raise BadArgumentError(
+                f"SSCConfusion: num_classes: expected at most {IGNORE_INDEX} (255 is the ignore label), "
+                f"found {num_classes}")
+        self.num_classes = int(num_classes)
+        self._matrix = np.zeros((self.num_classes, self.num_classes), dtype=np.int64)
+        self.frames = 0
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """A copy of the accumulated matrix, int64 [C, C], rows prediction, columns truth."""
+        return self._matrix.copy()
+
+    def reset(self) -> None:
+        self._matrix[:] = 0
+        self.frames = 0
+
+    def update(self, pred, target, invalid=None, frames: int | None = None) -> None:
+        """Add frame(s): `pred` (classes 0..C-1), `target` (0..C-1 or 255), `invalid` (1 = not scored).
+
+        Arrays of any equal shape; a leading batch axis counts as that many frames, unless `frames`
+        says otherwise (a single [X, Y, Z] frame counts 1 by default when its ndim is 3 or less).
+        Accepts numpy arrays or anything `np.asarray` reads (CPU torch tensors included).
+        """
+        p = np.asarray(pred)
+        t = np.asarray(target)
+        if p.shape != t.shape:
+            raise BadArgumentError(f"SSCConfusion.update: pred: expected the target's shape {t.shape}, found {p.shape}")
+        for name, a in (("pred", p), ("target", t)):
+            if a.dtype.kind not in "uib":
+                raise BadArgumentError(f"SSCConfusion.update: {name}: expected integer classes, found dtype {a.dtype}")
+        mask = t != IGNORE_INDEX
+        if invalid is not None:
+            inv = np.asarray(invalid)
+            if inv.shape != t.shape:
+                raise BadArgumentError(
+                    f"SSCConfusion.update: invalid: expected the target's shape {t.shape}, found {inv.shape}")
+            mask &= inv != 1
+        pm = p[mask].astype(np.int64, copy=False)
+        tm = t[mask].astype(np.int64, copy=False)
+        n = self.num_classes
+        if tm.size:
+            lo, hi = int(tm.min()), int(tm.max())
+            if lo < 0 or hi >= n:
+                bad = np.unique(tm[(tm < 0) | (tm >= n)])[:10].tolist()
+                raise BadArgumentError(
+                    f"SSCConfusion.update: target: expected classes 0..{n - 1} or {IGNORE_INDEX}, found {bad}")
+            lo, hi = int(pm.min()), int(pm.max())
+            if lo < 0 or hi >= n:
+                bad = np.unique(pm[(pm < 0) | (pm >= n)])[:10].tolist()
+                raise BadArgumentError(f"SSCConfusion.update: pred: expected classes 0..{n - 1}, found {bad}")
+            # One pass over the scored voxels: pair (p, t) -> bin p * n + t, i.e. row p, column t.
+            self._matrix += np.bincount(pm * n + tm, minlength=n * n).reshape(n, n)
+        if frames is None:
+            frames = 1 if t.ndim <= 3 else int(np.prod(t.shape[:-3]))
+        self.frames += int(frames)
+
+    def merge(self, other: SSCConfusion) -> SSCConfusion:
+        """Add `other`'s counts into this accumulator (returns self)."""
+        if not isinstance(other, SSCConfusion):
+            raise BadArgumentError(f"SSCConfusion.merge: expected an SSCConfusion, found {type(other).__name__}")
+        if other.num_classes != self.num_classes:
+            raise BadArgumentError(
+                f"SSCConfusion.merge: expected num_classes {self.num_classes}, found {other.num_classes}")
+        self._matrix += other._matrix
+        self.frames += other.frames
+        return self
+
+    @classmethod
+    def from_matrix(cls, matrix, frames: int = 0) -> SSCConfusion:
+        """An accumulator holding `matrix` (e.g. a confusion matrix summed across ranks)."""
+        m = np.asarray(matrix)
+        if m.ndim != 2 or m.shape[0] != m.shape[1]:
+            raise BadArgumentError(f"SSCConfusion.from_matrix: expected a square matrix, found shape {m.shape}")
+        if m.dtype.kind not in "ui" and not np.all(m == np.round(m)):
+            raise BadArgumentError("SSCConfusion.from_matrix: expected integer counts, found non-integers")
+        if np.any(m < 0):
+            raise BadArgumentError("SSCConfusion.from_matrix: expected counts >= 0, found negative counts")
+        conf = cls(m.shape[0])
+        conf._matrix += m.astype(np.int64)
+        conf.frames = int(frames)
+        return conf
+
+    def compute(self) -> dict:
+        """dict(iou, precision, recall, miou, per_class_iou [C], frames, voxels): fractions in [0, 1]."""
+        out = scores_from_confusion(self._matrix)
+        out["frames"] = int(self.frames)
+        out["voxels"] = int(self._matrix.sum())
+        return out

@@ -1,0 +1,209 @@
+"""SSC metrics against hand-computed matrices, a brute-force oracle and streaming invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from agrnav.datasets import semantic_kitti as sk
+from agrnav.errors import BadArgumentError
+from agrnav.metrics import SSCConfusion, scores_from_confusion
+
+
+def _oracle(pred, target, invalid, n):
+    """Loop-based confusion matrix and scores written straight from the FACTS definitions."""
+    c = np.zeros((n, n), dtype=np.int64)
+    for p, t, inv in zip(pred.ravel(), target.ravel(), invalid.ravel()):
+        if t == 255 or inv == 1:
+            continue
+        c[p, t] += 1
+    ious = []
+    for k in range(n):
+        tp = c[k, k]
+        fp = c[k, :].sum() - tp
+        fn = c[:, k].sum() - tp
+        ious.append(tp / (tp + fp + fn) if tp + fp + fn else 0.0)
+    occ_tp = c[1:, 1:].sum()
+    pred_occ = c[1:, :].sum()
+    true_occ = c[:, 1:].sum()
+    union = c.sum() - c[0, 0]
+    return c, {
+        "iou": occ_tp / union if union else 0.0,
+        "precision": occ_tp / pred_occ if pred_occ else 0.0,
+        "recall": occ_tp / true_occ if true_occ else 0.0,
+        "miou": float(np.mean(ious[1:])),
+        "per_class_iou": ious,
+    }
+
+
+def test_hand_computed_tiny_example():
+    # 3 classes so every number can be checked by hand.
+    target = np.array([0, 0, 1, 1, 2, 2, 255, 1])
+    pred = np.array([0, 1, 1, 2, 2, 2, 1, 0])
+    inv = np.array([0, 0, 0, 0, 0, 0, 0, 1])  # the last voxel is not scored
+    conf = SSCConfusion(3)
+    conf.update(pred, target, inv)
+    # scored pairs (p, t): (0,0) (1,0) (1,1) (2,1) (2,2) (2,2)
+    want = np.array([[1, 0, 0],
+                     [1, 1, 0],
+                     [0, 1, 2]])
+    np.testing.assert_array_equal(conf.matrix, want)
+    r = conf.compute()
+    # IoU_0 = 1 / (1 + 0 + 1) ; IoU_1 = 1 / (1 + 1 + 1) ; IoU_2 = 2 / (2 + 1 + 0)
+    assert r["per_class_iou"] == pytest.approx([1 / 2, 1 / 3, 2 / 3])
+    assert r["miou"] == pytest.approx((1 / 3 + 2 / 3) / 2)
+    # occupied TP = C[1:,1:].sum() = 4; predicted occupied = 5; truly occupied = 4; union = 6 - 1 = 5
+    assert r["precision"] == pytest.approx(4 / 5)
+    assert r["recall"] == pytest.approx(4 / 4)
+    assert r["iou"] == pytest.approx(4 / 5)
+    assert r["frames"] == 1 and r["voxels"] == 6
+
+
+def test_rows_are_predictions_columns_truth():
+    conf = SSCConfusion(20)
+    conf.update(np.array([3]), np.array([7]))
+    m = conf.matrix
+    assert m[3, 7] == 1 and m.sum() == 1
+
+
+def test_ignore_and_invalid_masks():
+    target = np.array([[255, 255], [4, 4]], dtype=np.uint8)
+    pred = np.array([[4, 9], [4, 0]], dtype=np.uint8)
+    conf = SSCConfusion()
+    conf.update(pred, target, invalid=np.array([[0, 0], [0, 1]], dtype=bool))
+    assert conf.matrix.sum() == 1 and conf.matrix[4, 4] == 1
+    conf_u8 = SSCConfusion()
+    conf_u8.update(pred, target, invalid=np.array([[0, 0], [0, 1]], dtype=np.uint8))
+    np.testing.assert_array_equal(conf_u8.matrix, conf.matrix)
+    # without invalid both label-4 voxels count
+    conf2 = SSCConfusion()
+    conf2.update(pred, target)
+    assert conf2.matrix[4, 4] == 1 and conf2.matrix[0, 4] == 1
+    # an ignored voxel may carry any prediction, even out of range
+    conf3 = SSCConfusion()
+    conf3.update(np.array([99, 1]), np.array([255, 1]))
+    assert conf3.matrix[1, 1] == 1
+
+
+def test_absent_classes_count_zero_in_miou():
+    conf = SSCConfusion(20)
+    conf.update(np.array([1, 1, 0]), np.array([1, 1, 0]))
+    r = conf.compute()
+    assert r["per_class_iou"][1] == 1.0
+    assert r["per_class_iou"][0] == 1.0
+    assert r["miou"] == pytest.approx(1 / 19)  # 18 absent classes count as 0
+    assert r["iou"] == r["precision"] == r["recall"] == 1.0
+
+
+def test_empty_accumulator_is_all_zero():
+    r = SSCConfusion().compute()
+    assert r["iou"] == r["precision"] == r["recall"] == r["miou"] == 0.0
+    assert r["per_class_iou"] == [0.0] * 20 and r["frames"] == 0
+    # only empty voxels scored: every completion ratio is 0/0 -> 0
+    conf = SSCConfusion()
+    conf.update(np.zeros(5, np.uint8), np.zeros(5, np.uint8))
+    r = conf.compute()
+    assert r["iou"] == 0.0 and r["precision"] == 0.0 and r["recall"] == 0.0 and r["per_class_iou"][0] == 1.0
+
+
+_frames = st.integers(1, 6).flatmap(lambda k: st.lists(
+    st.tuples(
+        hnp.arrays(np.uint8, (k, 3, 2), elements=st.integers(0, 4)),
+        hnp.arrays(np.uint8, (k, 3, 2), elements=st.sampled_from([0, 1, 2, 3, 4, 255])),
+        hnp.arrays(np.bool_, (k, 3, 2)),
+    ), min_size=1, max_size=6))
+
+
+@settings(max_examples=60, deadline=None)
+@given(_frames)
+def test_streaming_equals_one_shot_and_oracle(frames):
+    n = 5
+    streaming = SSCConfusion(n)
+    for p, t, inv in frames:
+        streaming.update(p, t, inv)
+    one_shot = SSCConfusion(n)
+    cat = [np.concatenate([f[i] for f in frames]) for i in range(3)]
+    one_shot.update(*cat, frames=len(frames))
+    np.testing.assert_array_equal(streaming.matrix, one_shot.matrix)
+    c, want = _oracle(*cat, n)
+    np.testing.assert_array_equal(streaming.matrix, c)
+    got = streaming.compute()
+    for key in ("iou", "precision", "recall", "miou"):
+        assert got[key] == pytest.approx(want[key])
+    assert got["per_class_iou"] == pytest.approx(want["per_class_iou"])
+    # merging two halves equals the whole (distributed reduction)
+    a, b = SSCConfusion(n), SSCConfusion(n)
+    for i, (p, t, inv) in enumerate(frames):
+        (a if i % 2 else b).update(p, t, inv)
+    a.merge(b)
+    np.testing.assert_array_equal(a.matrix, streaming.matrix)
+    assert a.frames == streaming.frames == one_shot.frames == len(frames)
+
+
+def test_frame_counting_with_batch_axis():
+    conf = SSCConfusion()
+    conf.update(np.zeros((4, 2, 2, 2), np.int64), np.zeros((4, 2, 2, 2), np.int64))
+    assert conf.frames == 4
+    conf.update(np.zeros((2, 2, 2), np.int64), np.zeros((2, 2, 2), np.int64))
+    assert conf.frames == 5
+
+
+def test_matrix_is_a_copy_and_inputs_untouched():
+    conf = SSCConfusion()
+    p, t = np.array([1, 2]), np.array([1, 255])
+    tp, tt = p.copy(), t.copy()
+    conf.update(p, t)
+    m = conf.matrix
+    m[:] = 100
+    assert conf.matrix.sum() == 1
+    np.testing.assert_array_equal(p, tp)
+    np.testing.assert_array_equal(t, tt)
+    conf.reset()
+    assert conf.matrix.sum() == 0 and conf.frames == 0
+
+
+def test_bad_inputs():
+    conf = SSCConfusion()
+    with pytest.raises(BadArgumentError, match="shape"):
+        conf.update(np.zeros(3, int), np.zeros(4, int))
+    with pytest.raises(BadArgumentError, match=r"pred: expected classes 0..19, found \[20\]"):
+        conf.update(np.array([20]), np.array([1]))
+    with pytest.raises(BadArgumentError, match=r"target: expected classes 0..19 or 255, found \[30\]"):
+        conf.update(np.array([1]), np.array([30]))
+    with pytest.raises(BadArgumentError, match="dtype float"):
+        conf.update(np.array([1.0]), np.array([1]))
+    with pytest.raises(BadArgumentError, match="invalid"):
+        conf.update(np.array([1]), np.array([1]), invalid=np.array([0, 0]))
+    with pytest.raises(BadArgumentError, match="num_classes 20, found 2"):
+        conf.merge(SSCConfusion(2))
+    with pytest.raises(BadArgumentError, match="num_classes"):
+        SSCConfusion(1)
+    with pytest.raises(BadArgumentError, match="square"):
+        scores_from_confusion(np.zeros((2, 3)))
+    assert conf.matrix.sum() == 0  # failed updates added nothing
+
+
+def test_from_matrix_round_trip():
+    rng = np.random.default_rng(0)
+    m = rng.integers(0, 100, size=(20, 20))
+    conf = SSCConfusion.from_matrix(m, frames=3)
+    np.testing.assert_array_equal(conf.matrix, m)
+    assert conf.compute()["frames"] == 3
+    with pytest.raises(BadArgumentError, match="negative"):
+        SSCConfusion.from_matrix(-m)
+
+
+def test_predictions_written_as_raw_ids_score_perfectly(tmp_path):
+    rng = np.random.default_rng(5)
+    shape = (8, 8, 4)
+    classes = rng.integers(0, 20, size=shape).astype(np.uint8)
+    sk.write_prediction(tmp_path, 8, 0, classes)
+    back = sk.read_prediction(tmp_path, 8, 0, shape)
+    conf = SSCConfusion()
+    conf.update(back, classes)
+    r = conf.compute()
+    assert r["iou"] == 1.0 and r["precision"] == 1.0 and r["recall"] == 1.0
+    present = np.unique(classes)
+    assert all(r["per_class_iou"][c] == 1.0 for c in present)
+    assert np.trace(conf.matrix) == classes.size
