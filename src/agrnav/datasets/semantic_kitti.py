@@ -260,6 +260,19 @@ def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labe
     return Frame(grid, label, invalid, occluded)
 
 
+def read_target(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, strict_labels: bool = False) -> np.ndarray:
+    """uint8 [X, Y, Z] completion target of a frame from its `.label` and `.invalid` files only
+    (the `.bin` input is not needed to score predictions). Either file missing is an error naming it."""
+    s = _check_shape(shape)
+    paths = frame_paths(voxels_dir, frame_id)
+    for ext, other in (("label", "invalid"), ("invalid", "label")):
+        if not paths[ext].is_file():
+            raise BadInputFileError(f"{paths[ext]}: expected the ground-truth .{ext} file "
+                                    f"(partner of {paths[other].name}), found none")
+    label = read_label(paths["label"], s)
+    return completion_target(label, read_bin(paths["invalid"], s), strict=strict_labels, source=paths["label"])
+
+
 def write_frame(voxels_dir: PathLike, frame_id, input, label=None, invalid=None, occluded=None) -> dict[str, Path]:
     """Write a frame's files (those given) into `voxels_dir`; returns the paths written.
 
