@@ -207,3 +207,25 @@ def test_predictions_written_as_raw_ids_score_perfectly(tmp_path):
     present = np.unique(classes)
     assert all(r["per_class_iou"][c] == 1.0 for c in present)
     assert np.trace(conf.matrix) == classes.size
+
+
+def test_non_contiguous_and_wide_dtype_inputs_match_oracle():
+    rng = np.random.default_rng(11)
+    pred = rng.integers(0, 20, size=(6, 5, 4)).astype(np.int64)
+    target = rng.choice(np.r_[np.arange(20), 255], size=(6, 5, 4)).astype(np.int32)
+    invalid = rng.random((6, 5, 4)) < 0.3
+    views = (np.asfortranarray(pred)[:, ::-1], np.asfortranarray(target)[:, ::-1], invalid[:, ::-1])
+    conf = SSCConfusion()
+    conf.update(*views)
+    c, _ = _oracle(*(np.ascontiguousarray(v) for v in views), 20)
+    np.testing.assert_array_equal(conf.matrix, c)
+
+
+def test_max_num_classes_does_not_overflow():
+    n = 255
+    conf = SSCConfusion(n)
+    p = np.array([254, 254, 0, 3], dtype=np.uint8)
+    t = np.array([254, 0, 254, 255], dtype=np.uint8)
+    conf.update(p, t)
+    m = conf.matrix
+    assert m[254, 254] == 1 and m[254, 0] == 1 and m[0, 254] == 1 and m.sum() == 3

@@ -98,28 +98,29 @@ class SSCConfusion:
         for name, a in (("pred", p), ("target", t)):
             if a.dtype.kind not in "uib":
                 raise BadArgumentError(f"SSCConfusion.update: {name}: expected integer classes, found dtype {a.dtype}")
-        mask = t != IGNORE_INDEX
+        scored = t != IGNORE_INDEX
         if invalid is not None:
             inv = np.asarray(invalid)
             if inv.shape != t.shape:
                 raise BadArgumentError(
                     f"SSCConfusion.update: invalid: expected the target's shape {t.shape}, found {inv.shape}")
-            mask &= inv != 1
-        pm = p[mask].astype(np.int64, copy=False)
-        tm = t[mask].astype(np.int64, copy=False)
+            scored &= inv != 1
         n = self.num_classes
-        if tm.size:
-            lo, hi = int(tm.min()), int(tm.max())
-            if lo < 0 or hi >= n:
-                bad = np.unique(tm[(tm < 0) | (tm >= n)])[:10].tolist()
-                raise BadArgumentError(
-                    f"SSCConfusion.update: target: expected classes 0..{n - 1} or {IGNORE_INDEX}, found {bad}")
-            lo, hi = int(pm.min()), int(pm.max())
-            if lo < 0 or hi >= n:
-                bad = np.unique(pm[(pm < 0) | (pm >= n)])[:10].tolist()
-                raise BadArgumentError(f"SSCConfusion.update: pred: expected classes 0..{n - 1}, found {bad}")
-            # One pass over the scored voxels: pair (p, t) -> bin p * n + t, i.e. row p, column t.
-            self._matrix += np.bincount(pm * n + tm, minlength=n * n).reshape(n, n)
+        for name, a, allowed in (("target", t, f"classes 0..{n - 1} or {IGNORE_INDEX}"),
+                                 ("pred", p, f"classes 0..{n - 1}")):
+            # Cheap whole-array bounds first; the per-voxel check only runs when they fail.
+            if a.size and (int(a.min()) < 0 or int(a.max()) >= n):
+                bad = scored & ((a < 0) | (a >= n))
+                if bad.any():
+                    raise BadArgumentError(
+                        f"SSCConfusion.update: {name}: expected {allowed}, found {np.unique(a[bad])[:10].tolist()}")
+        # Pair (p, t) -> bin p * n + t (row p, column t); unscored voxels go to an extra bin n * n that
+        # is dropped. Branch-free uint16 arithmetic (n * n + 1 <= 65025 bins since n <= 255) is several
+        # times faster than gathering the scored voxels with a boolean mask first.
+        m = scored.view(np.uint8).astype(np.uint16)
+        pair = p.astype(np.uint16) * np.uint16(n) + t.astype(np.uint16)
+        pair = pair * m + (np.uint16(1) - m) * np.uint16(n * n)
+        self._matrix += np.bincount(pair.ravel(), minlength=n * n + 1)[: n * n].reshape(n, n)
         if frames is None:
             frames = 1 if t.ndim <= 3 else int(np.prod(t.shape[:-3]))
         self.frames += int(frames)

@@ -111,11 +111,16 @@ def unknown_raw_ids(raw) -> np.ndarray:
     r = np.asarray(raw)
     if r.size == 0:
         return np.zeros(0, dtype=np.int64)
-    uniq = np.unique(r).astype(np.int64)
-    inside = (uniq >= 0) & (uniq < NUM_RAW_IDS)
-    known = np.zeros(uniq.shape, dtype=bool)
-    known[inside] = _KNOWN_RAW[uniq[inside]]
-    return uniq[~known]
+    if r.dtype == np.bool_:
+        r = r.astype(np.uint8)
+    if int(r.min()) >= 0 and int(r.max()) < NUM_RAW_IDS:
+        # A table look-up per voxel is far cheaper than np.unique (a sort) over a whole grid.
+        bad = ~np.take(_KNOWN_RAW, r)
+    else:
+        inside = (r >= 0) & (r < NUM_RAW_IDS)
+        bad = ~inside
+        bad[inside] = ~_KNOWN_RAW[r[inside]]
+    return np.unique(r[bad]).astype(np.int64)
 
 
 def _check_raw(raw, name: str) -> np.ndarray:
@@ -125,7 +130,7 @@ def _check_raw(raw, name: str) -> np.ndarray:
     if r.size and (int(r.min()) < 0 or int(r.max()) >= NUM_RAW_IDS):
         raise BadArgumentError(
             f"{name}: expected raw ids in [0, {NUM_RAW_IDS - 1}], found values in [{int(r.min())}, {int(r.max())}]")
-    return r.astype(np.intp, copy=False)
+    return r.astype(np.uint8) if r.dtype == np.bool_ else r
 
 
 def raw_to_completion(raw, strict: bool = False) -> np.ndarray:
@@ -141,7 +146,7 @@ def raw_to_completion(raw, strict: bool = False) -> np.ndarray:
             raise BadArgumentError(
                 f"raw_to_completion: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}"
                 + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
-    return _COMPLETION_LUT[r]
+    return np.take(_COMPLETION_LUT, r)
 
 
 def raw_to_learning(raw, strict: bool = True) -> np.ndarray:
@@ -157,7 +162,7 @@ def raw_to_learning(raw, strict: bool = True) -> np.ndarray:
             raise BadArgumentError(
                 f"raw_to_learning: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}"
                 + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
-    return _LEARNING_LUT[r]
+    return np.take(_LEARNING_LUT, r)
 
 
 def learning_to_raw(classes) -> np.ndarray:

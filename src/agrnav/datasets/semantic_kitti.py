@@ -199,7 +199,8 @@ def completion_target(label_raw, invalid=None, strict: bool = False, source: Pat
         inv = np.asarray(invalid)
         if inv.shape != raw.shape:
             raise BadArgumentError(f"completion_target: invalid: expected shape {raw.shape}, found {inv.shape}")
-        target[inv != 0] = IGNORE_INDEX
+        # max(target, 255 * invalid): branch-free, several times faster than masked assignment.
+        target = np.maximum(target, (inv != 0).view(np.uint8) * np.uint8(IGNORE_INDEX))
     return target
 
 
