@@ -1,0 +1,149 @@
+"""The navigation methods of the AGRNav paper's Table 1, as a registry (DESIGN.md section 3).
+
+A method is the triple the paper varies: (perception, map update rule, planner).
+
+| name | perception | update rule | planner | paper reference |
+|---|---|---|---|---|
+| fan    | none | none (observed map) | Fan et al. 2019 (grid A* + motion primitives) | Table 1, "Fan et al." |
+| zhang  | none | none (observed map) | kinodynamic search + B-spline (TABV) | Table 1, "Zhang et al." |
+| opnet  | OPNet-style dense 3D CNN, occupancy only | merge (every voxel) | same as zhang | Table 1, "OPNet" |
+| agrnav | SCONet, semantic | query-based | same, plus semantic speed compensation | Table 1, "AGRNav" |
+
+`opnet` and `agrnav` differ from `zhang` only in what their perception adds to the map, so the
+table isolates the effect of occlusion prediction. Adding a method is one decorated factory:
+
+    @register_method("mine")
+    def _mine(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+        return Method("mine", planner=..., predictor=..., update_rule="query")
+
+Networks are loaded from `<checkpoints_dir>/<name>/` (default: the package's shipped
+checkpoints, agrnav/checkpoints/) once per `make_method` call; tests inject a `predictor`.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from agrnav.errors import BadArgumentError, BadInputFileError
+
+UpdateRule = Literal["none", "merge", "query"]
+
+_REGISTRY: dict[str, Callable[..., Method]] = {}
+
+
+@dataclass
+class Method:
+    """A built method: planner (has `.plan(State, goal_m, PlanningMap)`), optional predictor, update rule."""
+
+    name: str
+    planner: Any
+    predictor: Any = None
+    update_rule: UpdateRule = "none"
+    speed_compensation: bool = False
+
+    def __post_init__(self) -> None:
+        if self.update_rule not in ("none", "merge", "query"):
+            raise BadArgumentError(
+                f"Method.update_rule: expected 'none', 'merge' or 'query', found {self.update_rule!r}")
+        if (self.predictor is None) != (self.update_rule == "none"):
+            raise BadArgumentError(f"Method {self.name!r}: a predictor needs an update rule and vice versa, found "
+                                   f"predictor={type(self.predictor).__name__}, update_rule={self.update_rule!r}")
+        if not callable(getattr(self.planner, "plan", None)):
+            raise BadArgumentError(f"Method.planner: expected an object with .plan(...), found {self.planner!r}")
+
+
+def register_method(name: str):
+    """Decorator: register `factory(checkpoints_dir=None, predictor=None, planner_config=None) -> Method`."""
+    def deco(fn):
+        if name in _REGISTRY:
+            raise ValueError(f"method {name!r} registered twice")
+        _REGISTRY[name] = fn
+        return fn
+    return deco
+
+
+def method_names() -> list[str]:
+    """Registered method names, in registration order (the paper's order for the built-ins)."""
+    return list(_REGISTRY)
+
+
+def make_method(name: str, checkpoints_dir: str | Path | None = None, predictor: Any = None,
+                planner_config: Any = None) -> Method:
+    """Build method `name`; `predictor` (an object with `.predict`) replaces the checkpoint when given."""
+    if name not in _REGISTRY:
+        raise BadArgumentError(f"method: expected one of {method_names()}, found {name!r}")
+    return _REGISTRY[name](checkpoints_dir=checkpoints_dir, predictor=predictor, planner_config=planner_config)
+
+
+def shipped_checkpoints_dir() -> Path:
+    """The package's checkpoints folder (agrnav/checkpoints), holding sconet/ and opnet/."""
+    import agrnav
+
+    return Path(agrnav.__file__).resolve().parent / "checkpoints"
+
+
+def load_predictor(model: str, checkpoints_dir: str | Path | None = None):
+    """Predictor of `<checkpoints_dir>/<model>/` (default the shipped one); a missing folder is named."""
+    root = Path(checkpoints_dir) if checkpoints_dir is not None else shipped_checkpoints_dir()
+    d = root / model
+    if not (d / "model.safetensors").is_file():
+        raise BadInputFileError(f"{d}: expected a checkpoint folder with model.safetensors and config.yaml, "
+                                f"found {'no folder' if not d.is_dir() else sorted(p.name for p in d.iterdir())}")
+    from agrnav.perception import Predictor
+
+    return Predictor.from_checkpoint(d, expect_model=model)
+
+
+def limit_threads(n: int = 1) -> int | None:
+    """Set torch's intra-op threads to `n` if torch is loaded; returns the previous count (None if not loaded).
+
+    Fixed thread counts make a network's float results independent of how trials are spread over
+    workers (the benchmark's determinism contract).
+    """
+    torch = sys.modules.get("torch")
+    if torch is None:
+        return None
+    prev = torch.get_num_threads()
+    torch.set_num_threads(n)
+    return prev
+
+
+def _kinodynamic_planner(planner_config, speed_compensation: bool):
+    from agrnav.config import replace
+    from agrnav.planning import Planner, PlannerConfig
+
+    cfg = planner_config if planner_config is not None else PlannerConfig()
+    if hasattr(cfg, "speed_compensation"):
+        cfg = replace(cfg, speed_compensation=speed_compensation)
+    return Planner(cfg)
+
+
+@register_method("fan")
+def _fan(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    from agrnav.planning import FanPlanner
+
+    planner = FanPlanner(planner_config) if planner_config is not None else FanPlanner()
+    return Method("fan", planner=planner)
+
+
+@register_method("zhang")
+def _zhang(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    return Method("zhang", planner=_kinodynamic_planner(planner_config, speed_compensation=False))
+
+
+@register_method("opnet")
+def _opnet(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    pred = predictor if predictor is not None else load_predictor("opnet", checkpoints_dir)
+    return Method("opnet", planner=_kinodynamic_planner(planner_config, speed_compensation=False),
+                  predictor=pred, update_rule="merge")
+
+
+@register_method("agrnav")
+def _agrnav(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir)
+    return Method("agrnav", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
+                  predictor=pred, update_rule="query", speed_compensation=True)

@@ -1,0 +1,171 @@
+"""The benchmark runner's bookkeeping, with a stand-in episode (fast, deterministic per seed)."""
+
+import functools
+import json
+import time
+
+import numpy as np
+import pytest
+
+from agrnav.bench.navigation import (
+    BenchConfig,
+    bench_config_from_args,
+    read_rows,
+    run_benchmark,
+    run_trial,
+    trial_specs,
+)
+from agrnav.errors import BadArgumentError, BadConfigError
+
+
+def fake_execute(spec):
+    """Metrics that depend only on (world seed, method): what a deterministic episode gives."""
+    rng = np.random.default_rng([spec.world_seed, len(spec.method)])
+    t = float(rng.uniform(8, 20))
+    outcome = "success" if rng.random() < 0.8 else "collision"
+    return {"outcome": outcome, "time_s": t, "path_length_m": t * 2.0, "avg_power_w": float(rng.uniform(200, 900)),
+            "energy_j": t * 500.0, "air_time_s": t * 0.2, "wall_total_s": float(np.random.default_rng().random())}, \
+        ({"t_s": np.arange(3.0), "p_m": np.zeros((3, 3))} if spec.want_trace else None)
+
+
+def raising_execute(spec):
+    if spec.trial == 1:
+        raise RuntimeError("planner exploded")
+    return fake_execute(spec)
+
+
+def slow_execute(spec):
+    if spec.trial == 0:
+        time.sleep(10.0)
+    return fake_execute(spec)
+
+
+FAKE = functools.partial(run_trial, execute=fake_execute)
+
+
+def _cfg(tmp_path, name="run", **kw):
+    base = dict(envs=("square_room", "corridor"), methods=("zhang", "agrnav"), trials=4, seed=7, workers=1,
+                out_dir=str(tmp_path / name), plots=False)
+    base.update(kw)
+    return BenchConfig(**base)
+
+
+def _stable(rows):
+    return sorted(tuple(sorted((k, v) for k, v in r.items() if not k.startswith("wall_"))) for r in rows)
+
+
+def test_rows_config_and_summary_are_written(tmp_path):
+    out = run_benchmark(_cfg(tmp_path), trial_fn=FAKE)
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 16
+    assert {(r["env"], r["method"], r["trial"]) for r in rows} == {
+        (e, m, i) for e in ("square_room", "corridor") for m in ("zhang", "agrnav") for i in range(4)}
+    # every method meets the same world seeds: seed + trial
+    assert all(r["seed"] == 7 + r["trial"] for r in rows)
+    assert (out / "config.yaml").is_file() and (out / "results.csv").is_file()
+    csv_lines = (out / "results.csv").read_text().strip().splitlines()
+    assert len(csv_lines) == 17 and csv_lines[0].startswith("env,method,trial,seed,outcome")
+    summary = json.loads((out / "summary.json").read_text())
+    assert sum(e["trials"] for e in summary["rows"]) == 16
+    assert len(list((out / "traces").glob("*.npz"))) == 4  # trial 0 of each env x method
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
+    full = read_rows(run_benchmark(_cfg(tmp_path, "full"), trial_fn=FAKE) / "results.jsonl")
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_5(done, total, row):
+        if done == 5:
+            raise Stop
+
+    cfg = _cfg(tmp_path, "part")
+    with pytest.raises(Stop):
+        run_benchmark(cfg, progress=stop_after_5, trial_fn=FAKE)
+    path = tmp_path / "part" / "results.jsonl"
+    assert len(read_rows(path)) == 5
+    # a run killed in the middle of writing a row leaves a torn line: it must be redone, not kept
+    with open(path, "a") as f:
+        f.write('{"env": "corridor", "method": "zhang", "tri')
+    seen = []
+    out = run_benchmark(_cfg(tmp_path, "part", resume=True), progress=lambda d, t, r: seen.append(r),
+                        trial_fn=FAKE)
+    resumed = read_rows(out / "results.jsonl")
+    assert out == tmp_path / "part" and len(seen) == 11
+    assert len(resumed) == 16 and _stable(resumed) == _stable(full)
+    # resuming a finished run runs nothing and duplicates nothing
+    run_benchmark(_cfg(tmp_path, "part", resume=True), trial_fn=FAKE)
+    assert _stable(read_rows(out / "results.jsonl")) == _stable(full)
+
+
+def test_resume_can_extend_trials_but_not_change_the_seed(tmp_path):
+    run_benchmark(_cfg(tmp_path, trials=2), trial_fn=FAKE)
+    out = run_benchmark(_cfg(tmp_path, trials=3, resume=True), trial_fn=FAKE)
+    assert len(read_rows(out / "results.jsonl")) == 12
+    with pytest.raises(BadConfigError, match="seed"):
+        run_benchmark(_cfg(tmp_path, trials=3, resume=True, seed=8), trial_fn=FAKE)
+
+
+def test_one_and_two_workers_give_identical_rows(tmp_path):
+    a = read_rows(run_benchmark(_cfg(tmp_path, "w1", workers=1), trial_fn=FAKE) / "results.jsonl")
+    b = read_rows(run_benchmark(_cfg(tmp_path, "w2", workers=2), trial_fn=FAKE) / "results.jsonl")
+    assert _stable(a) == _stable(b) and len(a) == 16
+
+
+def test_a_raising_trial_is_recorded_and_the_run_goes_on(tmp_path):
+    out = run_benchmark(_cfg(tmp_path, trials=3), trial_fn=functools.partial(run_trial, execute=raising_execute))
+    rows = read_rows(out / "results.jsonl")
+    errs = [r for r in rows if r["outcome"] == "error"]
+    assert len(rows) == 12 and len(errs) == 4 and all(r["trial"] == 1 for r in errs)
+    assert "planner exploded" in errs[0]["error"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert all(e["outcomes"]["error"] == 1 for e in summary["rows"])
+
+
+def test_a_trial_past_its_time_limit_is_stopped_and_recorded(tmp_path):
+    t0 = time.perf_counter()
+    cfg = _cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=2, trial_time_limit_s=0.3)
+    out = run_benchmark(cfg, trial_fn=functools.partial(run_trial, execute=slow_execute))
+    rows = {r["trial"]: r for r in read_rows(out / "results.jsonl")}
+    assert rows[0]["outcome"] == "trial_timeout" and rows[1]["outcome"] in ("success", "collision")
+    assert time.perf_counter() - t0 < 8.0
+
+
+def test_existing_output_is_never_overwritten(tmp_path):
+    first = run_benchmark(_cfg(tmp_path, trials=1), trial_fn=FAKE)
+    before = (first / "results.jsonl").read_text()
+    second = run_benchmark(_cfg(tmp_path, trials=1), trial_fn=FAKE)
+    assert second == tmp_path / "run-2" and (first / "results.jsonl").read_text() == before
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"trials": 0}, "trials"), ({"trials": -3}, "trials"), ({"methods": ("zhang", "nope")}, "methods"),
+    ({"envs": ("mars",)}, "envs"), ({"methods": ("zhang", "zhang")}, "duplicates"), ({"workers": 0}, "workers"),
+    ({"seed": 999_999, "trials": 5}, "seed"), ({"address": "x:1"}, "address")])
+def test_bad_arguments_are_named(tmp_path, kw, match):
+    with pytest.raises(BadArgumentError, match=match):
+        run_benchmark(_cfg(tmp_path, **kw), trial_fn=FAKE)
+
+
+def test_unwritable_out_dir_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(BadArgumentError, match="out_dir"):
+        run_benchmark(_cfg(tmp_path, out_dir=str(blocker / "sub")), trial_fn=FAKE)
+
+
+def test_config_from_args_and_yaml(tmp_path):
+    y = tmp_path / "b.yaml"
+    y.write_text("trials: 9\nseed: 3\nepisode:\n  timeout_s: 20.0\n")
+    cfg = bench_config_from_args(methods=["agrnav"], trials=2, config_file=str(y))
+    assert cfg.trials == 2 and cfg.seed == 3 and cfg.methods == ("agrnav",) and cfg.episode.timeout_s == 20.0
+    y.write_text("trails: 9\n")
+    with pytest.raises(BadConfigError, match="trails"):
+        bench_config_from_args(config_file=str(y))
+
+
+def test_trial_specs_are_trial_major_and_share_worlds():
+    specs = trial_specs(BenchConfig(trials=2, seed=5))
+    assert [s.trial for s in specs[:8]] == [0] * 8
+    assert {s.world_seed for s in specs if s.trial == 1} == {6}
