@@ -229,3 +229,13 @@ def test_max_num_classes_does_not_overflow():
     conf.update(p, t)
     m = conf.matrix
     assert m[254, 254] == 1 and m[254, 0] == 1 and m[0, 254] == 1 and m.sum() == 3
+
+
+def test_torch_tensors_accepted():
+    torch = pytest.importorskip("torch")
+    pred = torch.tensor([[1, 2], [0, 0]])
+    target = torch.tensor([[1, 2], [255, 1]], dtype=torch.int64)
+    conf = SSCConfusion()
+    conf.update(pred, target, invalid=torch.tensor([[False, True], [False, False]]))
+    m = conf.matrix
+    assert m[1, 1] == 1 and m[0, 1] == 1 and m.sum() == 2

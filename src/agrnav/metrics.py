@@ -53,6 +53,13 @@ def scores_from_confusion(confusion) -> dict:
     }
 
 
+def _to_numpy(a) -> np.ndarray:
+    # Duck-typed so that torch tensors (on any device) work without importing torch here.
+    if hasattr(a, "detach") and hasattr(a, "cpu"):
+        a = a.detach().cpu().numpy()
+    return np.asarray(a)
+
+
 class SSCConfusion:
     """Streaming confusion matrix over scene-completion frames.
 
@@ -89,10 +96,10 @@ class SSCConfusion:
 
         Arrays of any equal shape; a leading batch axis counts as that many frames, unless `frames`
         says otherwise (a single [X, Y, Z] frame counts 1 by default when its ndim is 3 or less).
-        Accepts numpy arrays or anything `np.asarray` reads (CPU torch tensors included).
+        Accepts numpy arrays, torch tensors on any device, or anything `np.asarray` reads.
         """
-        p = np.asarray(pred)
-        t = np.asarray(target)
+        p = _to_numpy(pred)
+        t = _to_numpy(target)
         if p.shape != t.shape:
             raise BadArgumentError(f"SSCConfusion.update: pred: expected the target's shape {t.shape}, found {p.shape}")
         for name, a in (("pred", p), ("target", t)):
@@ -100,7 +107,7 @@ class SSCConfusion:
                 raise BadArgumentError(f"SSCConfusion.update: {name}: expected integer classes, found dtype {a.dtype}")
         scored = t != IGNORE_INDEX
         if invalid is not None:
-            inv = np.asarray(invalid)
+            inv = _to_numpy(invalid)
             if inv.shape != t.shape:
                 raise BadArgumentError(
                     f"SSCConfusion.update: invalid: expected the target's shape {t.shape}, found {inv.shape}")

@@ -141,6 +141,10 @@ def test_bad_arguments():
         sk.packed_nbytes((8, 8))
     with pytest.raises(BadArgumentError, match="shape"):
         sk.packed_nbytes((8, 0, 4))
+    for bad in (("8", "8", "4"), (8.0, 8, 4), (True, 8, 4), 8):
+        with pytest.raises(BadArgumentError, match="3 positive integers"):
+            sk.packed_nbytes(bad)
+    assert sk.packed_nbytes(np.array([8, 8, 4])) == 32 and sk.packed_nbytes((3, 1, 1)) == 1
     with pytest.raises(BadArgumentError, match="frame_id"):
         sk.frame_name("5")
     with pytest.raises(BadArgumentError, match="frame_id"):
@@ -230,6 +234,9 @@ def test_empty_sequence_folder(tmp_path):
 def test_split_resolution(tmp_path):
     root, _ = _make_root(tmp_path, seqs=("00", "03", "08"))
     assert sk.resolve_sequences(root, "train") == ["00", "03"]
+    ds = sk.SemanticKittiDataset(root, split="train", shape=SHAPE)
+    assert ds.sequences == ["00", "03"] and ds.skipped_sequences == ["01", "02", "04", "05", "06", "07", "09", "10"]
+    assert sk.SemanticKittiDataset(root, sequences=["03"], shape=SHAPE).skipped_sequences == []
     assert sk.resolve_sequences(root, "valid") == ["08"]
     with pytest.raises(BadInputFileError, match="split 'test'"):
         sk.resolve_sequences(root, "test")

@@ -55,13 +55,14 @@ PathLike = str | Path
 # ----- sizes and names ---------------------------------------------------------------------------
 def _check_shape(shape, name: str = "shape") -> tuple[int, int, int]:
     try:
-        s = tuple(int(n) for n in shape)
-        ok = len(s) == 3 and all(n >= 1 for n in s) and all(float(a) == int(a) for a in shape)
-    except (TypeError, ValueError):
-        ok = False
+        items = tuple(shape)
+    except TypeError:
+        items = ()
+    ok = len(items) == 3 and all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1
+                                 for n in items)
     if not ok:
         raise BadArgumentError(f"{name}: expected 3 positive integers, found {shape!r}")
-    return s
+    return tuple(int(n) for n in items)
 
 
 def packed_nbytes(shape=DEFAULT_SHAPE) -> int:
@@ -430,6 +431,9 @@ class SemanticKittiDataset:
         self.strict_labels = bool(strict_labels)
         self.split = None if sequences is not None else ("train" if split is None else split)
         self.sequences = resolve_sequences(self.root, split, sequences)
+        #: Sequences of the named split that the root does not hold (see `resolve_sequences`).
+        self.skipped_sequences = [] if self.split is None else [n for n in SPLITS[self.split]
+                                                                 if n not in self.sequences]
         seq_dir = sequences_dir(self.root)
         self.frames: list[tuple[str, str]] = []
         for seq in self.sequences:
