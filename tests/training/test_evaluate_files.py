@@ -44,14 +44,13 @@ def test_scores_equal_in_memory_oracle(tmp_path):
             conf.update(guess, target)
     want = conf.compute()
     assert r["frames"] == 3 and r["sequences"] == ["08"] and r["split"] == "valid"
-    for key in ("iou", "precision", "recall", "miou", "per_class_iou", "voxels"):
-        assert r[key] == want[key]
+    assert r["metrics"] == want
     assert r["confusion"] == conf.matrix.tolist()
     assert r["class_names"] == list(CLASS_NAMES) and r["per_class"]["car"] == want["per_class_iou"][1]
-    assert 0.2 < r["iou"] < 0.95  # a real, imperfect score (not trivially 0 or 1)
+    assert 0.2 < r["metrics"]["iou"] < 0.95  # a real, imperfect score (not trivially 0 or 1)
     json.dumps(r)  # JSON-safe
     # the unscored raw id 52 and invalid voxels are left out of the matrix
-    assert r["voxels"] == sum(int((t != 255).sum()) for (s, _), (_, t) in arrays.items() if s == "08")
+    assert r["metrics"]["voxels"] == sum(int((t != 255).sum()) for (s, _), (_, t) in arrays.items() if s == "08")
 
 
 def test_sequences_override_split(tmp_path):
@@ -70,7 +69,8 @@ def test_perfect_predictions(tmp_path):
     perfect = np.where(target == 255, 0, target).astype(np.uint8)
     sk.write_prediction(pred, 8, 0, perfect)
     r = evaluate_prediction_files(data, pred, shape=SHAPE)
-    assert r["iou"] == 1.0 and r["precision"] == 1.0 and r["recall"] == 1.0
+    m = r["metrics"]
+    assert m["iou"] == 1.0 and m["precision"] == 1.0 and m["recall"] == 1.0
 
 
 def test_missing_prediction_is_named(tmp_path):
@@ -118,6 +118,8 @@ def test_table_shows_the_numbers():
     r = conf.compute()
     r["sequences"] = ["08"]
     text = format_metrics_table(r)
+    # the nested form (evaluate_prediction_files / evaluate_checkpoint) prints the same table
+    assert format_metrics_table({"metrics": r, "frames": 1, "sequences": ["08"]}) == text
     lines = text.splitlines()
     assert lines[0] == "Semantic scene completion: 1 frames, sequences 08"
     # pairs (1,1) (1,9) (9,9) (0,9): C[1:,1:] = 3, precision 3/3, recall 3/4, IoU 3/(4 - 0); car 1/2, road 1/3

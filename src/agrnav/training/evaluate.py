@@ -38,10 +38,11 @@ def evaluate_prediction_files(data_root: str | Path, predictions_root: str | Pat
     missing file. Ground-truth raw ids outside the label map are ignored (255) unless
     `strict_labels`. `progress`, if given, wraps the frame iterable (e.g. `tqdm.tqdm`).
 
-    Returns a JSON-safe dict: iou, precision, recall, miou, per_class_iou (20 fractions), frames,
-    voxels, class_names, per_class (name -> IoU), sequences, split, confusion (20 x 20 nested
-    lists, rows prediction, columns truth), extra_predictions (prediction files with no labelled
-    frame; they are not scored).
+    Returns a JSON-safe dict: "metrics" (`SSCConfusion.compute()`: iou, precision, recall, miou,
+    per_class_iou (20 fractions), frames, voxels), "frames", "class_names", "per_class" (name ->
+    IoU), "sequences", "split", "confusion" (20 x 20 nested lists, rows prediction, columns
+    truth), "extra_predictions" (prediction files with no labelled frame; not scored),
+    "data_root", "predictions_root". `evaluate_checkpoint` returns the same "metrics"/"frames".
     """
     seqs = resolve_sequences(data_root, None if sequences is not None else split, sequences)
     seq_dir = sequences_dir(data_root)
@@ -58,30 +59,35 @@ def evaluate_prediction_files(data_root: str | Path, predictions_root: str | Pat
         pdir = Path(predictions_root) / "sequences" / seq / "predictions"
         if pdir.is_dir():
             extra += sum(1 for p in pdir.glob("*.label") if (seq, p.stem) not in scored)
-    result = conf.compute()
-    result.update({
+    metrics = conf.compute()
+    return {
+        "metrics": metrics,
+        "frames": metrics["frames"],
         "class_names": list(CLASS_NAMES),
-        "per_class": dict(zip(CLASS_NAMES, result["per_class_iou"])),
+        "per_class": dict(zip(CLASS_NAMES, metrics["per_class_iou"])),
         "sequences": list(seqs),
         "split": None if sequences is not None else split,
         "confusion": conf.matrix.tolist(),
         "extra_predictions": extra,
-    })
-    return result
+        "data_root": str(data_root),
+        "predictions_root": str(predictions_root),
+    }
 
 
 def format_metrics_table(result: dict) -> str:
-    """A plain-text table of a result dict (from `evaluate_prediction_files` or `SSCConfusion.compute`):
-    completion IoU, precision, recall, mIoU, then the IoU of each class 1..19 with its name, in %."""
+    """A plain-text table of a result: completion IoU, precision, recall, mIoU, then the IoU of each
+    class 1..19 with its name, in %. `result` is a dict with a "metrics" entry (from
+    `evaluate_prediction_files` or `evaluate_checkpoint`) or a bare `SSCConfusion.compute()` dict."""
+    metrics = result.get("metrics", result)
     names = result.get("class_names", list(CLASS_NAMES))
-    per_class = result["per_class_iou"]
-    head = f"Semantic scene completion: {result.get('frames', 0)} frames"
+    per_class = metrics["per_class_iou"]
+    head = f"Semantic scene completion: {result.get('frames', metrics.get('frames', 0))} frames"
     if result.get("sequences"):
         head += f", sequences {' '.join(result['sequences'])}"
     width = max(len(n) for n in names[1:]) + 4
     lines = [head, "", f"{'metric':<{width}}{'value %':>9}"]
     for label, key in (("IoU", "iou"), ("Precision", "precision"), ("Recall", "recall"), ("mIoU", "miou")):
-        lines.append(f"{label:<{width}}{100.0 * result[key]:>9.2f}")
+        lines.append(f"{label:<{width}}{100.0 * metrics[key]:>9.2f}")
     lines += ["", f"{'class':<{width}}{'IoU %':>9}"]
     for c in range(1, len(per_class)):
         lines.append(f"{f'{c:>2} {names[c]}':<{width}}{100.0 * per_class[c]:>9.2f}")
