@@ -1,0 +1,139 @@
+"""The robot-centred perception window: map -> network input, network output -> map resolution.
+
+AGRNav paper, section III-A and Fig. 2: SCONet completes the scene in a local window around the
+robot from the occupancy it has observed. The window (CONTRACTS.md) is 64 x 64 x 16 voxels of
+0.2 m, x-y centred on the robot, z from -0.2 m (layer 0 = the floor slab) to 3.0 m. The navigation
+map is finer (0.1 m) and starts at z = 0, so we snap the window's x-y origin to the map's lattice:
+every window voxel above layer 0 is then exactly a k x k x k block of map voxels (k = 2), and the
+resampling both ways is exact (a window voxel is occupied when any voxel of its block is; a
+predicted window voxel occupies its whole block). Layer 0 lies below the map; its input is the
+floor we have seen (the columns whose ground the map knows) and its output is the floor's class,
+which is what the semantic speed compensation reads. Window voxels outside the map are unknown
+(input 0) and their predictions are dropped.
+
+Pure functions over numpy arrays; the caller's arrays are never modified.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from agrnav.errors import BadArgumentError
+from agrnav.grid import GridSpec
+
+
+@dataclass(frozen=True)
+class WindowPrediction:
+    """A prediction resampled to the map: the block [lo_ijk, hi_ijk) of the map grid it covers."""
+
+    lo_ijk: np.ndarray           # int64 [3], inclusive
+    hi_ijk: np.ndarray           # int64 [3], exclusive
+    occupied: np.ndarray         # bool [hi - lo] at map resolution (z >= 0 part of the window)
+    classes: np.ndarray          # uint8 [hi - lo]
+    floor_lo_ij: np.ndarray      # int64 [2]: x-y block of the floor-class prediction in the map's columns
+    floor_class: np.ndarray      # uint8 [X', Y']: predicted class of window layer 0 (0 = none)
+    window: GridSpec             # the window the network saw
+    started_s: float             # sim time the input was taken
+    wall_s: float                # wall-clock time of the network call
+
+
+def block_factor(map_grid: GridSpec, window_voxel_m: float) -> int:
+    ratio = window_voxel_m / map_grid.voxel_m
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-9:
+        raise BadArgumentError(f"window_voxel_m: expected a whole multiple of the map voxel {map_grid.voxel_m}, "
+                               f"found {window_voxel_m}")
+    return k
+
+
+def window_grid(map_grid: GridSpec, center_xy_m, window_voxel_m: float, shape, z_min_m: float) -> GridSpec:
+    """The window around `center_xy_m`, its x-y origin snapped to the map lattice (see module doc)."""
+    block_factor(map_grid, window_voxel_m)  # refuse windows that are not whole blocks of the map
+    c = np.asarray(center_xy_m, dtype=float).reshape(-1)[:2]
+    shape = tuple(int(n) for n in shape)
+    want = c - np.asarray(shape[:2]) * window_voxel_m / 2.0
+    cells = np.round((want - map_grid.origin[:2]) / map_grid.voxel_m).astype(np.int64)
+    origin_xy = map_grid.origin[:2] + cells * map_grid.voxel_m
+    return GridSpec((float(origin_xy[0]), float(origin_xy[1]), float(z_min_m)), window_voxel_m, shape)
+
+
+def _map_block(map_grid: GridSpec, window: GridSpec, k: int, z_layer0: int):
+    """Map-index box covered by window layers >= z_layer0 (unclipped): lo [3], and window shape."""
+    lo_xy = np.round((window.origin[:2] - map_grid.origin[:2]) / map_grid.voxel_m).astype(np.int64)
+    lo_z = int(round((window.origin[2] + z_layer0 * window.voxel_m - map_grid.origin[2]) / map_grid.voxel_m))
+    return np.array([lo_xy[0], lo_xy[1], lo_z], dtype=np.int64)
+
+
+def _floor_layers(map_grid: GridSpec, window: GridSpec) -> int:
+    """Number of window layers below the map's floor (z < map origin z)."""
+    n = int(round((map_grid.origin[2] - window.origin[2]) / window.voxel_m))
+    return max(0, min(n, window.shape[2]))
+
+
+def window_input(map_grid: GridSpec, occupied_map, known_floor_xy, window: GridSpec) -> np.ndarray:
+    """bool window grid: a voxel is occupied when any map voxel of its block is; layer(s) below the
+    map floor are set where the floor under them is known (`known_floor_xy` bool [X, Y] of the map)."""
+    occ = map_grid.with_shape_check(np.asarray(occupied_map, dtype=bool), "occupied_map")
+    k = block_factor(map_grid, window.voxel_m)
+    nf = _floor_layers(map_grid, window)
+    lo = _map_block(map_grid, window, k, nf)
+    wx, wy, wz = window.shape
+    full = np.array([wx * k, wy * k, (wz - nf) * k], dtype=np.int64)
+    hi = lo + full
+    src_lo = np.maximum(lo, 0)
+    src_hi = np.minimum(hi, np.asarray(map_grid.shape))
+    block = np.zeros(tuple(full), dtype=bool)
+    if np.all(src_hi > src_lo):
+        dst = tuple(slice(a - b, c - b) for a, c, b in zip(src_lo, src_hi, lo))
+        block[dst] = occ[tuple(slice(a, c) for a, c in zip(src_lo, src_hi))]
+    out = np.zeros(window.shape, dtype=bool)
+    # [wx*k, wy*k, wz'*k] -> [wx, k, wy, k, wz', k] -> any over the k axes
+    out[:, :, nf:] = block.reshape(wx, k, wy, k, wz - nf, k).any(axis=(1, 3, 5))
+    if nf:
+        kf = np.asarray(known_floor_xy, dtype=bool)
+        if kf.shape != map_grid.shape[:2]:
+            raise BadArgumentError(f"known_floor_xy: expected shape {map_grid.shape[:2]}, found {kf.shape}")
+        fb = np.zeros(tuple(full[:2]), dtype=bool)
+        if np.all(src_hi[:2] > src_lo[:2]):
+            fb[src_lo[0] - lo[0]:src_hi[0] - lo[0], src_lo[1] - lo[1]:src_hi[1] - lo[1]] = \
+                kf[src_lo[0]:src_hi[0], src_lo[1]:src_hi[1]]
+        out[:, :, :nf] = fb.reshape(wx, k, wy, k).any(axis=(1, 3))[:, :, None]
+    return out
+
+
+def to_map(map_grid: GridSpec, window: GridSpec, occupied_w, classes_w, started_s: float = 0.0,
+           wall_s: float = 0.0) -> WindowPrediction:
+    """Resample a window prediction to map resolution, clipped to the map (see module doc)."""
+    occ_w = window.with_shape_check(np.asarray(occupied_w, dtype=bool), "occupied_w")
+    cls_w = window.with_shape_check(np.asarray(classes_w, dtype=np.uint8), "classes_w")
+    k = block_factor(map_grid, window.voxel_m)
+    nf = _floor_layers(map_grid, window)
+    lo = _map_block(map_grid, window, k, nf)
+    up_occ = occ_w[:, :, nf:].repeat(k, 0).repeat(k, 1).repeat(k, 2)
+    up_cls = cls_w[:, :, nf:].repeat(k, 0).repeat(k, 1).repeat(k, 2)
+    hi = lo + np.asarray(up_occ.shape)
+    c_lo = np.maximum(lo, 0)
+    c_hi = np.maximum(np.minimum(hi, np.asarray(map_grid.shape)), c_lo)
+    sl = tuple(slice(a - b, c - b) for a, c, b in zip(c_lo, c_hi, lo))
+    if nf:
+        floor = np.where(occ_w[:, :, nf - 1], cls_w[:, :, nf - 1], 0).astype(np.uint8)
+        floor = floor.repeat(k, 0).repeat(k, 1)
+    else:
+        floor = np.zeros(up_occ.shape[:2], dtype=np.uint8)
+    fsl = sl[:2]
+    return WindowPrediction(c_lo, c_hi, up_occ[sl].copy(), up_cls[sl].copy(), c_lo[:2].copy(),
+                            floor[fsl].copy(), window, float(started_s), float(wall_s))
+
+
+def predict_window(predictor, map_grid: GridSpec, occupied_map, known_floor_xy, center_xy_m,
+                   window_voxel_m: float, shape, z_min_m: float, started_s: float = 0.0) -> WindowPrediction:
+    """Build the window around `center_xy_m`, run `predictor.predict`, resample to the map."""
+    window = window_grid(map_grid, center_xy_m, window_voxel_m, shape, z_min_m)
+    x = window_input(map_grid, occupied_map, known_floor_xy, window)
+    t0 = time.perf_counter()
+    occ_w, cls_w = predictor.predict(x)
+    wall = time.perf_counter() - t0
+    return to_map(map_grid, window, occ_w, cls_w, started_s, wall)

@@ -1,0 +1,89 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agrnav.errors import BadArgumentError
+from agrnav.grid import GridSpec
+from agrnav.sim.perception_step import predict_window, to_map, window_grid, window_input
+
+MAP = GridSpec((-3.0, -2.0, 0.0), 0.1, (60, 40, 20))
+
+
+def _window(cx=0.03, cy=-0.41):
+    return window_grid(MAP, (cx, cy), 0.2, (8, 8, 5), -0.2)
+
+
+def test_window_is_snapped_to_the_map_lattice_and_centred():
+    w = _window()
+    cells = (w.origin[:2] - MAP.origin[:2]) / 0.1
+    assert np.allclose(cells, np.round(cells))
+    centre = w.origin[:2] + w.size_m[:2] / 2
+    assert np.all(np.abs(centre - [0.03, -0.41]) <= 0.05 + 1e-9)
+    assert w.origin[2] == -0.2 and w.voxel_m == 0.2
+
+
+def test_input_is_the_any_of_each_block_against_brute_force():
+    rng = np.random.default_rng(0)
+    occ = rng.random(MAP.shape) < 0.02
+    known_floor = rng.random(MAP.shape[:2]) < 0.5
+    w = _window(-2.5, 1.5)  # partly outside the map
+    x = window_input(MAP, occ, known_floor, w)
+    centers = w.centers_m()
+    for i, j, k in np.ndindex(w.shape):
+        c = centers[i, j, k]
+        if k == 0:  # below the floor: whether the floor under it is known
+            subs = [c[:2] + d for d in ((-0.05, -0.05), (-0.05, 0.05), (0.05, -0.05), (0.05, 0.05))]
+            ij = [MAP.world_to_index(np.array([s[0], s[1], 0.05]))[:2] for s in subs]
+            want = any(0 <= a < 60 and 0 <= b < 40 and known_floor[a, b] for a, b in ij)
+        else:
+            subs = c + np.array([[dx, dy, dz] for dx in (-.05, .05) for dy in (-.05, .05) for dz in (-.05, .05)])
+            ijk = MAP.world_to_index(subs)
+            inside = MAP.contains_index(ijk)
+            want = bool(np.any(occ[tuple(ijk[inside].T)])) if inside.any() else False
+        assert x[i, j, k] == want, (i, j, k)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(-2.9, 2.9), st.floats(-1.9, 1.9), st.integers(0, 2**31 - 1))
+def test_round_trip_window_to_map_to_window(cx, cy, seed):
+    w = window_grid(MAP, (cx, cy), 0.2, (8, 8, 5), -0.2)
+    rng = np.random.default_rng(seed)
+    occ_w = rng.random(w.shape) < 0.3
+    cls_w = np.where(occ_w, rng.integers(1, 20, size=w.shape), 0).astype(np.uint8)
+    p = to_map(MAP, w, occ_w, cls_w)
+    full = np.zeros(MAP.shape, dtype=bool)
+    full[tuple(slice(a, b) for a, b in zip(p.lo_ijk, p.hi_ijk))] = p.occupied
+    back = window_input(MAP, full, np.zeros(MAP.shape[:2], bool), w)
+    # inside the map the upsampled prediction reads back exactly; outside it is dropped
+    # a window voxel is (partly) inside the map when any map voxel of its 2x2x2 block is
+    offs = np.array([[dx, dy, dz] for dx in (-.05, .05) for dy in (-.05, .05) for dz in (-.05, .05)])
+    inside = np.any([MAP.contains_point(w.centers_m() + o) for o in offs], axis=0)
+    assert np.array_equal(back[:, :, 1:][inside[:, :, 1:]], occ_w[:, :, 1:][inside[:, :, 1:]])
+    assert not back[:, :, 1:][~inside[:, :, 1:]].any()
+    assert p.floor_class.shape == p.occupied.shape[:2]
+
+
+def test_predict_window_calls_the_predictor_once_and_keeps_inputs():
+    calls = []
+
+    class Echo:
+        def predict(self, x):
+            calls.append(x.copy())
+            return x, np.where(x, 9, 0).astype(np.uint8)
+
+    occ = np.zeros(MAP.shape, bool)
+    occ[30, 20, 3] = True
+    before = occ.copy()
+    p = predict_window(Echo(), MAP, occ, np.ones(MAP.shape[:2], bool), (0.0, 0.0), 0.2, (8, 8, 5), -0.2, 1.5)
+    assert len(calls) == 1 and np.array_equal(occ, before)
+    assert p.started_s == 1.5 and p.wall_s >= 0
+    full = np.zeros(MAP.shape, bool)
+    full[tuple(slice(a, b) for a, b in zip(p.lo_ijk, p.hi_ijk))] = p.occupied
+    assert full[30, 20, 3]  # the observed voxel comes back (as part of its 2x2x2 block)
+    assert (p.floor_class == 9).all()  # the known floor was echoed as class 9
+
+
+def test_bad_window_voxel():
+    with pytest.raises(BadArgumentError, match="window_voxel_m"):
+        window_grid(MAP, (0, 0), 0.25, (8, 8, 5), -0.2)
