@@ -150,7 +150,7 @@ def test_mark_all_equals_union_of_traversals():
     ends = rng.uniform(-1, 3, (300, 3))
     o = np.array([[1.0, 0.9, 0.3]])
     mask = np.zeros(GRID.num_voxels, np.uint8)
-    total = mark_all(o, ends, GRID.origin, 1.0 / GRID.voxel_m, *GRID.shape, mask)
+    total = mark_all(o, ends, GRID.origin, GRID.voxel_m, *GRID.shape, mask)
     flat, off = traverse(GRID, o[0], ends)
     assert total == len(flat)
     expect = np.zeros_like(mask)

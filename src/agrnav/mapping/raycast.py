@@ -44,15 +44,15 @@ def _next_t(i, step, q, d):
 
 
 @numba.njit(cache=True)
-def _walk(ox, oy, oz, ex, ey, ez, org, inv_v, nx, ny, nz, buf, pos, mode):
+def _walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
     """Walk one segment (world coordinates); count, write flat indices at buf[pos:], or mark buf[flat] = 1."""
     # Voxel coordinates: the grid spans [0, n) on each axis.
-    qx = (ox - org[0]) * inv_v
-    qy = (oy - org[1]) * inv_v
-    qz = (oz - org[2]) * inv_v
-    px = (ex - org[0]) * inv_v
-    py = (ey - org[1]) * inv_v
-    pz = (ez - org[2]) * inv_v
+    qx = (ox - org[0]) / voxel_m
+    qy = (oy - org[1]) / voxel_m
+    qz = (oz - org[2]) / voxel_m
+    px = (ex - org[0]) / voxel_m
+    py = (ey - org[1]) / voxel_m
+    pz = (ez - org[2]) / voxel_m
     dx = px - qx
     dy = py - qy
     dz = pz - qz
@@ -80,7 +80,7 @@ def _walk(ox, oy, oz, ex, ey, ez, org, inv_v, nx, ny, nz, buf, pos, mode):
                 t1 = tb
     if t0 > t1:
         return 0
-    # End voxel, by the same floor rule as GridSpec.world_to_index.
+    # End voxel, by the same floor rule and arithmetic as GridSpec.world_to_index.
     jx = int(math.floor(px))
     jy = int(math.floor(py))
     jz = int(math.floor(pz))
@@ -145,24 +145,24 @@ def _walk(ox, oy, oz, ex, ey, ez, org, inv_v, nx, ny, nz, buf, pos, mode):
 
 
 @numba.njit(cache=True)
-def _count_all(o, e, org, inv_v, nx, ny, nz, counts):
+def _count_all(o, e, org, voxel_m, nx, ny, nz, counts):
     dummy = np.empty(0, np.int64)
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        counts[r] = _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, inv_v, nx, ny, nz,
+        counts[r] = _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
                           dummy, 0, _MODE_COUNT)
 
 
 @numba.njit(cache=True)
-def _write_all(o, e, org, inv_v, nx, ny, nz, offsets, out):
+def _write_all(o, e, org, voxel_m, nx, ny, nz, offsets, out):
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, inv_v, nx, ny, nz,
+        _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
               out, offsets[r], _MODE_WRITE)
 
 
 @numba.njit(cache=True)
-def mark_all(o, e, org, inv_v, nx, ny, nz, mask):
+def mark_all(o, e, org, voxel_m, nx, ny, nz, mask):
     """Set mask[flat] = 1 (uint8 [X*Y*Z]) for every voxel any segment visits; returns the step total.
 
     `o` is float64 [1, 3] (one origin for all) or [N, 3]; `e` float64 [N, 3]; both finite.
@@ -171,7 +171,7 @@ def mark_all(o, e, org, inv_v, nx, ny, nz, mask):
     total = 0
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        total += _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, inv_v, nx, ny, nz,
+        total += _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
                        mask, 0, _MODE_MARK)
     return total
 
@@ -208,11 +208,11 @@ def traverse(grid: GridSpec, origins, ends) -> tuple[np.ndarray, np.ndarray]:
     o, e = _as_segments(origins, ends)
     nx, ny, nz = grid.shape
     org = grid.origin.astype(np.float64)
-    inv_v = 1.0 / grid.voxel_m
+    voxel_m = grid.voxel_m
     counts = np.zeros(e.shape[0], dtype=np.int64)
-    _count_all(o, e, org, inv_v, nx, ny, nz, counts)
+    _count_all(o, e, org, voxel_m, nx, ny, nz, counts)
     offsets = np.zeros(e.shape[0] + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     flat = np.empty(int(offsets[-1]), dtype=np.int64)
-    _write_all(o, e, org, inv_v, nx, ny, nz, offsets, flat)
+    _write_all(o, e, org, voxel_m, nx, ny, nz, offsets, flat)
     return flat, offsets
