@@ -21,6 +21,8 @@ Memory is one num_classes^2 int64 matrix, independent of the number of frames.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from agrnav.errors import BadArgumentError
@@ -51,6 +53,25 @@ def scores_from_confusion(confusion) -> dict:
         "miou": float(per_class[1:].mean()),
         "per_class_iou": [float(v) for v in per_class],
     }
+
+
+@functools.cache
+def _pair_histogram_kernel():
+    # Compiled on first use, so importing the metrics stays cheap.
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def hist(pred, target, invalid, out):
+        # Bin (p << 8) | t over uint8 pairs: 65536 bins hold every pair, so the loop needs no bounds
+        # checks and no branches; an invalid voxel gets t = 255 (t | 255), the ignore column.
+        if invalid.size:
+            for i in range(target.size):
+                out[(np.uint32(pred[i]) << 8) | (target[i] | (invalid[i] * np.uint8(255)))] += 1
+        else:
+            for i in range(target.size):
+                out[(np.uint32(pred[i]) << 8) | target[i]] += 1
+
+    return hist
 
 
 def _to_numpy(a) -> np.ndarray:
@@ -105,32 +126,57 @@ class SSCConfusion:
         for name, a in (("pred", p), ("target", t)):
             if a.dtype.kind not in "uib":
                 raise BadArgumentError(f"SSCConfusion.update: {name}: expected integer classes, found dtype {a.dtype}")
-        scored = t != IGNORE_INDEX
+        inv = None
         if invalid is not None:
             inv = _to_numpy(invalid)
             if inv.shape != t.shape:
                 raise BadArgumentError(
                     f"SSCConfusion.update: invalid: expected the target's shape {t.shape}, found {inv.shape}")
-            scored &= inv != 1
         n = self.num_classes
-        for name, a, allowed in (("target", t, f"classes 0..{n - 1} or {IGNORE_INDEX}"),
-                                 ("pred", p, f"classes 0..{n - 1}")):
-            # Cheap whole-array bounds first; the per-voxel check only runs when they fail.
-            if a.size and (int(a.min()) < 0 or int(a.max()) >= n):
-                bad = scored & ((a < 0) | (a >= n))
-                if bad.any():
-                    raise BadArgumentError(
-                        f"SSCConfusion.update: {name}: expected {allowed}, found {np.unique(a[bad])[:10].tolist()}")
-        # Pair (p, t) -> bin p * n + t (row p, column t); unscored voxels go to an extra bin n * n that
-        # is dropped. Branch-free uint16 arithmetic (n * n + 1 <= 65025 bins since n <= 255) is several
-        # times faster than gathering the scored voxels with a boolean mask first.
-        m = scored.view(np.uint8).astype(np.uint16)
-        pair = p.astype(np.uint16) * np.uint16(n) + t.astype(np.uint16)
-        pair = pair * m + (np.uint16(1) - m) * np.uint16(n * n)
-        self._matrix += np.bincount(pair.ravel(), minlength=n * n + 1)[: n * n].reshape(n, n)
+        if t.size:
+            t8, p8 = self._as_uint8(t, p, inv)
+            inv8 = (np.zeros(0, np.uint8) if inv is None
+                    else np.ascontiguousarray(inv == 1).view(np.uint8).reshape(-1))
+            counts = np.zeros(256 * 256, dtype=np.int64)
+            _pair_histogram_kernel()(p8, t8, inv8, counts)
+            counts = counts.reshape(256, 256)  # [pred, target]
+            # Scored voxels outside the classes: targets n..254 (column 255 is ignore) or predictions >= n.
+            if counts[:, n:IGNORE_INDEX].any() or counts[n:, :n].any():
+                self._raise_out_of_range(p, t, inv)
+            self._matrix += counts[:n, :n]
         if frames is None:
             frames = 1 if t.ndim <= 3 else int(np.prod(t.shape[:-3]))
         self.frames += int(frames)
+
+    def _scored(self, t, inv) -> np.ndarray:
+        scored = t != IGNORE_INDEX
+        if inv is not None:
+            scored &= inv != 1
+        return scored
+
+    def _as_uint8(self, t, p, inv) -> tuple[np.ndarray, np.ndarray]:
+        """Flat contiguous uint8 copies (or views) of target and prediction for the kernel."""
+        if t.dtype != np.uint8:
+            if int(t.min()) < 0 or int(t.max()) > 255:
+                self._raise_out_of_range(p, t, inv)
+            t = t.astype(np.uint8)
+        if p.dtype != np.uint8:
+            if int(p.min()) < 0 or int(p.max()) > 255:
+                # Only scored voxels must hold a class; elsewhere any value goes, so park them at 255,
+                # which the range check after the kernel flags if such a voxel is scored.
+                p = np.where((p < 0) | (p > 255), 255, p)
+            p = p.astype(np.uint8)
+        return np.ascontiguousarray(t).reshape(-1), np.ascontiguousarray(p).reshape(-1)
+
+    def _raise_out_of_range(self, p, t, inv) -> None:
+        n = self.num_classes
+        scored = self._scored(t, inv)
+        for name, a, allowed in (("target", t, f"classes 0..{n - 1} or {IGNORE_INDEX}"),
+                                 ("pred", p, f"classes 0..{n - 1}")):
+            bad = scored & ((a < 0) | (a >= n))
+            if bad.any():
+                raise BadArgumentError(
+                    f"SSCConfusion.update: {name}: expected {allowed}, found {np.unique(a[bad])[:10].tolist()}")
 
     def merge(self, other: SSCConfusion) -> SSCConfusion:
         """Add `other`'s counts into this accumulator (returns self)."""

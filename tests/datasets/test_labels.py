@@ -117,3 +117,18 @@ def test_class_frequencies_and_weights():
     assert w[0] == pytest.approx(1 / np.log(5.41773033e9 + 0.001))
     with pytest.raises(BadArgumentError, match="0.999"):
         L.class_weights([10.0, 0.5])
+
+
+def test_compiled_lookup_equals_numpy_indexing():
+    every = np.arange(65536, dtype=np.uint16).reshape(256, 16, 16)
+    np.testing.assert_array_equal(L.raw_to_completion(every), L.completion_lut()[every.astype(np.intp)])
+    np.testing.assert_array_equal(L.raw_to_learning(every, strict=False), L.learning_lut()[every.astype(np.intp)])
+    ro = every[:, ::-1].copy()
+    ro.setflags(write=False)  # read-only and (below) non-contiguous inputs take the same path
+    np.testing.assert_array_equal(L.raw_to_completion(ro), L.completion_lut()[ro.astype(np.intp)])
+    view = every[:, ::2]
+    np.testing.assert_array_equal(L.raw_to_completion(view), L.completion_lut()[view.astype(np.intp)])
+    np.testing.assert_array_equal(L.raw_to_completion(every.astype(np.int32)), L.raw_to_completion(every))
+    want = np.array([r for r in range(65536) if r not in L.LEARNING_MAP])
+    np.testing.assert_array_equal(L.unknown_raw_ids(every), want)
+    np.testing.assert_array_equal(L.unknown_raw_ids(np.array([-3, 70000, 10, 2])), [-3, 2, 70000])
