@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agrnav.datasets import labels as L
@@ -65,6 +65,7 @@ def test_learning_lut_keeps_unscored_zero_classes():
     assert lut[2] == 255 and lut[65535] == 255
 
 
+@settings(deadline=None)  # the first example may load the compiled look-up kernel
 @given(st.lists(st.integers(0, 19), min_size=1, max_size=50))
 def test_learning_raw_round_trip(classes):
     c = np.array(classes, dtype=np.uint8)
