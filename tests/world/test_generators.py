@@ -36,7 +36,7 @@ def test_deterministic_and_seed_dependent(name):
     assert a.primitives != c.primitives
 
 
-def _ground_blocked_everything(world, cell=0.1):
+def _ground_blocked_everything(world, cell=0.2):
     """Free cells of the floor plane when *every* obstacle blocks (a robot that cannot fly)."""
     lo = np.asarray(world.bounds_min_m[:2])
     n = np.ceil((np.asarray(world.bounds_max_m[:2]) - lo) / cell).astype(int)

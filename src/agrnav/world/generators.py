@@ -122,16 +122,24 @@ def connected_around_tall(world: World, cell_m: float = 0.1) -> bool:
     blocked = np.zeros(tuple(n), dtype=bool)
     r = ROBOT_RADIUS_M
     for p in world.obstacles:
+        if (p.max_m[2] if isinstance(p, Box) else p.z_max_m) < TALL_OBSTACLE_M:
+            continue
         if isinstance(p, Box):
-            if p.max_m[2] < TALL_OBSTACLE_M:
-                continue
-            dx = np.maximum(np.maximum(p.min_m[0] - gx, gx - p.max_m[0]), 0.0)
-            dy = np.maximum(np.maximum(p.min_m[1] - gy, gy - p.max_m[1]), 0.0)
-            blocked |= dx * dx + dy * dy < r * r
+            b_lo, b_hi = np.asarray(p.min_m[:2]), np.asarray(p.max_m[:2])
         else:
-            if p.z_max_m < TALL_OBSTACLE_M:
-                continue
-            blocked |= np.hypot(gx - p.center_xy_m[0], gy - p.center_xy_m[1]) < p.radius_m + r
+            b_lo = np.asarray(p.center_xy_m) - p.radius_m
+            b_hi = np.asarray(p.center_xy_m) + p.radius_m
+        # Only the cells within reach of the obstacle's inflated bounding box can change.
+        i0 = np.clip(np.floor((b_lo - r - lo) / cell_m).astype(int) - 1, 0, n)
+        i1 = np.clip(np.ceil((b_hi + r - lo) / cell_m).astype(int) + 1, 0, n)
+        sx, sy = slice(i0[0], i1[0]), slice(i0[1], i1[1])
+        x, y = gx[sx, sy], gy[sx, sy]
+        if isinstance(p, Box):
+            dx = np.maximum(np.maximum(p.min_m[0] - x, x - p.max_m[0]), 0.0)
+            dy = np.maximum(np.maximum(p.min_m[1] - y, y - p.max_m[1]), 0.0)
+            blocked[sx, sy] |= dx * dx + dy * dy < r * r
+        else:
+            blocked[sx, sy] |= np.hypot(x - p.center_xy_m[0], y - p.center_xy_m[1]) < p.radius_m + r
     labels, _ = ndimage.label(~blocked)
     s = np.clip(((np.asarray(world.start_m[:2]) - lo) / cell_m).astype(int), 0, n - 1)
     g = np.clip(((np.asarray(world.goal_m[:2]) - lo) / cell_m).astype(int), 0, n - 1)
@@ -428,9 +436,9 @@ def _street(rng: np.random.Generator) -> dict:
                 prims.append(Box((x - lx / 2, y - 0.04, 0), (x + lx / 2, y + 0.04, float(rng.uniform(0.9, 1.6))),
                                  CLS_FENCE))
                 placer.add(x, y, r)
+    # hidden_indices stay empty: the street is for training data, where nobody asks for them.
     return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, height), "primitives": tuple(prims),
-            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal),
-            "hidden_indices": hidden_from(prims, start)}
+            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal)}
 
 
 def _heading(a, b) -> float:
