@@ -1,0 +1,820 @@
+"""Kinodynamic hybrid A* for an air-ground robot (the planner's front end).
+
+Algorithm: Fast-Planner's kinodynamic path search (Zhou et al., "Robust and Efficient Quadrotor
+Trajectory Generation for Fast Autonomous Flight", RA-L 2019, section III), as extended to
+air-ground robots by TABV (Zhang et al. 2022) and AGRNav (Wang et al. 2024, section IV-C):
+
+* state (p, v) of a double integrator, p'' = u; motion primitives hold one of the 125
+  accelerations {-a, -a/2, 0, a/2, a}^3 for tau = 0.6 s (FACTS.md section 4);
+* edge cost (|u|^2 + rho) tau, rho = 10 (the time weight of the "minimum time plus effort" cost);
+* heuristic: the closed-form minimum of  J(T) = rho T + int_0^T |u|^2 dt  over the arrival time T
+  of the unconstrained double integrator from (p0, v0) to (p1, v1). Per axis the minimum-effort
+  control is linear in t and (with dp = p1 - p0) the effort is
+      12 dp^2 / T^3 - 12 dp (v0 + v1) / T^2 + 4 (v0^2 + v0 v1 + v1^2) / T ,
+  so dJ/dT = 0 is the quartic  rho T^4 - 4 c T^2 + 24 b T - 36 a = 0  with
+  a = |dp|^2, b = dp . (v0 + v1), c = |v0|^2 + v0 . v1 + |v1|^2. Its positive roots are found by
+  bracketing between the critical points of the quartic (roots of a depressed cubic, in closed
+  form) and bisection; J is evaluated at each and the least is the heuristic. It ignores the
+  bounds and obstacles and charges every second at the lowest (ground) rate, so it never
+  overestimates the cost of a feasible path (admissible; tested against brute force);
+* near the goal a one-shot trajectory (per axis the cubic of minimum effort, at the T above) is
+  tried and accepted when collision free and within the limits;
+* receding horizon: the search ends at the first expanded node farther than `horizon_m` from the
+  start (the goal is then beyond the horizon and the robot replans from there).
+
+Air-ground extension (the energy-saving part). On the ground the robot drives: z = 0 and vz = 0
+exactly, only the 25 horizontal accelerations with az = 0 keep it there, az > 0 takes off. In the
+air all 125 are allowed but an ordinary primitive must end airborne (z >= `ground_z_m`, the mode
+rule z < 0.1 m = ground); touching down uses a landing primitive: the horizontal acceleration held
+and a vertical cubic from (z, vz) to (0, 0) over T in {1, 2, 3} x tau, accepted when its vertical
+acceleration stays within the limit and it stays above the floor. The energy-aware cost charges air
+time at the power ratio of flying to driving (Table 2: 987.61 W / 197.52 W = 5.0) over the whole
+path: an edge that starts or ends airborne costs (|u|^2 + rho * 5.0) tau, a ground edge
+(|u|^2 + rho) tau, so the time term is proportional to the energy spent (the effort term is not
+scaled: it shapes smoothness, not energy). The parents charge instead only the frontier node,
+f = g + h + (10 z + 10) when it is airborne (FACTS.md section 4), so a long flight costs no more
+than a short one; `parent_frontier_penalty=True` reproduces that for comparison.
+
+Ground edges also respect the car-like curvature limit |v x a| / |v|^3 <= k_max (checked at the
+sampled points where |v| > `curvature_min_speed_mps`) and an optional per-cell ground speed cap
+(semantic speed compensation, see speed_compensation.py).
+
+Failure is a status (NO_PATH, TIMEOUT, BUDGET), never an exception and never a magic cost. The
+search loop runs in numba in chunks of expansions; the wall-clock budget is checked between chunks.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import types
+from numba.typed import Dict
+from scipy import ndimage
+
+from agrnav.errors import BadArgumentError
+
+#: Table 2 of the paper (W).
+FLY_POWER_W = 987.61
+HOVER_POWER_W = 532.07
+GROUND_POWER_W = 197.52
+
+
+def _f(default, help_: str):
+    return field(default=default, metadata={"help": help_})
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    max_vel_mps: float = _f(2.5, "velocity limit per axis")
+    max_acc_mps2: float = _f(2.0, "acceleration limit per axis (primitive levels +-a, +-a/2, 0)")
+    tau_s: float = _f(0.6, "duration a primitive's acceleration is held")
+    rho: float = _f(10.0, "time weight of the edge cost (|u|^2 + rho) tau")
+    horizon_m: float = _f(5.0, "receding horizon: stop at the first node this far from the start")
+    goal_tolerance_m: float = _f(0.2, "a node this close to the goal, slower than tolerance/tau, ends the search")
+    shot_radius_m: float = _f(3.0, "try the one-shot polynomial from nodes within this distance of the goal")
+    heuristic_weight: float = _f(5.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
+    pos_bin_m: float = _f(0.1, "closed-set bin of position")
+    vel_bin_mps: float = _f(1.0, "closed-set bin of velocity")
+    check_step_m: float = _f(0.05, "spacing of collision checks along a primitive (at max speed)")
+    ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
+                                "air time is charged this many times the ground time (fly / ground power)")
+    parent_frontier_penalty: bool = _f(False, "parent's cost: 10 z + 10 on the frontier node only, no accumulation")
+    allow_flight: bool = _f(True, "False restricts the robot to the ground")
+    max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
+    curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
+    max_nodes: int = _f(60000, "node budget (nodes stored); exhausted -> BUDGET")
+    time_budget_s: float = _f(0.05, "wall-clock budget of one search")
+    chunk_expansions: int = _f(64, "expansions per numba call between clock checks")
+
+
+class SearchStatus(enum.IntEnum):
+    RUNNING = 0
+    REACHED_GOAL = 1
+    REACHED_HORIZON = 2
+    NO_PATH = 3
+    BUDGET = 4
+    TIMEOUT = 5
+
+
+# ----- heuristic and one-shot ----------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _quartic(rho, a, b, c, t):
+    return ((rho * t * t - 4.0 * c) * t + 24.0 * b) * t - 36.0 * a
+
+
+@numba.njit(cache=True)
+def _cost_at(rho, a, b, c, t):
+    return rho * t + 12.0 * a / (t * t * t) - 12.0 * b / (t * t) + 4.0 * c / t
+
+
+@numba.njit(cache=True)
+def time_effort_heuristic(p0, v0, p1, v1, rho):
+    """(J*, T*): the minimum over T > 0 of rho T + min-effort(T) of the double integrator (see module doc)."""
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    for k in range(3):
+        dp = p1[k] - p0[k]
+        a += dp * dp
+        b += dp * (v0[k] + v1[k])
+        c += v0[k] * v0[k] + v0[k] * v1[k] + v1[k] * v1[k]
+    if a <= 1e-18:
+        if c <= 1e-18:
+            return 0.0, 0.0
+        # Quartic degenerates to T^2 (rho T^2 - 4c) (b = 0 too): one interior minimum.
+        t = math.sqrt(4.0 * c / rho)
+        return _cost_at(rho, a, b, c, t) if a > 0 else rho * t + 4.0 * c / t, t
+    # Critical points of the quartic Q(T) = rho T^4 - 4c T^2 + 24 b T - 36 a solve the depressed
+    # cubic T^3 + p T + q = 0 with p = -2c/rho, q = 6b/rho. Q is monotone between them, Q(0) < 0,
+    # and each sign change of Q from - to + is a local minimum of J.
+    p = -2.0 * c / rho
+    q = 6.0 * b / rho
+    c0 = -1.0
+    c1 = -1.0
+    c2 = -1.0
+    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    if disc > 0:
+        s = math.sqrt(disc)
+        u = -q / 2.0 + s
+        w = -q / 2.0 - s
+        c0 = math.copysign(abs(u) ** (1.0 / 3.0), u) + math.copysign(abs(w) ** (1.0 / 3.0), w)
+    elif p < 0:
+        r = math.sqrt(-p / 3.0)
+        arg = 3.0 * q / (2.0 * p) * math.sqrt(-3.0 / p)
+        arg = min(1.0, max(-1.0, arg))
+        phi = math.acos(arg) / 3.0
+        # cos(phi) >= cos(phi - 4pi/3) >= cos(phi - 2pi/3) for phi in [0, pi/3]: already ordered.
+        c2 = 2.0 * r * math.cos(phi)
+        c1 = 2.0 * r * math.cos(phi - 4.0 * math.pi / 3.0)
+        c0 = 2.0 * r * math.cos(phi - 2.0 * math.pi / 3.0)
+    # Upper bound on the roots (Cauchy's bound of the monic quartic).
+    hi = 1.0 + max(4.0 * abs(c) / rho, max(24.0 * abs(b) / rho, 36.0 * a / rho))
+    best = np.inf
+    best_t = 0.0
+    lo_t = 0.0
+    for k in range(4):
+        if k == 0:
+            hi_t = c0
+        elif k == 1:
+            hi_t = c1
+        elif k == 2:
+            hi_t = c2
+        else:
+            hi_t = hi
+        if hi_t <= lo_t or hi_t > hi:
+            continue
+        qlo = _quartic(rho, a, b, c, lo_t)
+        qhi = _quartic(rho, a, b, c, hi_t)
+        if not (qlo < 0.0 and qhi >= 0.0):
+            lo_t = hi_t
+            continue
+        a_t = lo_t
+        b_t = hi_t
+        # Safeguarded Newton (bisection whenever the Newton step leaves the bracket).
+        # From the upper end: Q is increasing there and, beyond its inflection, convex, so Newton
+        # steps descend monotonically onto the root.
+        t = b_t
+        for _ in range(60):
+            qm = _quartic(rho, a, b, c, t)
+            if qm < 0.0:
+                a_t = t
+            else:
+                b_t = t
+            dq = (4.0 * rho * t * t - 8.0 * c) * t + 24.0 * b
+            t_new = t - qm / dq if dq != 0.0 else 0.5 * (a_t + b_t)
+            if not (a_t < t_new < b_t):
+                t_new = 0.5 * (a_t + b_t)
+            if abs(t_new - t) <= 1e-10 * (1.0 + t):
+                t = t_new
+                break
+            t = t_new
+        if t > 0.0:
+            j = _cost_at(rho, a, b, c, t)
+            if j < best:
+                best = j
+                best_t = t
+        lo_t = hi_t
+    return best, best_t
+
+
+@numba.njit(cache=True)
+def min_effort(p0, v0, p1, v1, t):
+    """Effort int |u|^2 of the minimum-effort double-integrator trajectory taking time t."""
+    e = 0.0
+    for k in range(3):
+        dp = p1[k] - p0[k]
+        e += 12.0 * dp * dp / t ** 3 - 12.0 * dp * (v0[k] + v1[k]) / t ** 2 \
+            + 4.0 * (v0[k] ** 2 + v0[k] * v1[k] + v1[k] ** 2) / t
+    return e
+
+
+@numba.njit(cache=True)
+def cubic_coeffs(p0, v0, p1, v1, t):
+    """[3, 4] per-axis coefficients c0 + c1 s + c2 s^2 + c3 s^3 of the min-effort trajectory of duration t."""
+    c = np.empty((3, 4))
+    for k in range(3):
+        d = p1[k] - p0[k] - v0[k] * t
+        e = v1[k] - v0[k]
+        c[k, 0] = p0[k]
+        c[k, 1] = v0[k]
+        c[k, 2] = (3.0 * d - e * t) / (t * t)
+        c[k, 3] = (e * t - 2.0 * d) / (t * t * t)
+    return c
+
+
+# ----- map look-ups ----------------------------------------------------------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _blocked(occ, origin, inv_vox, x, y, z):
+    """True outside the grid, below the floor, or in an inflated-occupied voxel."""
+    if z < 0.0:
+        return True
+    fi = (x - origin[0]) * inv_vox
+    fj = (y - origin[1]) * inv_vox
+    fk = (z - origin[2]) * inv_vox
+    if fi < 0.0 or fj < 0.0 or fk < 0.0:
+        return True
+    i = int(fi)
+    j = int(fj)
+    k = int(fk)
+    if i >= occ.shape[0] or j >= occ.shape[1] or k >= occ.shape[2]:
+        return True
+    return occ[i, j, k]
+
+
+@numba.njit(cache=True, inline="always")
+def _speed_cap(cap, origin, inv_vox, x, y):
+    i = int((x - origin[0]) * inv_vox)
+    j = int((y - origin[1]) * inv_vox)
+    i = min(max(i, 0), cap.shape[0] - 1)
+    j = min(max(j, 0), cap.shape[1] - 1)
+    return cap[i, j]
+
+
+@numba.njit(cache=True, inline="always")
+def _label_at(label, origin, inv_vox, x, y):
+    i = min(max(int((x - origin[0]) * inv_vox), 0), label.shape[0] - 1)
+    j = min(max(int((y - origin[1]) * inv_vox), 0), label.shape[1] - 1)
+    return label[i, j]
+
+
+@numba.njit(cache=True)
+def _state_key(p, v, origin, inv_pos, inv_vel, vmax, nvb):
+    ix = int(math.floor((p[0] - origin[0]) * inv_pos))
+    iy = int(math.floor((p[1] - origin[1]) * inv_pos))
+    iz = int(math.floor((p[2] - origin[2]) * inv_pos))
+    ivx = int(math.floor((v[0] + vmax) * inv_vel))
+    ivy = int(math.floor((v[1] + vmax) * inv_vel))
+    ivz = int(math.floor((v[2] + vmax) * inv_vel))
+    # 16 bits per position bin (positive after the origin shift), 7 per velocity bin.
+    return (((((ix & 0xFFFF) * 65536 + (iy & 0xFFFF)) * 65536 + (iz & 0xFFFF)) * nvb + ivx) * nvb + ivy) * nvb + ivz
+
+
+# ----- the search core (numba) ---------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _heap_push(hf, hid, size, f, nid):
+    i = size
+    hf[i] = f
+    hid[i] = nid
+    while i > 0:
+        par = (i - 1) >> 1
+        if hf[par] <= hf[i]:
+            break
+        hf[par], hf[i] = hf[i], hf[par]
+        hid[par], hid[i] = hid[i], hid[par]
+        i = par
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _heap_pop(hf, hid, size):
+    nid = hid[0]
+    size -= 1
+    hf[0] = hf[size]
+    hid[0] = hid[size]
+    i = 0
+    while True:
+        lft = 2 * i + 1
+        if lft >= size:
+            break
+        m = lft
+        if lft + 1 < size and hf[lft + 1] < hf[lft]:
+            m = lft + 1
+        if hf[i] <= hf[m]:
+            break
+        hf[m], hf[i] = hf[i], hf[m]
+        hid[m], hid[i] = hid[i], hid[m]
+        i = m
+    return nid, size
+
+
+@numba.njit(cache=True)
+def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground_z, kmax, vmin_curv, cap, use_cap):
+    """(ok, airborne fraction) of the one-shot cubic: collision, floor, velocity, acceleration, curvature."""
+    # Acceleration is linear in time: its extremes are at the ends.
+    for k in range(3):
+        if abs(2.0 * coef[k, 2]) > amax + 1e-9 or abs(2.0 * coef[k, 2] + 6.0 * coef[k, 3] * t_total) > amax + 1e-9:
+            return False, 0.0
+    n_air = 0
+    for s in range(n_check + 1):
+        t = t_total * s / n_check
+        x = coef[0, 0] + t * (coef[0, 1] + t * (coef[0, 2] + t * coef[0, 3]))
+        y = coef[1, 0] + t * (coef[1, 1] + t * (coef[1, 2] + t * coef[1, 3]))
+        z = coef[2, 0] + t * (coef[2, 1] + t * (coef[2, 2] + t * coef[2, 3]))
+        if z < -1e-9 or _blocked(occ, origin, inv_vox, x, y, max(z, 0.0)):
+            return False, 0.0
+        vx = coef[0, 1] + t * (2.0 * coef[0, 2] + 3.0 * t * coef[0, 3])
+        vy = coef[1, 1] + t * (2.0 * coef[1, 2] + 3.0 * t * coef[1, 3])
+        vz = coef[2, 1] + t * (2.0 * coef[2, 2] + 3.0 * t * coef[2, 3])
+        if abs(vx) > vmax + 1e-9 or abs(vy) > vmax + 1e-9 or abs(vz) > vmax + 1e-9:
+            return False, 0.0
+        if z >= ground_z:
+            n_air += 1
+        else:
+            sp = math.sqrt(vx * vx + vy * vy)
+            if use_cap and sp > _speed_cap(cap, origin, inv_vox, x, y) + 1e-9:
+                return False, 0.0
+            if z < 1e-6 and sp > vmin_curv:
+                ax = 2.0 * coef[0, 2] + 6.0 * t * coef[0, 3]
+                ay = 2.0 * coef[1, 2] + 6.0 * t * coef[1, 3]
+                if abs(vx * ay - vy * ax) > kmax * sp ** 3 + 1e-9:
+                    return False, 0.0
+    return True, n_air / (n_check + 1.0)
+
+
+@numba.njit(cache=True)
+def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_pen,
+                  start_p, goal_p, params, iparams,
+                  npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
+                  hf, hid, counters, best_g, closed, shot_coef, n_iter):
+    """Run up to n_iter expansions. counters = [heap size, node count, expansions, result node, status].
+
+    params = [vmax, amax, tau, rho, horizon, goal_tol, shot_radius, w_heur, pos_bin, vel_bin,
+              ground_z, air_ratio, kmax, vmin_curv]; iparams = [frontier_penalty, allow_flight,
+              n_check, max_nodes].
+    """
+    vmax = params[0]
+    amax = params[1]
+    tau = params[2]
+    rho = params[3]
+    horizon = params[4]
+    goal_tol = params[5]
+    shot_radius = params[6]
+    w_heur = params[7]
+    inv_pos = 1.0 / params[8]
+    inv_vel = 1.0 / params[9]
+    ground_z = params[10]
+    air_ratio = params[11]
+    kmax = params[12]
+    vmin_curv = params[13]
+    check_step = params[14]
+    frontier = iparams[0] != 0
+    allow_flight = iparams[1] != 0
+    n_check = iparams[2]
+    max_nodes = iparams[3]
+    inv_vox = 1.0 / voxel
+    nvb = int(math.ceil(2.0 * vmax * inv_vel)) + 2
+    zero3 = np.zeros(3)
+    levels = np.array([-amax, -0.5 * amax, 0.0, 0.5 * amax, amax])
+    land_mult = np.array([1.0, 2.0, 3.0])
+    p_end = np.empty(3)
+    v_end = np.empty(3)
+    air_cost = rho * (1.0 if frontier else air_ratio)
+    size = counters[0]
+    count = counters[1]
+    for _ in range(n_iter):
+        if size == 0:
+            counters[0] = size
+            counters[1] = count
+            counters[4] = 3
+            return
+        cur, size = _heap_pop(hf, hid, size)
+        p0 = npos[cur]
+        v0 = nvel[cur]
+        key0 = _state_key(p0, v0, origin, inv_pos, inv_vel, vmax, nvb)
+        if key0 in closed:
+            continue
+        closed[key0] = True
+        counters[2] += 1
+        dstart = math.sqrt((p0[0] - start_p[0]) ** 2 + (p0[1] - start_p[1]) ** 2 + (p0[2] - start_p[2]) ** 2)
+        dgoal = math.sqrt((p0[0] - goal_p[0]) ** 2 + (p0[1] - goal_p[1]) ** 2 + (p0[2] - goal_p[2]) ** 2)
+        speed0 = math.sqrt(v0[0] ** 2 + v0[1] ** 2 + v0[2] ** 2)
+        if dgoal <= goal_tol and speed0 * tau <= goal_tol and nground[cur]:
+            counters[3] = cur
+            counters[4] = 1
+            shot_coef[0, 0] = 0.0  # no shot needed: flagged by a zero duration in shot_coef[0, 0]
+            counters[0] = size
+            counters[1] = count
+            return
+        if dgoal <= shot_radius:
+            jopt, topt = time_effort_heuristic(p0, v0, goal_p, zero3, rho)
+            # The time-optimal T of the heuristic often asks for more than the acceleration limit;
+            # slower shots (1.5, 2, 3 x T*) are tried before giving up on this node.
+            for mult in range(4):
+                if topt <= 0.0:
+                    break
+                t_shot = topt * (1.0 if mult == 0 else (1.5 if mult == 1 else (2.0 if mult == 2 else 3.0)))
+                coef = cubic_coeffs(p0, v0, goal_p, zero3, t_shot)
+                ns = max(4, int(math.ceil(n_check * t_shot / tau)))
+                ok, _frac = _check_shot(coef, t_shot, occ, origin, inv_vox, vmax, amax, ns, ground_z, kmax,
+                                        vmin_curv, cap, use_cap)
+                if ok:
+                    counters[3] = cur
+                    counters[4] = 1
+                    shot_coef[0, 0] = t_shot
+                    shot_coef[1:, :] = coef
+                    counters[0] = size
+                    counters[1] = count
+                    return
+        if dstart >= horizon:
+            counters[3] = cur
+            counters[4] = 2
+            counters[0] = size
+            counters[1] = count
+            return
+        on_ground = nground[cur]
+        for ix in range(5):
+            for iy in range(5):
+                ux = levels[ix]
+                uy = levels[iy]
+                # ----- ordinary primitives (constant acceleration over tau) -----
+                for iz in range(5):
+                    uz = levels[iz]
+                    if on_ground:
+                        if uz < 0.0 or (uz > 0.0 and not allow_flight):
+                            continue
+                    child_ground = on_ground and uz == 0.0
+                    ok = True
+                    for k in range(3):
+                        u = ux if k == 0 else (uy if k == 1 else uz)
+                        v_end[k] = v0[k] + u * tau
+                        p_end[k] = p0[k] + v0[k] * tau + 0.5 * u * tau * tau
+                        if abs(v_end[k]) > vmax + 1e-9:
+                            ok = False
+                    if not ok:
+                        continue
+                    if child_ground:
+                        p_end[2] = 0.0
+                        v_end[2] = 0.0
+                    elif p_end[2] < ground_z:
+                        continue  # an airborne primitive must end airborne; touch-down is a landing edge
+                    # Samples no farther apart than check_step along the primitive (a bound on the
+                    # distance it covers), so slow primitives cost few look-ups.
+                    reach = 0.0
+                    for k in range(3):
+                        u = ux if k == 0 else (uy if k == 1 else uz)
+                        reach += abs(v0[k]) * tau + 0.5 * abs(u) * tau * tau
+                    nsamp = min(n_check, max(2, int(math.ceil(reach / check_step))))
+                    for s in range(1, nsamp + 1):
+                        t = tau * s / nsamp
+                        x = p0[0] + v0[0] * t + 0.5 * ux * t * t
+                        y = p0[1] + v0[1] * t + 0.5 * uy * t * t
+                        z = 0.0 if child_ground else p0[2] + v0[2] * t + 0.5 * uz * t * t
+                        if _blocked(occ, origin, inv_vox, x, y, z):
+                            ok = False
+                            break
+                        if child_ground:
+                            vx = v0[0] + ux * t
+                            vy = v0[1] + uy * t
+                            sp = math.sqrt(vx * vx + vy * vy)
+                            if use_cap and sp > _speed_cap(cap, origin, inv_vox, x, y) + 1e-9:
+                                ok = False
+                                break
+                            if sp > vmin_curv and abs(vx * uy - vy * ux) > kmax * sp ** 3 + 1e-9:
+                                ok = False
+                                break
+                    if not ok:
+                        continue
+                    unorm2 = ux * ux + uy * uy + uz * uz
+                    g = ng[cur] + (unorm2 + (rho if child_ground and on_ground else air_cost)) * tau
+                    if count >= max_nodes:
+                        counters[0] = size
+                        counters[1] = count
+                        counters[4] = 4
+                        return
+                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
+                    if key in closed:
+                        continue
+                    if key in best_g and best_g[key] <= g:
+                        continue
+                    best_g[key] = g
+                    h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
+                    if child_ground and goal_label >= 0 \
+                            and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
+                        h += takeoff_pen
+                    f = g + w_heur * h
+                    if frontier and not child_ground:
+                        f += 10.0 * p_end[2] + 10.0
+                    n = count
+                    count += 1
+                    npos[n, :] = p_end
+                    nvel[n, :] = v_end
+                    ng[n] = g
+                    nf[n] = f
+                    nparent[n] = cur
+                    nu[n, 0] = ux
+                    nu[n, 1] = uy
+                    nu[n, 2] = uz
+                    ndur[n] = tau
+                    nkind[n] = 0
+                    nground[n] = child_ground
+                    size = _heap_push(hf, hid, size, f, n)
+                # ----- landing primitives (air only): vertical cubic to (z, vz) = (0, 0) -----
+                if on_ground:
+                    continue
+                for il in range(3):
+                    tl = tau * land_mult[il]
+                    z0 = p0[2]
+                    w0 = v0[2]
+                    # Hermite cubic z(s) = z0 + w0 s + c2 s^2 + c3 s^3 with z(T) = 0, z'(T) = 0.
+                    d = -z0 - w0 * tl
+                    e = -w0
+                    c2 = (3.0 * d - e * tl) / (tl * tl)
+                    c3 = (e * tl - 2.0 * d) / (tl * tl * tl)
+                    a_start = 2.0 * c2
+                    a_stop = 2.0 * c2 + 6.0 * c3 * tl
+                    if abs(a_start) > amax + 1e-9 or abs(a_stop) > amax + 1e-9:
+                        continue
+                    ok = True
+                    for k in range(2):
+                        u = ux if k == 0 else uy
+                        v_end[k] = v0[k] + u * tl
+                        p_end[k] = p0[k] + v0[k] * tl + 0.5 * u * tl * tl
+                        if abs(v_end[k]) > vmax + 1e-9:
+                            ok = False
+                    if not ok:
+                        continue
+                    p_end[2] = 0.0
+                    v_end[2] = 0.0
+                    ns = n_check * int(land_mult[il])
+                    for s in range(1, ns + 1):
+                        t = tl * s / ns
+                        x = p0[0] + v0[0] * t + 0.5 * ux * t * t
+                        y = p0[1] + v0[1] * t + 0.5 * uy * t * t
+                        z = z0 + t * (w0 + t * (c2 + t * c3))
+                        vz = w0 + t * (2.0 * c2 + 3.0 * t * c3)
+                        if z < -1e-9 or abs(vz) > vmax + 1e-9 or _blocked(occ, origin, inv_vox, x, y, max(z, 0.0)):
+                            ok = False
+                            break
+                    if not ok:
+                        continue
+                    # The ground speed limits apply from touch-down on.
+                    sp = math.sqrt(v_end[0] ** 2 + v_end[1] ** 2)
+                    if use_cap and sp > _speed_cap(cap, origin, inv_vox, p_end[0], p_end[1]) + 1e-9:
+                        continue
+                    # int (c2*2 + 6 c3 s)^2 ds over [0, T], with a linear: T (a0^2 + a0 a1 + a1^2) / 3.
+                    eff_z = tl * (a_start * a_start + a_start * a_stop + a_stop * a_stop) / 3.0
+                    g = ng[cur] + (ux * ux + uy * uy) * tl + eff_z + air_cost * tl
+                    if count >= max_nodes:
+                        counters[0] = size
+                        counters[1] = count
+                        counters[4] = 4
+                        return
+                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
+                    if key in closed:
+                        continue
+                    if key in best_g and best_g[key] <= g:
+                        continue
+                    best_g[key] = g
+                    h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
+                    if goal_label >= 0 and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
+                        h += takeoff_pen
+                    f = g + w_heur * h
+                    n = count
+                    count += 1
+                    npos[n, :] = p_end
+                    nvel[n, :] = v_end
+                    ng[n] = g
+                    nf[n] = f
+                    nparent[n] = cur
+                    nu[n, 0] = ux
+                    nu[n, 1] = uy
+                    nu[n, 2] = 0.0
+                    ndur[n] = tl
+                    nkind[n] = 1
+                    nground[n] = True
+                    size = _heap_push(hf, hid, size, f, n)
+    counters[0] = size
+    counters[1] = count
+
+
+# ----- Python shell ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Edge:
+    """One piece of the searched path: from (p0, v0) over duration_s.
+
+    kind 0: constant acceleration u; kind 1: landing (x-y constant u, z the Hermite cubic to 0);
+    kind 2: the one-shot cubic with coefficients coef [3, 4].
+    """
+
+    p0: np.ndarray
+    v0: np.ndarray
+    u: np.ndarray
+    duration_s: float
+    kind: int
+    coef: np.ndarray | None = None
+
+    def sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, v, a) [N, 3] at local times s in [0, duration_s]."""
+        s = np.asarray(s, dtype=float)[:, None]
+        if self.kind == 2:
+            c = self.coef
+            p = c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3]))
+            v = c[:, 1] + s * (2 * c[:, 2] + 3 * s * c[:, 3])
+            a = 2 * c[:, 2] + 6 * s * c[:, 3]
+            return p, v, a
+        p = self.p0 + self.v0 * s + 0.5 * self.u * s * s
+        v = self.v0 + self.u * s
+        a = np.broadcast_to(self.u, p.shape).copy()
+        if self.kind == 1:
+            t = self.duration_s
+            z0, w0 = self.p0[2], self.v0[2]
+            d, e = -z0 - w0 * t, -w0
+            c2, c3 = (3 * d - e * t) / t ** 2, (e * t - 2 * d) / t ** 3
+            ss = s[:, 0]
+            p[:, 2] = z0 + ss * (w0 + ss * (c2 + ss * c3))
+            v[:, 2] = w0 + ss * (2 * c2 + 3 * ss * c3)
+            a[:, 2] = 2 * c2 + 6 * ss * c3
+        elif self.p0[2] == 0.0 and self.v0[2] == 0.0 and self.u[2] == 0.0:
+            p[:, 2] = 0.0
+        return p, v, a
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    status: SearchStatus
+    edges: tuple[Edge, ...]
+    cost: float
+    nodes_expanded: int
+    nodes_stored: int
+    time_s: float
+    end_state: tuple[np.ndarray, np.ndarray] | None
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status in (SearchStatus.REACHED_GOAL, SearchStatus.REACHED_HORIZON)
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(e.duration_s for e in self.edges))
+
+    def sample(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(t [N], p [N,3], v [N,3], a [N,3]) along the whole path at spacing <= dt_s, end included."""
+        total = self.duration_s
+        if not self.edges or total <= 0:
+            p = self.end_state[0] if self.end_state else np.zeros(3)
+            return np.zeros(1), p[None].copy(), np.zeros((1, 3)), np.zeros((1, 3))
+        n = max(2, int(math.ceil(total / dt_s)) + 1)
+        ts = np.linspace(0.0, total, n)
+        p = np.empty((n, 3))
+        v = np.empty((n, 3))
+        a = np.empty((n, 3))
+        t0 = 0.0
+        starts = np.cumsum([0.0] + [e.duration_s for e in self.edges])
+        idx = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, len(self.edges) - 1)
+        for i, e in enumerate(self.edges):
+            m = idx == i
+            if m.any():
+                t0 = starts[i]
+                p[m], v[m], a[m] = e.sample(np.clip(ts[m] - t0, 0.0, e.duration_s))
+        return ts, p, v, a
+
+
+def _check_config(cfg: SearchConfig) -> None:
+    for name in ("max_vel_mps", "max_acc_mps2", "tau_s", "horizon_m", "pos_bin_m", "vel_bin_mps", "check_step_m"):
+        val = getattr(cfg, name)
+        if not (math.isfinite(val) and val > 0):
+            raise BadArgumentError(f"SearchConfig.{name}: expected a finite number > 0, found {val!r}")
+    if not (math.isfinite(cfg.rho) and cfg.rho > 0):
+        raise BadArgumentError(f"SearchConfig.rho: expected a finite number > 0, found {cfg.rho!r}")
+    if cfg.max_nodes < 1:
+        raise BadArgumentError(f"SearchConfig.max_nodes: expected >= 1, found {cfg.max_nodes}")
+
+
+def _ground_components(occ, origin, voxel_m, goal_p, cfg):
+    """(label int32 [X,Y], goal's label or -1): 8-connected components of the drivable ground layer."""
+    k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
+    if not (0 <= k0 < occ.shape[2]) or goal_p[2] >= cfg.ground_z_m or not cfg.allow_flight:
+        return np.zeros((1, 1), dtype=np.int32), -1
+    free = ~occ[:, :, k0]
+    label, _n = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+    gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
+    gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
+    if not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1]) or label[gi, gj] == 0:
+        return np.zeros((1, 1), dtype=np.int32), -1
+    return label.astype(np.int32), int(label[gi, gj])
+
+
+def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,
+           cfg: SearchConfig = SearchConfig(), ground_speed_cap: np.ndarray | None = None,
+           time_budget_s: float | None = None) -> SearchResult:
+    """Kinodynamic search from (start_p, start_v) towards goal_p (arrive at rest).
+
+    `occupied_inflated` bool [X,Y,Z] over the grid at `origin_m` / `voxel_m`; `ground_speed_cap`
+    float [X,Y] (m/s) caps the horizontal speed on the ground per cell. A start with z < ground_z_m
+    and |vz| small is taken as on the ground and put at z = 0, vz = 0 exactly.
+    """
+    t_begin = time.perf_counter()
+    _check_config(cfg)
+    budget = cfg.time_budget_s if time_budget_s is None else float(time_budget_s)
+    sp = np.array(start_p, dtype=float).reshape(3)
+    sv = np.array(start_v, dtype=float).reshape(3)
+    gp = np.array(goal_p, dtype=float).reshape(3)
+    occ = np.ascontiguousarray(occupied_inflated, dtype=np.bool_)
+    origin = np.asarray(origin_m, dtype=float).reshape(3)
+    start_ground = sp[2] < cfg.ground_z_m and abs(sv[2]) < 1e-3
+    if start_ground:
+        sp[2] = 0.0
+        sv[2] = 0.0
+    if not (budget > 0):
+        return SearchResult(SearchStatus.TIMEOUT, (), math.inf, 0, 0, time.perf_counter() - t_begin, None,
+                            f"time budget {budget} s leaves no time to search")
+    cap_arr = np.zeros((1, 1)) if ground_speed_cap is None else np.ascontiguousarray(ground_speed_cap, dtype=float)
+    # Upper bound on the samples per primitive: the farthest a primitive can go (per-axis limits).
+    n_check = max(2, int(math.ceil(math.sqrt(3.0) * cfg.max_vel_mps * cfg.tau_s / cfg.check_step_m)))
+    cap_n = cfg.max_nodes + 1
+    npos = np.empty((cap_n, 3))
+    nvel = np.empty((cap_n, 3))
+    ng = np.empty(cap_n)
+    nf = np.empty(cap_n)
+    nparent = np.full(cap_n, -1, dtype=np.int64)
+    nu = np.zeros((cap_n, 3))
+    ndur = np.zeros(cap_n)
+    nkind = np.zeros(cap_n, dtype=np.int64)
+    nground = np.zeros(cap_n, dtype=np.bool_)
+    hf = np.empty(cap_n)
+    hid = np.empty(cap_n, dtype=np.int64)
+    npos[0] = sp
+    nvel[0] = sv
+    ng[0] = 0.0
+    h0, _ = time_effort_heuristic(sp, sv, gp, np.zeros(3), cfg.rho)
+    nf[0] = cfg.heuristic_weight * h0
+    nground[0] = start_ground
+    hf[0] = nf[0]
+    hid[0] = 0
+    counters = np.array([1, 1, 0, -1, 0], dtype=np.int64)
+    best_g = Dict.empty(key_type=types.int64, value_type=types.float64)
+    closed = Dict.empty(key_type=types.int64, value_type=types.boolean)
+    shot = np.zeros((4, 4))
+    # The horizon only ends the search when the goal lies beyond it; a goal inside it must be reached.
+    horizon = cfg.horizon_m if np.linalg.norm(gp - sp) > cfg.horizon_m else math.inf
+    params = np.array([cfg.max_vel_mps, cfg.max_acc_mps2, cfg.tau_s, cfg.rho, horizon, cfg.goal_tolerance_m,
+                       cfg.shot_radius_m, cfg.heuristic_weight, cfg.pos_bin_m, cfg.vel_bin_mps, cfg.ground_z_m,
+                       cfg.air_power_ratio, cfg.max_curvature_1pm, cfg.curvature_min_speed_mps,
+                       cfg.check_step_m])
+    iparams = np.array([int(cfg.parent_frontier_penalty), int(cfg.allow_flight), n_check, cfg.max_nodes],
+                       dtype=np.int64)
+    label, goal_label = _ground_components(occ, origin, float(voxel_m), gp, cfg)
+    # A ground node cut off from the goal's ground component must still take off: one take-off
+    # edge (tau) charged at the air rate instead of the ground rate the base heuristic assumes.
+    takeoff_pen = 0.0 if cfg.parent_frontier_penalty else (cfg.air_power_ratio - 1.0) * cfg.rho * cfg.tau_s
+    status = SearchStatus.RUNNING
+    while True:
+        _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, label, goal_label,
+                      takeoff_pen, sp, gp, params, iparams,
+                      npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, best_g, closed,
+                      shot, cfg.chunk_expansions)
+        if counters[4] != 0:
+            status = SearchStatus(int(counters[4]))
+            break
+        if time.perf_counter() - t_begin > budget:
+            status = SearchStatus.TIMEOUT
+            break
+    elapsed = time.perf_counter() - t_begin
+    expanded, stored = int(counters[2]), int(counters[1])
+    if status not in (SearchStatus.REACHED_GOAL, SearchStatus.REACHED_HORIZON):
+        msg = {SearchStatus.NO_PATH: "open set exhausted: no collision-free path within the limits",
+               SearchStatus.BUDGET: f"node budget {cfg.max_nodes} exhausted",
+               SearchStatus.TIMEOUT: f"time budget {budget:.4f} s exhausted"}[status]
+        return SearchResult(status, (), math.inf, expanded, stored, elapsed, None, msg)
+    end = int(counters[3])
+    chain = []
+    n = end
+    while n > 0:
+        chain.append(n)
+        n = int(nparent[n])
+    chain.reverse()
+    edges = []
+    for n in chain:
+        par = int(nparent[n])
+        edges.append(Edge(npos[par].copy(), nvel[par].copy(), nu[n].copy(), float(ndur[n]), int(nkind[n])))
+    cost = float(ng[end])
+    end_p, end_v = npos[end].copy(), nvel[end].copy()
+    if status == SearchStatus.REACHED_GOAL and shot[0, 0] > 0:
+        t_shot = float(shot[0, 0])
+        coef = shot[1:, :].copy()
+        edges.append(Edge(npos[end].copy(), nvel[end].copy(), np.zeros(3), t_shot, 2, coef))
+        cost += min_effort(npos[end], nvel[end], gp, np.zeros(3), t_shot) + cfg.rho * t_shot
+        end_p, end_v = gp.copy(), np.zeros(3)
+    return SearchResult(status, tuple(edges), cost, expanded, stored, elapsed, (end_p, end_v),
+                        "goal reached" if status == SearchStatus.REACHED_GOAL else "horizon reached")

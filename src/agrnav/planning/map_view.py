@@ -1,0 +1,114 @@
+"""The planner's view of the map: inflated occupancy for the search, ESDF for the optimiser.
+
+Fast-Planner / TABV / AGRNav (FACTS.md section 4) check the kinodynamic search against the
+occupancy grid inflated by the robot radius, and the B-spline optimiser against the signed
+distance field (ESDF) of the same grid. Unknown space: the parents treat it as free (the optimism
+that occlusion prediction removes). Here the policy is explicit: `from_occupancy(...,
+unknown_is_occupied=...)` with a `known` mask marks unknown voxels occupied when asked; otherwise
+the caller's `occupied` grid is taken as is (unknown = free). Points outside the grid are
+out of bounds for the search (treated as blocked) and clamped for the ESDF query.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from agrnav.errors import BadArgumentError
+from agrnav.grid import GridSpec
+from agrnav.mapping.esdf import EsdfMap
+
+#: ESDF cap used by `from_occupancy`: larger than the optimiser's clearance d0 = 0.4 m, so the
+#: collision cost sees a real slope wherever it is active.
+DEFAULT_MAX_DISTANCE_M = 2.0
+
+
+def ball_structure(radius_voxels: int) -> np.ndarray:
+    """bool [2r+1]^3: the voxels whose centres lie within `radius_voxels` of the middle one."""
+    r = int(radius_voxels)
+    ax = np.arange(-r, r + 1)
+    xx, yy, zz = np.meshgrid(ax, ax, ax, indexing="ij")
+    return (xx * xx + yy * yy + zz * zz) <= r * r + 1e-9
+
+
+def inflate(occupied: np.ndarray, voxel_m: float, inflation_m: float) -> np.ndarray:
+    """bool copy of `occupied` dilated by a ball of `inflation_m` (rounded up to whole voxels)."""
+    occ = np.asarray(occupied, dtype=bool)
+    r = int(math.ceil(inflation_m / voxel_m - 1e-9)) if inflation_m > 0 else 0
+    if r == 0 or not occ.any():
+        return occ.copy()
+    return ndimage.binary_dilation(occ, structure=ball_structure(r))
+
+
+@dataclass(frozen=True)
+class PlanningMap:
+    """grid; occupied_inflated bool [X,Y,Z] (search); esdf (optimiser); ground_class uint8 [X,Y] | None.
+
+    `ground_class` holds the SemanticKITTI class under each x-y cell (255 = unknown), used by the
+    semantic speed compensation; None means no semantics (every cell gets the unknown factor).
+    """
+
+    grid: GridSpec
+    occupied_inflated: np.ndarray
+    esdf: EsdfMap
+    ground_class: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.grid, GridSpec):
+            raise BadArgumentError(f"PlanningMap.grid: expected a GridSpec, found {type(self.grid).__name__}")
+        occ = np.asarray(self.occupied_inflated)
+        if occ.shape != self.grid.shape:
+            raise BadArgumentError(
+                f"PlanningMap.occupied_inflated: expected shape {self.grid.shape}, found {occ.shape}")
+        occ = np.ascontiguousarray(occ, dtype=bool).copy()
+        occ.flags.writeable = False
+        object.__setattr__(self, "occupied_inflated", occ)
+        dist = getattr(self.esdf, "distance", None)
+        if dist is None or np.shape(dist) != self.grid.shape:
+            found = np.shape(dist) if dist is not None else None
+            raise BadArgumentError(f"PlanningMap.esdf: expected an EsdfMap with distance of shape {self.grid.shape}, "
+                                   f"found {type(self.esdf).__name__} with {found}")
+        if self.ground_class is not None:
+            gc = np.asarray(self.ground_class)
+            if gc.shape != self.grid.shape[:2]:
+                raise BadArgumentError(
+                    f"PlanningMap.ground_class: expected shape {self.grid.shape[:2]}, found {gc.shape}")
+            gc = gc.astype(np.uint8).copy()
+            gc.flags.writeable = False
+            object.__setattr__(self, "ground_class", gc)
+
+    @property
+    def distance(self) -> np.ndarray:
+        """float32 [X, Y, Z] signed distance at voxel centres (read-only, from the ESDF)."""
+        return self.esdf.distance
+
+    def is_free(self, xyz) -> np.ndarray:
+        """bool [...]: inside the grid, above the floor (z >= 0) and not in the inflated occupancy."""
+        p = np.asarray(xyz, dtype=float)
+        inside = self.grid.contains_point(p) & (p[..., 2] >= 0.0)
+        ijk = self.grid.world_to_index(np.where(inside[..., None], p, self.grid.origin))
+        return inside & ~self.occupied_inflated[ijk[..., 0], ijk[..., 1], ijk[..., 2]]
+
+    @classmethod
+    def from_occupancy(cls, grid: GridSpec, occupied, inflation_m: float, ground_class=None, known=None,
+                       unknown_is_occupied: bool = False,
+                       max_distance_m: float = DEFAULT_MAX_DISTANCE_M) -> PlanningMap:
+        """Inflate `occupied` by `inflation_m`, build its ESDF (of the raw, uninflated grid) and wrap both.
+
+        `known` (bool [X,Y,Z]) with `unknown_is_occupied=True` marks unknown voxels occupied before
+        inflation (BAD_INPUTS 16); the default keeps the parents' unknown-is-free policy.
+        """
+        occ = grid.with_shape_check(np.asarray(occupied), "occupied").astype(bool)
+        if not (isinstance(inflation_m, (int, float)) and math.isfinite(inflation_m) and inflation_m >= 0):
+            raise BadArgumentError(f"inflation_m: expected a finite number >= 0, found {inflation_m!r}")
+        if unknown_is_occupied:
+            if known is None:
+                raise BadArgumentError("known: expected a bool [X,Y,Z] mask when unknown_is_occupied=True, found None")
+            occ = occ | ~grid.with_shape_check(np.asarray(known), "known").astype(bool)
+        inflated = inflate(occ, grid.voxel_m, float(inflation_m))
+        # The ESDF is of the raw grid: the optimiser's clearance d0 plays the role of the inflation.
+        esdf = EsdfMap(grid, occ, max_distance_m)
+        return cls(grid, inflated, esdf, ground_class)
