@@ -23,10 +23,14 @@ simulator where the replan runs between two control ticks.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+
 from agrnav.errors import BadArgumentError
+from agrnav.mapping.occupancy import OccupancyConfig, logit
 from agrnav.sim.energy import EnergyConfig
 from agrnav.sim.robot import RobotConfig
 
@@ -38,9 +42,11 @@ class EpisodeConfig:
     dt_s: float = field(default=0.05, metadata={"help": "simulation step, s"})
     timeout_s: float = field(default=60.0, metadata={"help": "episode ends as 'timeout' after this sim time, s"})
     goal_tolerance_m: float = field(default=0.5, metadata={"help": "success when within this distance of the goal, m"})
-    camera_period_s: float = field(default=0.1, metadata={"help": "depth frame period (10 Hz), sim s"})
-    camera_stride_px: int = field(default=4, metadata={
-        "help": "pixel stride of the 640x480 depth camera (4 -> 160x120 rays), px"})
+    camera_period_s: float = field(default=0.2, metadata={"help": "depth frame period (5 Hz), sim s"})
+    camera_stride_px: int = field(default=8, metadata={
+        "help": "pixel stride of the 640x480 depth camera (8 -> 80x60 rays, ~0.1 m apart at 5 m), px"})
+    evidence_rate_hz: float = field(default=30.0, metadata={
+        "help": "frame rate whose log-odds evidence per second one sim frame carries (parents: 30 Hz); 0 = none"})
     camera_height_m: float = field(default=0.3, metadata={"help": "camera height above the robot position, m"})
     perception_period_s: float = field(default=0.5, metadata={"help": "scene-completion period, sim s"})
     perception_latency_s: float = field(default=0.05, metadata={
@@ -49,13 +55,16 @@ class EpisodeConfig:
         "help": "'configured' (deterministic) or 'measured' (wall-clock of the network)"})
     replan_period_s: float = field(default=1.0, metadata={"help": "replanning period (parents: 1 s), sim s"})
     map_voxel_m: float = field(default=0.1, metadata={"help": "voxel of the world-sized occupancy map, m"})
+    map_height_m: float = field(default=3.0, metadata={
+        "help": "height of the map (and of the space the planner may use); the window's top is 3.0 m, m"})
     window_voxel_m: float = field(default=0.2, metadata={"help": "voxel of the perception window, m"})
     window_shape: tuple[int, int, int] = field(default=(64, 64, 16), metadata={
         "help": "perception window in voxels (x, y, z), robot-centred"})
     window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
     inflation_m: float = field(default=0.4, metadata={
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
-    esdf_max_distance_m: float = field(default=2.0, metadata={"help": "ESDF cap, m"})
+    esdf_max_distance_m: float = field(default=1.0, metadata={
+        "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
     local_box_half_m: float = field(default=7.0, metadata={
         "help": "half size (x-y) of the box around the robot where the planner's map is refreshed, m"})
     max_plan_failures: int = field(default=5, metadata={
@@ -63,18 +72,20 @@ class EpisodeConfig:
     plan_retry_s: float = field(default=0.2, metadata={"help": "retry period after a failed replan, sim s"})
     unknown_is_occupied: bool = field(default=False, metadata={
         "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
+    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={
+        "help": "log-odds map parameters at the parents' 30 Hz (scaled by evidence_rate_hz)"})
     robot: RobotConfig = field(default_factory=RobotConfig, metadata={"help": "vehicle body and tracking"})
     energy: EnergyConfig = field(default_factory=EnergyConfig, metadata={"help": "powers of the modes"})
 
     def __post_init__(self) -> None:
         positive = ("dt_s", "timeout_s", "goal_tolerance_m", "camera_period_s", "perception_period_s",
                     "replan_period_s", "map_voxel_m", "window_voxel_m", "esdf_max_distance_m", "local_box_half_m",
-                    "plan_retry_s", "camera_height_m")
+                    "plan_retry_s", "camera_height_m", "map_height_m")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
-        for name in ("perception_latency_s", "inflation_m"):
+        for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number >= 0, found {v!r}")
@@ -92,3 +103,363 @@ class EpisodeConfig:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_voxel_m: expected a whole multiple of map_voxel_m "
                                    f"({self.map_voxel_m}), found {self.window_voxel_m}")
+
+
+# ----- the loop -------------------------------------------------------------------------------
+#: Outcomes of an episode (the runner adds `error` and `trial_timeout`).
+OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash")
+#: Stages whose wall-clock time is reported per episode.
+STAGES = ("camera", "fusion", "perception", "update", "esdf", "plan", "check", "track")
+
+
+@dataclass
+class EpisodeResult:
+    """`metrics`: the flat dict of one trial's numbers (the benchmark row). `trace`: arrays for plots."""
+
+    metrics: dict
+    trace: dict | None = None
+
+
+def _ball_offsets(radius_m: float, voxel_m: float) -> np.ndarray:
+    r = int(math.ceil(radius_m / voxel_m - 1e-9))
+    ax = np.arange(-r, r + 1)
+    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
+    return g[(g * g).sum(axis=1) <= (radius_m / voxel_m) ** 2 + 1e-9]
+
+
+class _PlanningMaps:
+    """Occupancy the planner sees, its inflation and its ESDF, refreshed only where they changed.
+
+    A global dilation and distance transform of the 20 x 20 x 5 m map every second would cost
+    more than the rest of the loop, so each refresh finds the bounding box of the voxels that
+    changed since the last one and recomputes the ESDF there (EsdfMap.update_box, equal to a
+    global recompute), and the inflation from the ESDF in the region it refreshed.
+    """
+
+    def __init__(self, grid, cfg: EpisodeConfig) -> None:
+        from agrnav.mapping.esdf import EsdfMap
+
+        self.grid = grid
+        self.inflation_m = cfg.inflation_m
+        self.occupied = np.zeros(grid.shape, dtype=bool)
+        self.inflated = np.zeros(grid.shape, dtype=bool)
+        self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
+        self.offsets = _ball_offsets(cfg.inflation_m, grid.voxel_m)
+        if not cfg.inflation_m + grid.voxel_m < cfg.esdf_max_distance_m:
+            raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
+                                   f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
+
+    def refresh(self, occupied: np.ndarray) -> float:
+        """Take the new occupancy; returns the wall-clock seconds spent (ESDF and inflation)."""
+        t0 = time.perf_counter()
+        diff = occupied != self.occupied
+        if not diff.any():
+            return time.perf_counter() - t0
+        box = np.array([np.flatnonzero(diff.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
+                        for ax in range(3)])
+        self.occupied = occupied.copy()
+        out_lo, out_hi = self.esdf.update_box(self.occupied, box[:, 0], box[:, 1] + 1)
+        region = tuple(slice(a, b) for a, b in zip(out_lo, out_hi))
+        # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
+        # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
+        # the same ball as `offsets`; valid because inflation_m < the ESDF cap (checked in __init__).
+        d = self.esdf.distance[region].astype(np.float64) + 0.5 * self.grid.voxel_m
+        self.inflated[region] = d <= self.inflation_m + 1e-4
+        return time.perf_counter() - t0
+
+    def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None) -> bool:
+        """Whether any point [N, 3] lies within the inflation radius of an occupied voxel.
+
+        With `occupied` given, tests against that grid directly (a ball of voxels around each point,
+        no dilation of the map); otherwise against the inflation of the last refresh.
+        """
+        if len(points_m) == 0:
+            return False
+        shape = np.asarray(self.grid.shape)
+        ijk = self.grid.world_to_index(points_m)
+        if occupied is None:
+            inside = self.grid.contains_index(ijk)
+            return bool(self.inflated[tuple(ijk[inside].T)].any())
+        cand = (ijk[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3)
+        cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]
+        return bool(occupied[tuple(cand.T)].any())
+
+
+class _PredictionState:
+    """The method's predicted voxels at map resolution, written by its update rule.
+
+    Placeholder semantics until agrnav.mapping.prediction_update lands: a new window replaces
+    the previous prediction inside its box; voxels observed (known) never take a prediction.
+    """
+
+    def __init__(self, grid, rule: str) -> None:
+        self.grid = grid
+        self.rule = rule
+        self.predicted = np.zeros(grid.shape, dtype=bool)
+        self.classes = np.zeros(grid.shape, dtype=np.uint8)
+        self.floor_class = np.full(grid.shape[:2], 255, dtype=np.uint8)
+
+    def apply(self, wp, omap, robot_p, radius_m: float) -> None:
+        box = tuple(slice(a, b) for a, b in zip(wp.lo_ijk, wp.hi_ijk))
+        known = omap.known()[box]
+        self.predicted[box] = wp.occupied & ~known
+        self.classes[box] = np.where(self.predicted[box], wp.classes, 0)
+        fb = tuple(slice(a, a + n) for a, n in zip(wp.floor_lo_ij, wp.floor_class.shape))
+        self.floor_class[fb] = np.where(wp.floor_class > 0, wp.floor_class, 255)
+
+    def combined(self, omap) -> np.ndarray:
+        return omap.occupied() | self.predicted
+
+    def ground_class(self, omap) -> np.ndarray:
+        g = np.array(omap.ground_class)
+        return np.where(g == 255, self.floor_class, g).astype(np.uint8)
+
+
+def map_grid(world, cfg: EpisodeConfig):
+    """The navigation map: the world's x-y extent, z from the floor to min(world top, map_height_m)."""
+    from agrnav.grid import GridSpec
+
+    hi = np.asarray(world.bounds_max_m, dtype=float).copy()
+    hi[2] = min(hi[2], float(world.bounds_min_m[2]) + cfg.map_height_m)
+    return GridSpec.from_bounds(world.bounds_min_m, hi, cfg.map_voxel_m)
+
+
+def occupancy_config(cfg: EpisodeConfig) -> OccupancyConfig:
+    """The map's config for one sim frame: hit and miss log-odds scaled by evidence_rate_hz * period.
+
+    The parents fuse a 30 Hz camera, so a new obstacle is occupied after 6 frames = 0.2 s. The sim
+    renders fewer frames (default 5 Hz) to stay fast; scaling the per-frame evidence keeps the
+    evidence per second, hence the 0.2 s, instead of letting an obstacle take 1.2 s to appear.
+    """
+    from agrnav.config import replace
+
+    occ = replace(cfg.occupancy, unknown_is_free=not cfg.unknown_is_occupied)
+    w = cfg.evidence_rate_hz * cfg.camera_period_s
+    if w <= 0 or abs(w - 1.0) < 1e-12:
+        return occ
+    scale = lambda p: 1.0 / (1.0 + math.exp(-w * logit(p)))  # noqa: E731 - logit(p') = w logit(p)
+    return replace(occ, p_hit=min(scale(occ.p_hit), 1 - 1e-9), p_miss=max(scale(occ.p_miss), 1e-9))
+
+
+def _ticks(period_s: float, dt_s: float) -> int:
+    return max(1, int(round(period_s / dt_s)))
+
+
+def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
+                record_trace: bool = False) -> EpisodeResult:
+    """Drive `method` from `world.start_m` to `world.goal_m`; see the module docstring.
+
+    `seed` is recorded in the result; the loop itself draws no random numbers (the world and the
+    methods are deterministic), so equal inputs give equal results.
+    """
+    from agrnav.mapping.occupancy import OccupancyMap
+    from agrnav.planning.map_view import PlanningMap
+    from agrnav.planning.state import State
+    from agrnav.sim.energy import EnergyModel, Mode
+    from agrnav.sim.perception_step import predict_window
+    from agrnav.sim.robot import RobotState, out_of_bounds, step_collides, track_step
+    from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
+
+    cfg = cfg if cfg is not None else EpisodeConfig()
+    t_wall0 = time.perf_counter()
+    wall = dict.fromkeys(STAGES, 0.0)
+    grid = map_grid(world, cfg)
+    omap = OccupancyMap(grid, occupancy_config(cfg))
+    camera = DepthCamera(CameraConfig(stride_px=cfg.camera_stride_px))
+    meter = EnergyModel(cfg.energy)
+    maps = _PlanningMaps(grid, cfg)
+    prediction = _PredictionState(grid, method.update_rule) if method.predictor is not None else None
+
+    goal = np.asarray(world.goal_m, dtype=float)
+    state = RobotState(np.asarray(world.start_m, dtype=float), np.zeros(3))
+    yaw = float(world.start_yaw_rad)
+    dt = cfg.dt_s
+    cam_every = _ticks(cfg.camera_period_s, dt)
+    perc_every = _ticks(cfg.perception_period_s, dt)
+    replan_every = _ticks(cfg.replan_period_s, dt)
+    retry_every = _ticks(cfg.plan_retry_s, dt)
+    max_steps = int(math.ceil(cfg.timeout_s / dt))
+
+    traj, traj_t0 = None, 0.0
+    pending: list[tuple[int, object]] = []  # (step at which usable, WindowPrediction)
+    next_plan_step = 0
+    fails = 0
+    m = {"replans": 0, "plan_failures": 0, "blocked_replans": 0, "takeoffs": 0, "perception_calls": 0,
+         "camera_frames": 0, "energy_j": 0.0, "ground_time_s": 0.0, "hover_time_s": 0.0, "fly_time_s": 0.0,
+         "ground_dist_m": 0.0, "air_dist_m": 0.0, "max_height_m": 0.0}
+    outcome, error = None, ""
+    tr_t, tr_p, tr_mode, tr_replan = [], [], [], []
+    step = 0
+    prev_mode = Mode.GROUND
+    plan_statuses: dict[str, int] = {}
+
+    while outcome is None:
+        t = step * dt
+        changed = False
+        # 1. a depth frame, fused into the observed map
+        if step % cam_every == 0:
+            t0 = time.perf_counter()
+            cam_pos = state.position_m + np.array([0.0, 0.0, cfg.camera_height_m])
+            rays = camera.cast(world, CameraPose(tuple(cam_pos), yaw, 0.0))
+            hit = np.isfinite(rays.t_m)
+            # Rays with no return within range carve free space up to the range, as a depth sensor's
+            # "no return" does in the parents' mapping: the end point lies beyond max range (no hit).
+            far = ~hit & ~rays.too_near
+            pts = np.concatenate([rays.origin_m + rays.dirs[hit] * rays.t_m[hit, None],
+                                  rays.origin_m + rays.dirs[far] * (rays.max_t_m[far, None] * 1.05)])
+            cls = np.concatenate([rays.classes[hit], np.zeros(int(far.sum()), dtype=np.uint8)])
+            t1 = time.perf_counter()
+            omap.integrate(pts, rays.origin_m, cls)
+            t2 = time.perf_counter()
+            wall["camera"] += t1 - t0
+            wall["fusion"] += t2 - t1
+            m["camera_frames"] += 1
+            changed = True
+        # 2. perception on the robot-centred window; usable after its latency
+        if prediction is not None and step % perc_every == 0:
+            t0 = time.perf_counter()
+            wp = predict_window(method.predictor, grid, omap.occupied(), omap.ground_class != 255,
+                                state.position_m[:2], cfg.window_voxel_m, cfg.window_shape, cfg.window_z_min_m,
+                                started_s=t)
+            wall["perception"] += time.perf_counter() - t0
+            m["perception_calls"] += 1
+            lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
+            pending.append((step + int(math.ceil(lat / dt - 1e-9)), wp))
+        if prediction is not None and pending and pending[0][0] <= step:
+            t0 = time.perf_counter()
+            while pending and pending[0][0] <= step:
+                prediction.apply(pending.pop(0)[1], omap, state.position_m, cfg.robot.radius_m)
+            wall["update"] += time.perf_counter() - t0
+            changed = True
+        # 3. does the rest of the trajectory meet something we now know?
+        need = traj is None or step >= next_plan_step
+        if traj is not None and not need:
+            tau = t - traj_t0
+            if tau >= traj.duration_s:
+                need = True
+            elif changed:
+                t0 = time.perf_counter()
+                ts = np.arange(tau, traj.duration_s, 0.05)
+                p_rest = np.asarray(traj.sample(ts)[0]).reshape(-1, 3)
+                occ_now = prediction.combined(omap) if prediction is not None else omap.occupied()
+                hit_rest = maps.blocked(p_rest, occ_now)
+                wall["check"] += time.perf_counter() - t0
+                if hit_rest:
+                    need = True
+                    m["blocked_replans"] += 1
+        # 4. replan
+        if need and step >= next_plan_step:
+            t0 = time.perf_counter()
+            occ = prediction.combined(omap) if prediction is not None else omap.occupied()
+            t_esdf = maps.refresh(occ)
+            wall["esdf"] += t_esdf
+            ground_cls = None
+            if method.speed_compensation:
+                ground_cls = prediction.ground_class(omap) if prediction is not None else omap.ground_class
+            pmap = PlanningMap(grid, maps.inflated, maps.esdf, ground_cls)
+            t1 = time.perf_counter()
+            wall["update"] += t1 - t0 - t_esdf
+            if traj is not None and t - traj_t0 < traj.duration_s:
+                p0, v0, a0 = (np.asarray(x, dtype=float).reshape(3) for x in traj.sample(t - traj_t0))
+            else:
+                p0, v0, a0 = state.position_m, np.zeros(3), np.zeros(3)
+            try:
+                res = method.planner.plan(State(p0, v0, a0), goal, pmap)
+            except Exception as e:  # noqa: BLE001 - a planner that raises ends the episode as 'crash'
+                wall["plan"] += time.perf_counter() - t1
+                outcome, error = "crash", f"{type(e).__name__}: {e}"
+                break
+            wall["plan"] += time.perf_counter() - t1
+            status = getattr(res.status, "name", str(res.status))
+            plan_statuses[status] = plan_statuses.get(status, 0) + 1
+            if res.trajectory is not None and status == "OK":
+                traj, traj_t0 = res.trajectory, t
+                fails = 0
+                m["replans"] += 1
+                tr_replan.append(t)
+                next_plan_step = step + replan_every
+            else:
+                fails += 1
+                m["plan_failures"] += 1
+                next_plan_step = step + retry_every
+                # The old trajectory is kept only while it is still clear of what we know.
+                if traj is not None:
+                    tau = t - traj_t0
+                    rest = np.asarray(traj.sample(np.arange(tau, traj.duration_s, 0.05))[0]).reshape(-1, 3) \
+                        if tau < traj.duration_s else np.zeros((0, 3))
+                    if len(rest) == 0 or maps.blocked(rest):
+                        traj = None
+                if fails >= cfg.max_plan_failures and traj is None:
+                    outcome, error = "planner_failure", f"{fails} failed replans, last: {status} {res.message}"
+                    break
+        # 5. track one step
+        t0 = time.perf_counter()
+        if traj is not None:
+            tau = min(t + dt - traj_t0, traj.duration_s)
+            rp, rv, _ = (np.asarray(x, dtype=float).reshape(3) for x in traj.sample(tau))
+            if tau >= traj.duration_s:
+                rv = np.zeros(3)
+        else:  # no trajectory: stop where we are (hover if airborne)
+            rp, rv = state.position_m, np.zeros(3)
+        new = track_step(state, rp, rv, dt, cfg.robot)
+        collided = step_collides(world, state.position_m, new.position_m, cfg.robot) \
+            or out_of_bounds(world, new.position_m, cfg.robot)
+        mode = Mode(int(meter.mode(new.position_m[2], math.hypot(new.velocity_mps[0], new.velocity_mps[1]))))
+        m["energy_j"] += float(meter.power_w(mode)) * dt
+        m[{Mode.GROUND: "ground_time_s", Mode.HOVER: "hover_time_s", Mode.FLY: "fly_time_s"}[mode]] += dt
+        seg = float(np.linalg.norm(new.position_m - state.position_m))
+        m["ground_dist_m" if mode == Mode.GROUND else "air_dist_m"] += seg
+        if prev_mode == Mode.GROUND and mode != Mode.GROUND:
+            m["takeoffs"] += 1
+        prev_mode = mode
+        m["max_height_m"] = max(m["max_height_m"], float(new.position_m[2]))
+        sp = math.hypot(new.velocity_mps[0], new.velocity_mps[1])
+        if sp > 0.1:
+            yaw = math.atan2(new.velocity_mps[1], new.velocity_mps[0])
+        state = new
+        step += 1
+        wall["track"] += time.perf_counter() - t0
+        if record_trace:
+            tr_t.append(step * dt)
+            tr_p.append(state.position_m.copy())
+            tr_mode.append(int(mode))
+        if collided:
+            outcome = "collision"
+        elif np.linalg.norm(state.position_m - goal) <= cfg.goal_tolerance_m:
+            outcome = "success"
+        elif step >= max_steps:
+            outcome = "timeout"
+
+    time_s = step * dt
+    air = m["hover_time_s"] + m["fly_time_s"]
+    metrics = {
+        "outcome": outcome, "error": error, "time_s": time_s,
+        "path_length_m": m["ground_dist_m"] + m["air_dist_m"], "ground_time_s": m["ground_time_s"],
+        "air_time_s": air, "hover_time_s": m["hover_time_s"], "fly_time_s": m["fly_time_s"],
+        "ground_dist_m": m["ground_dist_m"], "air_dist_m": m["air_dist_m"], "energy_j": m["energy_j"],
+        "avg_power_w": m["energy_j"] / time_s if time_s > 0 else 0.0, "takeoffs": m["takeoffs"],
+        "max_height_m": m["max_height_m"], "replans": m["replans"], "blocked_replans": m["blocked_replans"],
+        "plan_failures": m["plan_failures"], "camera_frames": m["camera_frames"],
+        "perception_calls": m["perception_calls"],
+        "final_goal_dist_m": float(np.linalg.norm(state.position_m - goal)),
+        "start_x_m": float(world.start_m[0]), "start_y_m": float(world.start_m[1]),
+        "goal_x_m": float(goal[0]), "goal_y_m": float(goal[1]), "episode_seed": int(seed),
+        "plan_statuses": ",".join(f"{k}:{v}" for k, v in sorted(plan_statuses.items())),
+    }
+    for s in STAGES:
+        metrics[f"wall_{s}_s"] = wall[s]
+    metrics["wall_total_s"] = time.perf_counter() - t_wall0
+    trace = None
+    if record_trace:
+        known = omap.known()
+        trace = {
+            "t_s": np.asarray(tr_t, dtype=float), "p_m": np.asarray(tr_p, dtype=float).reshape(-1, 3),
+            "mode": np.asarray(tr_mode, dtype=np.uint8), "replan_t_s": np.asarray(tr_replan, dtype=float),
+            "known_xy": known.any(axis=2), "occupied_xy": omap.occupied().any(axis=2),
+            "predicted_xy": (prediction.predicted.any(axis=2) if prediction is not None
+                             else np.zeros(grid.shape[:2], dtype=bool)),
+            "grid_origin_m": grid.origin, "grid_voxel_m": np.array(grid.voxel_m),
+            "start_m": np.asarray(world.start_m, dtype=float), "goal_m": goal,
+            "world_seed": np.array(world.seed), "outcome": np.array(outcome),
+        }
+    return EpisodeResult(metrics, trace)

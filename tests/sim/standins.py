@@ -1,0 +1,97 @@
+"""Deterministic stand-ins for the planner and the networks, injected in sim and bench tests only."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+
+class StraightTrajectory:
+    """Constant-velocity segment p0 -> p1 (the `Trajectory` protocol: duration_s, sample)."""
+
+    def __init__(self, p0, p1, speed_mps):
+        self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
+        d = float(np.linalg.norm(self.p1 - self.p0))
+        self.dir = (self.p1 - self.p0) / max(d, 1e-12)
+        self.speed = speed_mps
+        self.duration_s = d / speed_mps
+
+    def sample(self, t_s):
+        t = np.clip(np.asarray(t_s, float), 0.0, self.duration_s)
+        p = self.p0 + np.multiply.outer(t, self.dir * self.speed)
+        v = np.broadcast_to(self.dir * self.speed, p.shape).copy()
+        return p, v, np.zeros_like(p)
+
+
+def _ok(traj):
+    return SimpleNamespace(status=SimpleNamespace(name="OK"), trajectory=traj, message="", timings_s={})
+
+
+class StraightPlanner:
+    """Drives straight at the goal on the ground, 5 m at a time, ignoring the map."""
+
+    def __init__(self, speed_mps=2.0, horizon_m=5.0):
+        self.speed, self.horizon = speed_mps, horizon_m
+        self.calls = 0
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        self.calls += 1
+        p = np.asarray(start.p_m, float)
+        g = np.asarray(goal_m, float)
+        d = g - p
+        n = float(np.linalg.norm(d))
+        end = g if n <= self.horizon else p + d / n * self.horizon
+        return _ok(StraightTrajectory(p, end, self.speed))
+
+
+class HopPlanner(StraightPlanner):
+    """Flies at 1.5 m over everything: up, across, down (three straight segments in one)."""
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        p = np.asarray(start.p_m, float)
+        g = np.asarray(goal_m, float)
+        pts = [p, np.array([p[0], p[1], 1.5]), np.array([g[0], g[1], 1.5]), g]
+        return _ok(Polyline(pts, self.speed))
+
+
+class Polyline:
+    def __init__(self, pts, speed):
+        self.segs = [StraightTrajectory(a, b, speed) for a, b in zip(pts[:-1], pts[1:])]
+        self.t0 = np.cumsum([0.0] + [s.duration_s for s in self.segs])
+        self.duration_s = float(self.t0[-1])
+
+    def sample(self, t_s):
+        t = np.asarray(t_s, float)
+        flat = np.atleast_1d(t)
+        out = [np.empty((len(flat), 3)) for _ in range(3)]
+        idx = np.clip(np.searchsorted(self.t0, flat, side="right") - 1, 0, len(self.segs) - 1)
+        for i, seg in enumerate(self.segs):
+            m = idx == i
+            if m.any():
+                for o, v in zip(out, seg.sample(flat[m] - self.t0[i])):
+                    o[m] = v
+        if t.ndim == 0:
+            return tuple(o[0] for o in out)
+        return tuple(out)
+
+
+class FailingPlanner:
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        return SimpleNamespace(status=SimpleNamespace(name="NO_PATH"), trajectory=None, message="sealed",
+                               timings_s={})
+
+
+class RaisingPlanner:
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        raise RuntimeError("boom")
+
+
+class EchoPredictor:
+    """Predicts exactly its input (the observed window) with class `cls`: a no-op completion."""
+
+    def __init__(self, cls=9):
+        self.cls = cls
+        self.calls = 0
+
+    def predict(self, x):
+        self.calls += 1
+        return x.copy(), np.where(x, self.cls, 0).astype(np.uint8)

@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+from standins import EchoPredictor, FailingPlanner, HopPlanner, RaisingPlanner, StraightPlanner
+
+from agrnav.sim.episode import EpisodeConfig, occupancy_config, run_episode
+from agrnav.sim.methods import Method
+from agrnav.world.primitives import Box, GroundPatch
+from agrnav.world.world import World
+
+FAST = EpisodeConfig(timeout_s=20.0)
+
+
+def _world(prims=(), start=(-8.0, 0.0, 0.0), goal=(8.0, 0.0, 0.0)):
+    floor = GroundPatch((-10, -10), (10, 10), 9)
+    return World("crafted", 0, (-10, -10, 0), (10, 10, 5), (floor, *prims), start, goal)
+
+
+def _stable(m):
+    return {k: v for k, v in m.items() if not k.startswith("wall_")}
+
+
+def test_empty_room_straight_drive_succeeds_on_the_ground_with_exact_energy():
+    r = run_episode(_world(), Method("s", StraightPlanner(2.0)), FAST, record_trace=True)
+    m = r.metrics
+    assert m["outcome"] == "success"
+    assert m["air_time_s"] == 0.0 and m["takeoffs"] == 0 and m["max_height_m"] == 0.0
+    # 16 m at 2 m/s, stopping once within 0.5 m of the goal: 15.5 m, 7.75 s at the ground power
+    assert m["time_s"] == pytest.approx(7.75) and m["path_length_m"] == pytest.approx(15.5)
+    assert m["energy_j"] == pytest.approx(197.52 * 7.75) and m["avg_power_w"] == pytest.approx(197.52)
+    assert m["replans"] >= 4  # the 5 m horizon forces replans, plus the 1 s period
+    tr = r.trace
+    assert tr["p_m"].shape == (len(tr["t_s"]), 3) and (tr["mode"] == 0).all()
+    assert tr["known_xy"].any()
+
+
+def test_driving_into_a_wall_is_a_collision_against_the_world():
+    wall = Box((0.0, -10, 0), (0.2, 10, 1.0), 13)
+    m = run_episode(_world([wall]), Method("s", StraightPlanner(2.0)), FAST).metrics
+    assert m["outcome"] == "collision"
+    # the body (radius 0.3) touches the wall's face x = 0 when the robot reaches x = -0.3
+    assert m["time_s"] == pytest.approx((8.0 - 0.3) / 2.0, abs=0.051)
+
+
+def test_flying_over_the_wall_counts_take_off_and_air_energy():
+    wall = Box((0.0, -10, 0), (0.2, 10, 1.0), 13)
+    m = run_episode(_world([wall]), Method("h", HopPlanner(2.0)), FAST).metrics
+    assert m["outcome"] == "success" and m["takeoffs"] == 1
+    assert m["air_time_s"] > 0 and m["fly_time_s"] > 0
+    assert m["energy_j"] == pytest.approx(197.52 * m["ground_time_s"] + 532.07 * m["hover_time_s"]
+                                          + 987.61 * m["fly_time_s"])
+    assert m["avg_power_w"] > 197.52
+
+
+def test_planner_failure_and_crash_end_the_episode_without_raising():
+    m = run_episode(_world(), Method("f", FailingPlanner()), FAST).metrics
+    assert m["outcome"] == "planner_failure" and m["plan_failures"] == FAST.max_plan_failures
+    m = run_episode(_world(), Method("r", RaisingPlanner()), FAST).metrics
+    assert m["outcome"] == "crash" and "boom" in m["error"]
+
+
+def test_timeout():
+    m = run_episode(_world(), Method("s", StraightPlanner(0.5)), EpisodeConfig(timeout_s=2.0)).metrics
+    assert m["outcome"] == "timeout" and m["time_s"] == pytest.approx(2.0)
+
+
+def test_episode_is_deterministic_and_perception_runs_at_its_rate():
+    w = _world([Box((2.0, -1, 0), (3.0, 1, 0.8), 1)], start=(-8.0, 3.0, 0.0), goal=(8.0, 3.0, 0.0))
+    cfg = EpisodeConfig(timeout_s=20.0, perception_period_s=0.5)
+    pred = EchoPredictor()
+    a = run_episode(w, Method("e", StraightPlanner(2.0), predictor=pred, update_rule="query"), cfg).metrics
+    b = run_episode(w, Method("e", StraightPlanner(2.0), predictor=EchoPredictor(), update_rule="query"), cfg).metrics
+    assert _stable(a) == _stable(b)
+    assert a["outcome"] == "success"
+    assert a["perception_calls"] == pred.calls == int(np.ceil(a["time_s"] / 0.5))
+
+
+def test_evidence_scaling_keeps_the_parents_time_to_occupied():
+    from agrnav.mapping.occupancy import logit
+
+    o30 = EpisodeConfig().occupancy
+    o5 = occupancy_config(EpisodeConfig(camera_period_s=0.2, evidence_rate_hz=30.0))
+    assert logit(o5.p_hit) == pytest.approx(6 * logit(o30.p_hit))
+    assert logit(o5.p_miss) == pytest.approx(6 * logit(o30.p_miss))
+    assert occupancy_config(EpisodeConfig(evidence_rate_hz=0.0)).p_hit == o30.p_hit
