@@ -1,1 +1,26 @@
-"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update (issue 4, section 1)."""
+"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update (issue 4, section 1).
+
+No torch here. The submodules are imported lazily by attribute so that `import agrnav.mapping`
+stays cheap (numba compiles on first use, from its on-disk cache afterwards).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "OccupancyConfig": "occupancy", "OccupancyMap": "occupancy", "IntegrateReport": "occupancy",
+    "EsdfMap": "esdf", "signed_distance": "esdf",
+    "traverse": "raycast",
+    "PredictionLayer": "prediction_update", "PredictionUpdateConfig": "prediction_update",
+    "query_update": "prediction_update", "merge_update": "prediction_update",
+    "combined_occupancy": "prediction_update", "combined_ground_class": "prediction_update",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"agrnav.mapping.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'agrnav.mapping' has no attribute {name!r}")
