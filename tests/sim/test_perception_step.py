@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
-from agrnav.sim.perception_step import predict_window, to_map, window_grid, window_input
+from agrnav.sim.perception_step import points_input, predict_window, to_map, window_grid, window_input
 
 MAP = GridSpec((-3.0, -2.0, 0.0), 0.1, (60, 40, 20))
 
@@ -75,13 +75,22 @@ def test_predict_window_calls_the_predictor_once_and_keeps_inputs():
     occ = np.zeros(MAP.shape, bool)
     occ[30, 20, 3] = True
     before = occ.copy()
-    p = predict_window(Echo(), MAP, occ, np.ones(MAP.shape[:2], bool), (0.0, 0.0), 0.2, (8, 8, 5), -0.2, 1.5)
+    w = window_grid(MAP, (0.0, 0.0), 0.2, (8, 8, 5), -0.2)
+    x = window_input(MAP, occ, np.ones(MAP.shape[:2], bool), w)
+    p = predict_window(Echo(), w, x, 1.5)
     assert len(calls) == 1 and np.array_equal(occ, before)
-    assert p.started_s == 1.5 and p.wall_s >= 0
+    assert p.started_s == 1.5 and p.wall_s >= 0 and p.window == w
+    b = to_map(MAP, w, p.occupied, p.classes)
     full = np.zeros(MAP.shape, bool)
-    full[tuple(slice(a, b) for a, b in zip(p.lo_ijk, p.hi_ijk))] = p.occupied
+    full[tuple(slice(a, c) for a, c in zip(b.lo_ijk, b.hi_ijk))] = b.occupied
     assert full[30, 20, 3]  # the observed voxel comes back (as part of its 2x2x2 block)
-    assert (p.floor_class == 9).all()  # the known floor was echoed as class 9
+    assert (b.floor_class == 9).all()  # the known floor was echoed as class 9
+
+
+def test_points_input_is_the_training_rule():
+    w = window_grid(MAP, (0.0, 0.0), 0.2, (8, 8, 5), -0.2)
+    x = points_input(w, [[0.05, 0.05, -1e-4], [0.05, 0.05, 0.5], [50, 0, 0]])
+    assert x.sum() == 2 and x[tuple(w.world_to_index([0.05, 0.05, -1e-4]))]
 
 
 def test_bad_window_voxel():

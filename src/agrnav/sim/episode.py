@@ -51,6 +51,9 @@ class EpisodeConfig:
     perception_period_s: float = field(default=0.5, metadata={"help": "scene-completion period, sim s"})
     perception_latency_s: float = field(default=0.05, metadata={
         "help": "delay before a prediction is usable (latency_mode=configured), s"})
+    perception_input: Literal["map", "last_frame"] = field(default="map", metadata={
+        "help": "network input: 'map' (observed occupancy + known floor, as the paper) or 'last_frame' "
+                "(the latest frame's points, the synthetic training rule)"})
     latency_mode: Literal["configured", "measured"] = field(default="configured", metadata={
         "help": "'configured' (deterministic) or 'measured' (wall-clock of the network)"})
     replan_period_s: float = field(default=1.0, metadata={"help": "replanning period (parents: 1 s), sim s"})
@@ -93,6 +96,9 @@ class EpisodeConfig:
             raise BadArgumentError(f"EpisodeConfig.camera_stride_px: expected >= 1, found {self.camera_stride_px}")
         if self.max_plan_failures < 1:
             raise BadArgumentError(f"EpisodeConfig.max_plan_failures: expected >= 1, found {self.max_plan_failures}")
+        if self.perception_input not in ("map", "last_frame"):
+            raise BadArgumentError(f"EpisodeConfig.perception_input: expected 'map' or 'last_frame', "
+                                   f"found {self.perception_input!r}")
         if self.latency_mode not in ("configured", "measured"):
             raise BadArgumentError(
                 f"EpisodeConfig.latency_mode: expected 'configured' or 'measured', found {self.latency_mode!r}")
@@ -186,33 +192,35 @@ class _PlanningMaps:
 
 
 class _PredictionState:
-    """The method's predicted voxels at map resolution, written by its update rule.
+    """The method's prediction layer, written by its update rule (agrnav.mapping.prediction_update)."""
 
-    Placeholder semantics until agrnav.mapping.prediction_update lands: a new window replaces
-    the previous prediction inside its box; voxels observed (known) never take a prediction.
-    """
+    def __init__(self, grid, rule: str, robot_radius_m: float) -> None:
+        from agrnav.mapping.prediction_update import PredictionLayer, PredictionUpdateConfig
 
-    def __init__(self, grid, rule: str) -> None:
-        self.grid = grid
+        self.layer = PredictionLayer(grid)
         self.rule = rule
-        self.predicted = np.zeros(grid.shape, dtype=bool)
-        self.classes = np.zeros(grid.shape, dtype=np.uint8)
-        self.floor_class = np.full(grid.shape[:2], 255, dtype=np.uint8)
+        self.cfg = PredictionUpdateConfig(robot_radius_m=robot_radius_m)
 
-    def apply(self, wp, omap, robot_p, radius_m: float) -> None:
-        box = tuple(slice(a, b) for a, b in zip(wp.lo_ijk, wp.hi_ijk))
-        known = omap.known()[box]
-        self.predicted[box] = wp.occupied & ~known
-        self.classes[box] = np.where(self.predicted[box], wp.classes, 0)
-        fb = tuple(slice(a, a + n) for a, n in zip(wp.floor_lo_ij, wp.floor_class.shape))
-        self.floor_class[fb] = np.where(wp.floor_class > 0, wp.floor_class, 255)
+    def apply(self, wp, omap, robot_p) -> None:
+        from agrnav.mapping.prediction_update import merge_update, query_update
+
+        update = query_update if self.rule == "query" else merge_update
+        update(omap, self.layer, wp.window, wp.occupied, wp.classes, robot_pos_m=np.asarray(robot_p, dtype=float),
+               cfg=self.cfg)
 
     def combined(self, omap) -> np.ndarray:
-        return omap.occupied() | self.predicted
+        from agrnav.mapping.prediction_update import combined_occupancy
+
+        return combined_occupancy(omap, self.layer)
 
     def ground_class(self, omap) -> np.ndarray:
-        g = np.array(omap.ground_class)
-        return np.where(g == 255, self.floor_class, g).astype(np.uint8)
+        from agrnav.mapping.prediction_update import combined_ground_class
+
+        return combined_ground_class(omap, self.layer)
+
+    @property
+    def predicted(self) -> np.ndarray:
+        return self.layer.occupied
 
 
 def map_grid(world, cfg: EpisodeConfig):
@@ -256,7 +264,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     from agrnav.planning.map_view import PlanningMap
     from agrnav.planning.state import State
     from agrnav.sim.energy import EnergyModel, Mode
-    from agrnav.sim.perception_step import predict_window
+    from agrnav.sim.perception_step import points_input, predict_window, window_grid, window_input
     from agrnav.sim.robot import RobotState, out_of_bounds, step_collides, track_step
     from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
 
@@ -268,7 +276,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     camera = DepthCamera(CameraConfig(stride_px=cfg.camera_stride_px))
     meter = EnergyModel(cfg.energy)
     maps = _PlanningMaps(grid, cfg)
-    prediction = _PredictionState(grid, method.update_rule) if method.predictor is not None else None
+    prediction = (_PredictionState(grid, method.update_rule, cfg.robot.radius_m)
+                  if method.predictor is not None else None)
 
     goal = np.asarray(world.goal_m, dtype=float)
     state = RobotState(np.asarray(world.start_m, dtype=float), np.zeros(3))
@@ -281,6 +290,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     max_steps = int(math.ceil(cfg.timeout_s / dt))
 
     traj, traj_t0 = None, 0.0
+    last_points = np.zeros((0, 3))
     pending: list[tuple[int, object]] = []  # (step at which usable, WindowPrediction)
     next_plan_step = 0
     fails = 0
@@ -308,6 +318,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             pts = np.concatenate([rays.origin_m + rays.dirs[hit] * rays.t_m[hit, None],
                                   rays.origin_m + rays.dirs[far] * (rays.max_t_m[far, None] * 1.05)])
             cls = np.concatenate([rays.classes[hit], np.zeros(int(far.sum()), dtype=np.uint8)])
+            # The training data's input rule: hits pushed 0.1 mm into the surface they hit.
+            last_points = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + 1e-4)
             t1 = time.perf_counter()
             omap.integrate(pts, rays.origin_m, cls)
             t2 = time.perf_counter()
@@ -318,9 +330,13 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         # 2. perception on the robot-centred window; usable after its latency
         if prediction is not None and step % perc_every == 0:
             t0 = time.perf_counter()
-            wp = predict_window(method.predictor, grid, omap.occupied(), omap.ground_class != 255,
-                                state.position_m[:2], cfg.window_voxel_m, cfg.window_shape, cfg.window_z_min_m,
-                                started_s=t)
+            window = window_grid(grid, state.position_m[:2], cfg.window_voxel_m, cfg.window_shape,
+                                 cfg.window_z_min_m)
+            if cfg.perception_input == "map":
+                x = window_input(grid, omap.occupied(), omap.ground_class != 255, window)
+            else:
+                x = points_input(window, last_points)
+            wp = predict_window(method.predictor, window, x, started_s=t)
             wall["perception"] += time.perf_counter() - t0
             m["perception_calls"] += 1
             lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
@@ -328,7 +344,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         if prediction is not None and pending and pending[0][0] <= step:
             t0 = time.perf_counter()
             while pending and pending[0][0] <= step:
-                prediction.apply(pending.pop(0)[1], omap, state.position_m, cfg.robot.radius_m)
+                prediction.apply(pending.pop(0)[1], omap, state.position_m)
             wall["update"] += time.perf_counter() - t0
             changed = True
         # 3. does the rest of the trajectory meet something we now know?
@@ -341,7 +357,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 t0 = time.perf_counter()
                 ts = np.arange(tau, traj.duration_s, 0.05)
                 p_rest = np.asarray(traj.sample(ts)[0]).reshape(-1, 3)
-                occ_now = prediction.combined(omap) if prediction is not None else omap.occupied()
+                occ_now = prediction.combined(omap) if prediction is not None else omap.blocked()
                 hit_rest = maps.blocked(p_rest, occ_now)
                 wall["check"] += time.perf_counter() - t0
                 if hit_rest:
@@ -350,7 +366,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         # 4. replan
         if need and step >= next_plan_step:
             t0 = time.perf_counter()
-            occ = prediction.combined(omap) if prediction is not None else omap.occupied()
+            occ = prediction.combined(omap) if prediction is not None else omap.blocked()
             t_esdf = maps.refresh(occ)
             wall["esdf"] += t_esdf
             ground_cls = None

@@ -27,17 +27,25 @@ from agrnav.grid import GridSpec
 
 @dataclass(frozen=True)
 class WindowPrediction:
-    """A prediction resampled to the map: the block [lo_ijk, hi_ijk) of the map grid it covers."""
+    """One network output over its window, with when its input was taken and what it cost."""
+
+    window: GridSpec             # the window the network saw
+    occupied: np.ndarray         # bool [window shape]
+    classes: np.ndarray          # uint8 [window shape] (255 = occupied without semantics)
+    input: np.ndarray            # bool [window shape]: what the network was given
+    started_s: float             # sim time the input was taken
+    wall_s: float                # wall-clock time of the network call
+
+
+@dataclass(frozen=True)
+class MapBlock:
+    """A window prediction resampled to the map: the block [lo_ijk, hi_ijk) of the map grid it covers."""
 
     lo_ijk: np.ndarray           # int64 [3], inclusive
     hi_ijk: np.ndarray           # int64 [3], exclusive
     occupied: np.ndarray         # bool [hi - lo] at map resolution (z >= 0 part of the window)
     classes: np.ndarray          # uint8 [hi - lo]
-    floor_lo_ij: np.ndarray      # int64 [2]: x-y block of the floor-class prediction in the map's columns
-    floor_class: np.ndarray      # uint8 [X', Y']: predicted class of window layer 0 (0 = none)
-    window: GridSpec             # the window the network saw
-    started_s: float             # sim time the input was taken
-    wall_s: float                # wall-clock time of the network call
+    floor_class: np.ndarray      # uint8 [hi - lo][:2]: predicted class of the floor layer (0 = none)
 
 
 def block_factor(map_grid: GridSpec, window_voxel_m: float) -> int:
@@ -104,9 +112,12 @@ def window_input(map_grid: GridSpec, occupied_map, known_floor_xy, window: GridS
     return out
 
 
-def to_map(map_grid: GridSpec, window: GridSpec, occupied_w, classes_w, started_s: float = 0.0,
-           wall_s: float = 0.0) -> WindowPrediction:
-    """Resample a window prediction to map resolution, clipped to the map (see module doc)."""
+def to_map(map_grid: GridSpec, window: GridSpec, occupied_w, classes_w) -> MapBlock:
+    """Resample a window prediction to map resolution, clipped to the map (see module doc).
+
+    The simulator writes predictions through agrnav.mapping.prediction_update, which resamples by
+    the same rule; this function is the explicit form, used by the figures and tests.
+    """
     occ_w = window.with_shape_check(np.asarray(occupied_w, dtype=bool), "occupied_w")
     cls_w = window.with_shape_check(np.asarray(classes_w, dtype=np.uint8), "classes_w")
     k = block_factor(map_grid, window.voxel_m)
@@ -123,17 +134,20 @@ def to_map(map_grid: GridSpec, window: GridSpec, occupied_w, classes_w, started_
         floor = floor.repeat(k, 0).repeat(k, 1)
     else:
         floor = np.zeros(up_occ.shape[:2], dtype=np.uint8)
-    fsl = sl[:2]
-    return WindowPrediction(c_lo, c_hi, up_occ[sl].copy(), up_cls[sl].copy(), c_lo[:2].copy(),
-                            floor[fsl].copy(), window, float(started_s), float(wall_s))
+    return MapBlock(c_lo, c_hi, up_occ[sl].copy(), up_cls[sl].copy(), floor[sl[:2]].copy())
 
 
-def predict_window(predictor, map_grid: GridSpec, occupied_map, known_floor_xy, center_xy_m,
-                   window_voxel_m: float, shape, z_min_m: float, started_s: float = 0.0) -> WindowPrediction:
-    """Build the window around `center_xy_m`, run `predictor.predict`, resample to the map."""
-    window = window_grid(map_grid, center_xy_m, window_voxel_m, shape, z_min_m)
-    x = window_input(map_grid, occupied_map, known_floor_xy, window)
+def points_input(window: GridSpec, points_m) -> np.ndarray:
+    """bool window grid of the voxels holding a point: the synthetic training data's input rule
+    (agrnav.datasets.synthetic; points are expected already pushed into the surface they hit)."""
+    return window.points_to_occupancy(np.asarray(points_m, dtype=float).reshape(-1, 3))
+
+
+def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0) -> WindowPrediction:
+    """Run `predictor.predict` on the window input `x`; the call's wall-clock time is recorded."""
     t0 = time.perf_counter()
     occ_w, cls_w = predictor.predict(x)
     wall = time.perf_counter() - t0
-    return to_map(map_grid, window, occ_w, cls_w, started_s, wall)
+    occ_w = window.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
+    cls_w = window.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
+    return WindowPrediction(window, occ_w, cls_w, x, float(started_s), wall)
