@@ -1,0 +1,149 @@
+"""Each block against a plain re-statement of its definition."""
+
+import math
+
+import pytest
+import torch
+from torch.nn import functional as F
+
+from agrnav.perception.blocks import (
+    CrissCrossAttention,
+    DepthwiseSeparableConv2d,
+    SegmentationHead3d,
+    SeparableSelfAttention,
+)
+
+
+def n_params(m):
+    return sum(p.numel() for p in m.parameters())
+
+
+def test_dsc_is_depthwise_then_pointwise():
+    torch.manual_seed(0)
+    m = DepthwiseSeparableConv2d(3, 5)
+    assert n_params(m) == 3 * 9 + 3 * 5  # no bias
+    x = torch.randn(2, 3, 7, 6)
+    # the separable conv equals a dense conv whose kernel is the outer product pointwise x depthwise
+    dw = m.depthwise.weight[:, 0]  # [3,3,3]
+    pw = m.pointwise.weight[:, :, 0, 0]  # [5,3]
+    dense = pw[:, :, None, None] * dw[None]  # [5,3,3,3]
+    torch.testing.assert_close(m(x), F.conv2d(x, dense, padding=1), rtol=1e-5, atol=1e-5)
+
+
+def brute_force_cca(m: CrissCrossAttention, x: torch.Tensor) -> torch.Tensor:
+    """Criss-cross attention written position by position: row + column, self once, one softmax."""
+    q, k, v = m.query(x), m.key(x), m.value(x)
+    b, c, h, w = x.shape
+    out = torch.empty_like(x)
+    for n in range(b):
+        for i in range(h):
+            for j in range(w):
+                positions = [(i, u) for u in range(w)] + [(g, j) for g in range(h) if g != i]
+                assert len(positions) == h + w - 1
+                energies = torch.stack([q[n, :, i, j] @ k[n, :, a, bb] for a, bb in positions])
+                weights = torch.softmax(energies, 0)
+                agg = sum(wt * v[n, :, a, bb] for wt, (a, bb) in zip(weights, positions))
+                out[n, :, i, j] = m.gamma * agg + x[n, :, i, j]
+    return out
+
+
+@pytest.mark.parametrize("shape", [(1, 16, 4, 5), (2, 16, 3, 3), (1, 16, 1, 4), (1, 16, 5, 1)])
+def test_cca_equals_brute_force(shape):
+    torch.manual_seed(1)
+    m = CrissCrossAttention(16)
+    with torch.no_grad():
+        m.gamma.fill_(0.7)
+    x = torch.randn(*shape)
+    with torch.no_grad():
+        torch.testing.assert_close(m(x), brute_force_cca(m, x), rtol=1e-5, atol=1e-5)
+
+
+def test_cca_identity_at_init_and_param_count():
+    m = CrissCrossAttention(80)
+    assert float(m.gamma.detach()) == 0.0
+    assert n_params(m) == 8101  # FACTS.md: CCA(80)
+    x = torch.randn(1, 80, 6, 9)
+    torch.testing.assert_close(m(x), x)
+
+
+def test_cca_gradient_reaches_gamma():
+    m = CrissCrossAttention(16)
+    m(torch.randn(1, 16, 4, 4)).square().sum().backward()
+    assert m.gamma.grad is not None and m.gamma.grad.abs() > 0
+
+
+def separable_attention_formula(m: SeparableSelfAttention, x: torch.Tensor) -> torch.Tensor:
+    """MobileViT-v2 eq. 2-4 with tokens = spatial positions, written as plain matrix algebra."""
+    b, c, h, w = x.shape
+    out = torch.empty_like(x)
+    wi, bi = m.to_query.weight[:, :, 0, 0], m.to_query.bias  # [1,C], [1]
+    wk, bk = m.to_key.weight[:, :, 0, 0], m.to_key.bias
+    wv, bv = m.to_value.weight[:, :, 0, 0], m.to_value.bias
+    wo, bo = m.to_out.weight[:, :, 0, 0], m.to_out.bias
+    for n in range(b):
+        tokens = x[n].reshape(c, h * w).T  # [N, C]: one row per spatial position
+        logits = tokens @ wi.T + bi  # [N, 1]
+        cs = torch.exp(logits - logits.max()) / torch.exp(logits - logits.max()).sum()  # softmax over N
+        cv = (cs * (tokens @ wk.T + bk)).sum(0)  # [C]
+        y = (cv * torch.relu(tokens @ wv.T + bv)) @ wo.T + bo  # [N, C]
+        out[n] = y.T.reshape(c, h, w)
+    return out
+
+
+@pytest.mark.parametrize("shape", [(2, 4, 3, 5), (1, 8, 6, 6), (1, 3, 1, 7)])
+def test_separable_attention_equals_formula(shape):
+    torch.manual_seed(2)
+    m = SeparableSelfAttention(shape[1])
+    x = torch.randn(*shape)
+    with torch.no_grad():
+        torch.testing.assert_close(m(x), separable_attention_formula(m, x), rtol=1e-5, atol=1e-5)
+
+
+def test_separable_attention_softmax_runs_over_many_tokens():
+    """Would fail for the degenerate public block (a softmax over one element is always 1)."""
+    torch.manual_seed(3)
+    m = SeparableSelfAttention(4)
+    x = torch.randn(1, 4, 5, 6)
+    scores = torch.softmax(m.to_query(x).flatten(2), -1)
+    assert scores.shape[-1] == 30
+    torch.testing.assert_close(scores.sum(), torch.tensor(1.0))
+    assert scores.max() < 1.0
+    # global context: changing one token changes the output at a far-away token
+    x2 = x.clone()
+    x2[0, :, 0, 0] += 3.0
+    with torch.no_grad():
+        assert not torch.allclose(m(x)[0, :, 4, 5], m(x2)[0, :, 4, 5])
+    # linear in the tokens: per-token output depends only on the context vector, so the same map
+    # runs at any grid size
+    assert m(torch.randn(1, 4, 17, 3)).shape == (1, 4, 17, 3)
+
+
+def test_separable_attention_is_permutation_equivariant():
+    """A token's output depends on the others only through the (order-free) context vector."""
+    torch.manual_seed(4)
+    m = SeparableSelfAttention(3)
+    x = torch.randn(1, 3, 1, 12)
+    perm = torch.randperm(12)
+    with torch.no_grad():
+        torch.testing.assert_close(m(x[..., perm]), m(x)[..., perm], rtol=1e-5, atol=1e-6)
+
+
+def test_segmentation_head_params_and_shape():
+    head = SegmentationHead3d(20)
+    assert n_params(head) == 15028  # FACTS.md: 3D head
+    y = head(torch.randn(2, 1, 8, 6, 5))
+    assert y.shape == (2, 20, 8, 6, 5)
+
+
+def test_segmentation_head_receptive_field_reaches_dilation_3():
+    """conv_in (r=1) + dilated branch 3 (two convs, r=3 each) + conv_out (r=1): radius 8 along an axis."""
+    torch.manual_seed(5)
+    head = SegmentationHead3d(2).eval()
+    x = torch.zeros(1, 1, 21, 1, 1)
+    x2 = x.clone()
+    x2[0, 0, 18] = 1.0
+    with torch.no_grad():
+        d = (head(x2) - head(x)).abs()[0].sum(0)[:, 0, 0]
+    # distance 8 reached (index 10), distance 9 not (index 9) -- shows the dilation is really 3
+    assert d[10] > 0
+    assert math.isclose(float(d[9]), 0.0, abs_tol=1e-7)
