@@ -1,0 +1,119 @@
+"""Predictor: one load, batch-1 inference, the output contract and BAD_INPUTS rows 9 and 11."""
+
+import numpy as np
+import pytest
+import torch
+
+from agrnav.errors import AgrnavError, BadArgumentError
+from agrnav.perception import Predictor, build_model, save_checkpoint
+from agrnav.perception.predictor import OCCUPIED_NO_SEMANTICS
+
+GRID = (16, 16, 8)
+
+
+@pytest.fixture(scope="module")
+def sconet_dir(tmp_path_factory):
+    torch.manual_seed(0)
+    d = tmp_path_factory.mktemp("sconet")
+    save_checkpoint(d, build_model("sconet", grid_z=8), "sconet", {"grid_z": 8}, grid_shape=GRID, voxel_m=0.2)
+    return d
+
+
+@pytest.fixture(scope="module")
+def opnet_dir(tmp_path_factory):
+    torch.manual_seed(0)
+    d = tmp_path_factory.mktemp("opnet")
+    save_checkpoint(d, build_model("opnet"), "opnet", {}, grid_shape=GRID, voxel_m=0.2)
+    return d
+
+
+def _grid(seed=0):
+    return np.random.default_rng(seed).random(GRID) < 0.3
+
+
+def test_predict_matches_logits_argmax(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    assert pred.grid_shape == GRID and pred.voxel_m == 0.2 and pred.num_classes == 20 and pred.semantic
+    occ = _grid()
+    before = occ.copy()
+    occupied, classes = pred.predict(occ)
+    np.testing.assert_array_equal(occ, before)  # input untouched
+    assert occupied.dtype == np.bool_ and classes.dtype == np.uint8
+    assert occupied.shape == classes.shape == GRID
+    logits = pred.predict_logits(occ)
+    assert logits.shape == (20, *GRID) and logits.dtype == np.float32
+    np.testing.assert_array_equal(classes, logits.argmax(0))
+    np.testing.assert_array_equal(occupied, classes != 0)
+
+
+def test_same_as_the_model_itself(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    occ = _grid(1)
+    with torch.no_grad():
+        ref = pred.model(torch.from_numpy(occ.astype(np.float32))[None, None])[0].numpy()
+    np.testing.assert_allclose(pred.predict_logits(occ), ref, rtol=1e-5, atol=1e-5)
+    assert not pred.model.training
+
+
+def test_opnet_classes_are_free_or_occupied_no_semantics(opnet_dir):
+    pred = Predictor.from_checkpoint(opnet_dir)
+    assert not pred.semantic
+    occ = _grid(2)
+    occupied, classes = pred.predict(occ)
+    logits = pred.predict_logits(occ)
+    np.testing.assert_array_equal(occupied, logits[1] > logits[0])
+    assert set(np.unique(classes)) <= {0, OCCUPIED_NO_SEMANTICS}
+    np.testing.assert_array_equal(classes == OCCUPIED_NO_SEMANTICS, occupied)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int64, np.float32, np.float64])
+def test_numeric_binary_grids_are_cast(sconet_dir, dtype):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    occ = _grid(3)
+    ref = pred.predict_logits(occ)
+    np.testing.assert_array_equal(pred.predict_logits(occ.astype(dtype)), ref)
+    # non-contiguous and read-only inputs are fine too
+    view = np.asfortranarray(occ)
+    view.flags.writeable = False
+    np.testing.assert_array_equal(pred.predict_logits(view), ref)
+
+
+def test_all_zero_and_all_one_succeed(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    for occ in (np.zeros(GRID, bool), np.ones(GRID, bool)):
+        occupied, classes = pred.predict(occ)
+        assert occupied.shape == GRID
+
+
+@pytest.mark.parametrize("shape", [(16, 16, 7), (16, 16), (8, 16, 8), (1, 16, 16, 8)])
+def test_wrong_shape_names_expected_and_found(sconet_dir, shape):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    with pytest.raises(BadArgumentError, match=r"expected shape \(16, 16, 8\).*found"):
+        pred.predict(np.zeros(shape, bool))
+
+
+@pytest.mark.parametrize("bad", [2, -1, 0.5, np.nan, np.inf])
+def test_non_binary_values_are_refused(sconet_dir, bad):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    occ = _grid(4).astype(np.float64)
+    occ[3, 4, 5] = bad
+    with pytest.raises(BadArgumentError, match="0/1"):
+        pred.predict(occ)
+
+
+def test_non_numeric_dtype_is_refused(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    with pytest.raises(BadArgumentError, match="dtype"):
+        pred.predict(np.full(GRID, "1"))
+
+
+def test_nan_logits_raise_never_returned(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    with torch.no_grad():
+        pred.model.head.conv_out.bias[3] = float("nan")
+    with pytest.raises(AgrnavError, match="NaN/Inf"):
+        pred.predict(_grid())
+    with torch.no_grad():
+        pred.model.head.conv_out.bias[3] = float("inf")
+    with pytest.raises(AgrnavError, match="finite"):
+        pred.predict_logits(_grid())
