@@ -151,3 +151,42 @@ def test_traverse_exclude_end_keeps_exit_voxels():
     assert m.all()  # the segment ends outside the grid, so every voxel it crossed counts
     m = traverse_voxels(grid, [[-3, 0.5, 0.5]], [[1, 0, 0]], [4.2])
     assert m[:, 0, 0].tolist() == [True, True, False, False, False]
+
+
+def test_xy_index_equals_brute_force_on_generated_worlds():
+    from agrnav.world import CameraPose, DepthCamera, make_world
+    from agrnav.world.raycast import build_xy_index, raycast_indexed
+
+    cam = DepthCamera(__import__("agrnav.world", fromlist=["CameraConfig"]).CameraConfig(stride_px=6))
+    rng = np.random.default_rng(5)
+    for name in ("square_room", "corridor", "street"):
+        w = make_world(name, 3)
+        pk = w._packed
+        for _ in range(3):
+            lo, hi = np.asarray(w.bounds_min_m), np.asarray(w.bounds_max_m)
+            pose = CameraPose(rng.uniform(lo + 0.5, hi - 0.5) * [1, 1, 0.5], rng.uniform(-3, 3), rng.uniform(-1, 1))
+            r = cam.cast(w, pose)
+            o = np.broadcast_to(r.origin_m, r.dirs.shape)
+            args = (pk["ray_boxes"], pk["ray_box_cls"], pk["cyls"], pk["cyl_cls"])
+            for max_t in (r.max_t_m, np.inf):
+                tb, cb = raycast_packed(o, r.dirs, max_t, *args)
+                for cell in (None, 0.37, 5.0):
+                    ti, ci = raycast_indexed(o, r.dirs, max_t, *args, build_xy_index(pk["ray_boxes"], pk["cyls"], cell))
+                    np.testing.assert_array_equal(ti, tb)
+                    np.testing.assert_array_equal(ci, cb)
+
+
+def test_xy_index_ties_and_rays_from_outside():
+    # A box standing on a floor tile: rays hitting the shared base edge get the same class either way.
+    boxes, bcls = pack_boxes([Box((0, 0, 0), (1, 1, 1), 13), Box((-5, -5, -0.2), (5, 5, 0), 9)])
+    cyls, ccls = pack_cylinders([Cylinder((3, 3), 0.5, 0, 2, 18)])
+    from agrnav.world.raycast import build_xy_index, raycast_indexed
+    o = np.array([[-20, 0.5, 0.0], [-20, -20, 1.0], [3, 3, 10], [50, 50, 50], [0.5, 0.5, 5]])
+    d = np.array([[1, 0, 0], [1, 1, 0], [0, 0, -1], [1, 0, 0], [0, 0, -1]], dtype=float)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    tb, cb = raycast_packed(o, d, np.inf, boxes, bcls, cyls, ccls)
+    ti, ci = raycast_indexed(o, d, np.inf, boxes, bcls, cyls, ccls, build_xy_index(boxes, cyls, 0.5))
+    np.testing.assert_array_equal(ti, tb)
+    np.testing.assert_array_equal(ci, cb)
+    assert cb.tolist() == [9, 13, 18, 0, 13]  # the first ray grazes the floor top from its edge
+    assert tb[0] == pytest.approx(15.0)

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError, BadConfigError
-from agrnav.world.raycast import raycast_packed
 from agrnav.world.world import World
 
 
@@ -153,12 +152,11 @@ class DepthCamera:
         if not isinstance(world, World):
             raise BadArgumentError(f"DepthCamera.world: expected a World, found {type(world).__name__}")
         c = self.cfg
-        dirs = self._body_unit @ pose.rotation().T
+        # einsum, not matmul: a [N, 3] x [3, 3] product is faster without BLAS threads.
+        dirs = np.einsum("nj,ij->ni", self._body_unit, pose.rotation())
         origin = np.asarray(pose.position_m, dtype=np.float64)
         max_t = c.max_depth_m * self._body_norm
-        pk = world._packed
-        t, cls = raycast_packed(np.broadcast_to(origin, dirs.shape), dirs, max_t, pk["ray_boxes"],
-                                pk["ray_box_cls"], pk["cyls"], pk["cyl_cls"])
+        t, cls = world.raycast_unit(np.broadcast_to(origin, dirs.shape), dirs, max_t)
         near = t < c.min_depth_m * self._body_norm
         t = np.where(near, np.inf, t)
         cls = np.where(near, np.uint8(0), cls).astype(np.uint8)

@@ -10,13 +10,18 @@ Voxel traversal: Amanatides and Woo (1987), "A fast voxel traversal algorithm fo
 used to mark the voxels a depth ray crosses as observed (synthetic dataset `invalid` masks).
 
 A ray whose origin lies inside a primitive hits it at t = 0 (the camera is inside an obstacle, so
-it sees nothing else). One ray of N against P primitives is O(P); numba makes the N x P loop
-about 30x faster than the equivalent chunked numpy broadcasting (benchmarks/bench_synth.py).
+it sees nothing else). The brute-force kernel tests every ray against every primitive; numba
+makes that N x P loop about 28x faster than the equivalent chunked numpy broadcasting
+(benchmarks/bench_synth.py). `raycast_indexed` adds a uniform x-y cell grid (our primitives are
+vertical extrusions and camera rays run mostly horizontally): each ray walks the cells under its
+path (the same 2-D DDA) and stops at the first cell that holds a hit, giving bit-identical
+answers (ties included) with fewer tests in cluttered worlds.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -110,6 +115,151 @@ def _raycast_kernel(origins, dirs, max_range, boxes, box_cls, cyls, cyl_cls, t_o
             best_cls = 0
         t_out[i] = best
         cls_out[i] = best_cls
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _test_item(item, nb, ox, oy, oz, dx, dy, dz, boxes, cyls):
+    if item < nb:
+        return _ray_box(ox, oy, oz, dx, dy, dz, boxes[item])
+    return _ray_cylinder(ox, oy, oz, dx, dy, dz, cyls[item - nb])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _raycast_grid_kernel(origins, dirs, max_range, boxes, box_cls, cyls, cyl_cls, lo, cell, dims, starts, items,
+                         t_out, cls_out):
+    nb = boxes.shape[0]
+    nx, ny = dims[0], dims[1]
+    hx = lo[0] + nx * cell
+    hy = lo[1] + ny * cell
+    mailbox = np.full(nb + cyls.shape[0], -1, dtype=np.int64)
+    for r in range(origins.shape[0]):
+        ox, oy, oz = origins[r, 0], origins[r, 1], origins[r, 2]
+        dx, dy, dz = dirs[r, 0], dirs[r, 1], dirs[r, 2]
+        best = math.inf
+        best_item = -1
+        # Clip the ray's horizontal projection to the index rectangle.
+        t0x, t1x = _slab(ox, dx, lo[0], hx)
+        t0y, t1y = _slab(oy, dy, lo[1], hy)
+        t_enter = max(0.0, max(t0x, t0y))
+        t_exit = min(max_range[r], min(t1x, t1y))
+        if t_enter <= t_exit:
+            px = ox + t_enter * dx
+            py = oy + t_enter * dy
+            i = min(max(int(math.floor((px - lo[0]) / cell)), 0), nx - 1)
+            j = min(max(int(math.floor((py - lo[1]) / cell)), 0), ny - 1)
+            si = 1 if dx > 0 else -1
+            sj = 1 if dy > 0 else -1
+            if abs(dx) > _EPS_DIR:
+                tmx = (lo[0] + (i + (1 if dx > 0 else 0)) * cell - ox) / dx
+                tdx = cell / abs(dx)
+            else:
+                tmx = math.inf
+                tdx = math.inf
+            if abs(dy) > _EPS_DIR:
+                tmy = (lo[1] + (j + (1 if dy > 0 else 0)) * cell - oy) / dy
+                tdy = cell / abs(dy)
+            else:
+                tmy = math.inf
+                tdy = math.inf
+            while True:
+                c = i * ny + j
+                for q in range(starts[c], starts[c + 1]):
+                    it = items[q]
+                    if mailbox[it] == r:
+                        continue
+                    mailbox[it] = r
+                    t = _test_item(it, nb, ox, oy, oz, dx, dy, dz, boxes, cyls)
+                    # Ties go to the lower index, exactly as in the brute-force kernel.
+                    if t < best or (t == best and t < math.inf and it < best_item):
+                        best = t
+                        best_item = it
+                t_cell_exit = min(tmx, tmy)
+                # A hit inside the cells visited so far cannot be beaten by primitives further on:
+                # any nearer hit point lies in a visited cell, where its primitive is registered.
+                if best <= t_cell_exit or t_cell_exit >= t_exit:
+                    break
+                if tmx <= tmy:
+                    i += si
+                    tmx += tdx
+                    if i < 0 or i >= nx:
+                        break
+                else:
+                    j += sj
+                    tmy += tdy
+                    if j < 0 or j >= ny:
+                        break
+        if best > max_range[r] or best_item < 0:
+            t_out[r] = math.inf
+            cls_out[r] = 0
+        else:
+            t_out[r] = best
+            cls_out[r] = box_cls[best_item] if best_item < nb else cyl_cls[best_item - nb]
+
+
+@dataclass(frozen=True)
+class XYIndex:
+    """A uniform x-y grid of cells listing the primitives whose footprint box overlaps each cell (CSR)."""
+
+    lo_xy: np.ndarray      # float64 [2]
+    cell_m: float
+    dims: np.ndarray       # int64 [2]
+    starts: np.ndarray     # int64 [nx * ny + 1]
+    items: np.ndarray      # int64 [M]: box index, or num_boxes + cylinder index
+
+
+def build_xy_index(boxes: np.ndarray, cyls: np.ndarray, cell_m: float | None = None,
+                   max_cells: int = 4096) -> XYIndex:
+    """Bin packed boxes [B, 6] and cylinders [C, 5] into an x-y cell grid over their footprints.
+
+    Vertical extrusions dominate our scenes and most camera rays run nearly horizontally, so a 2-D
+    grid lets a ray test only the primitives near its path and stop at the first cell holding a hit.
+    `cell_m` defaults to 1 m, coarsened so that there are at most `max_cells` cells.
+    """
+    foot_lo = np.concatenate([boxes[:, :2], cyls[:, :2] - cyls[:, 2:3]]).reshape(-1, 2)
+    foot_hi = np.concatenate([boxes[:, 3:5], cyls[:, :2] + cyls[:, 2:3]]).reshape(-1, 2)
+    if len(foot_lo) == 0:
+        return XYIndex(np.zeros(2), 1.0, np.ones(2, dtype=np.int64), np.zeros(2, dtype=np.int64),
+                       np.zeros(0, dtype=np.int64))
+    lo = foot_lo.min(axis=0)
+    hi = foot_hi.max(axis=0)
+    ext = np.maximum(hi - lo, 1e-6)
+    cell = float(cell_m) if cell_m is not None else max(1.0, math.sqrt(ext[0] * ext[1] / max_cells))
+    dims = np.maximum(np.ceil(ext / cell).astype(np.int64), 1)
+    i0 = np.clip(np.floor((foot_lo - lo) / cell).astype(np.int64), 0, dims - 1)
+    i1 = np.clip(np.floor((foot_hi - lo) / cell).astype(np.int64), 0, dims - 1)
+    counts = np.zeros(int(dims[0] * dims[1]), dtype=np.int64)
+    cells_of = []
+    for k in range(len(foot_lo)):
+        ii, jj = np.meshgrid(np.arange(i0[k, 0], i1[k, 0] + 1), np.arange(i0[k, 1], i1[k, 1] + 1), indexing="ij")
+        c = (ii * dims[1] + jj).ravel()
+        cells_of.append(c)
+        counts[c] += 1
+    starts = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=starts[1:])
+    items = np.empty(starts[-1], dtype=np.int64)
+    fill = starts[:-1].copy()
+    for k, c in enumerate(cells_of):  # items in each cell stay in primitive order
+        items[fill[c]] = k
+        fill[c] += 1
+    return XYIndex(lo.astype(np.float64), cell, dims, starts, items)
+
+
+def raycast_indexed(origins: np.ndarray, dirs: np.ndarray, max_range_m, boxes: np.ndarray, box_cls: np.ndarray,
+                    cyls: np.ndarray, cyl_cls: np.ndarray, index: XYIndex) -> tuple[np.ndarray, np.ndarray]:
+    """`raycast_packed` through an `XYIndex` (same answers, ties included; faster for many primitives)."""
+    o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+    d = np.ascontiguousarray(dirs, dtype=np.float64).reshape(-1, 3)
+    n = o.shape[0]
+    rng = np.ascontiguousarray(np.broadcast_to(np.asarray(max_range_m, dtype=np.float64), (n,)))
+    t = np.empty(n, dtype=np.float64)
+    cls = np.empty(n, dtype=np.uint8)
+    if n:
+        _raycast_grid_kernel(o, d, rng, np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 6),
+                             np.ascontiguousarray(box_cls, dtype=np.uint8),
+                             np.ascontiguousarray(cyls, dtype=np.float64).reshape(-1, 5),
+                             np.ascontiguousarray(cyl_cls, dtype=np.uint8), index.lo_xy, float(index.cell_m),
+                             index.dims, index.starts, index.items, t, cls)
+    return t, cls
 
 
 def raycast_packed(origins: np.ndarray, dirs: np.ndarray, max_range_m, boxes: np.ndarray, box_cls: np.ndarray,

@@ -17,7 +17,7 @@ import numpy as np
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
 from agrnav.world.primitives import Box, Cylinder, GroundPatch, Primitive, pack_boxes, pack_cylinders
-from agrnav.world.raycast import raycast_packed
+from agrnav.world.raycast import build_xy_index, raycast_indexed
 
 # Faces that sit within this fraction of a voxel of a voxel boundary are treated as lying on it,
 # so that a box standing on z = 0 does not leak into the floor layer through round-off.
@@ -115,8 +115,16 @@ class World:
         rng = np.asarray(max_range_m, dtype=np.float64)
         if np.any(np.isnan(rng)) or np.any(rng < 0):
             raise BadArgumentError(f"World.raycast.max_range_m: expected >= 0, found {max_range_m!r}")
+        return self.raycast_unit(o, d / norm[:, None], rng)
+
+    def raycast_unit(self, origins_m: np.ndarray, unit_dirs: np.ndarray, max_range_m) -> tuple[np.ndarray, np.ndarray]:
+        """`raycast` without the argument checks, for callers that already hold finite origins and
+        unit directions as float64 [N, 3] (the camera); answers are identical."""
         pk = self._packed
-        return raycast_packed(o, d / norm[:, None], rng, pk["ray_boxes"], pk["ray_box_cls"], pk["cyls"], pk["cyl_cls"])
+        if "xy_index" not in pk:  # built on first use: generators make many worlds that never cast
+            pk["xy_index"] = build_xy_index(pk["ray_boxes"], pk["cyls"])
+        return raycast_indexed(origins_m, unit_dirs, max_range_m, pk["ray_boxes"], pk["ray_box_cls"], pk["cyls"],
+                               pk["cyl_cls"], pk["xy_index"])
 
     # ----- voxelising -----------------------------------------------------------------------
     def voxelize(self, grid: GridSpec) -> tuple[np.ndarray, np.ndarray]:
