@@ -439,10 +439,9 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
 def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav", env: str = "square_room",
          episode: EpisodeConfig | None = None, checkpoints_dir: str | None = None) -> dict:
     """One episode of `method` in `env` (world seed `seed`): a figure and a short summary dict."""
-    from agrnav.viz.bench_plots import plot_episode
-
     from agrnav.sim.episode import run_episode
     from agrnav.sim.methods import make_method
+    from agrnav.viz.bench_plots import plot_episode
     from agrnav.world.generators import make_world
 
     out = _writable_dir(Path(out_dir))

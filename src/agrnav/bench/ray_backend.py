@@ -1,0 +1,53 @@
+"""Run benchmark trials on a Ray cluster (optional extra: pip install 'agrnav[dist]').
+
+The same `TrialSpec`s and the same trial function as the local process pool, as Ray tasks of one
+CPU each; rows come back as tasks finish and go through the same sink (results.jsonl, resume), so
+a Ray run and a process-pool run of one config give the same rows apart from wall-clock fields.
+`address=None` starts a local Ray instance with `workers` CPUs; otherwise it joins the cluster at
+`address` ("auto", "ray://host:10001", ...). A task that raises inside Ray (a worker that died)
+is recorded as an `error` row; the run goes on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from agrnav.errors import AgrnavError
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise AgrnavError("backend 'ray': the ray package is not installed; install the optional extra with "
+                          "pip install 'agrnav[dist]' (or use backend 'process')") from None
+    return ray
+
+
+def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable, sink: Callable) -> None:
+    """Run `trial_fn(spec)` for every spec as Ray tasks; call `sink(row, trace)` as each finishes."""
+    from agrnav.bench.navigation import failure_row
+
+    ray = _ray()
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}})
+        else:
+            ray.init(address=address, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=1)(trial_fn)
+        refs = {remote.remote(s): s for s in specs}
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    row, trace = ray.get(ref)
+                except Exception as e:  # noqa: BLE001 - a lost task is a recorded failure, not the end
+                    row, trace = failure_row(refs[ref], "error", f"ray task failed: {type(e).__name__}: {e}"), None
+                sink(row, trace)
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,27 @@
+"""Ray gives the same rows as the process pool (skipped where the optional ray extra is absent)."""
+
+import functools
+
+import pytest
+
+from agrnav.bench.navigation import BenchConfig, read_rows, run_benchmark, run_trial
+
+ray = pytest.importorskip("ray")
+
+
+def _fake(spec):
+    from test_navigation import fake_execute
+
+    return fake_execute(spec)
+
+
+def _stable(rows):
+    return sorted(tuple(sorted((k, v) for k, v in r.items() if not k.startswith("wall_"))) for r in rows)
+
+
+def test_ray_matches_process_pool(tmp_path):
+    fn = functools.partial(run_trial, execute=_fake)
+    base = dict(envs=("square_room",), methods=("zhang", "agrnav"), trials=3, seed=11, workers=2, plots=False)
+    a = run_benchmark(BenchConfig(out_dir=str(tmp_path / "pool"), **base), trial_fn=fn)
+    b = run_benchmark(BenchConfig(out_dir=str(tmp_path / "ray"), backend="ray", **base), trial_fn=fn)
+    assert _stable(read_rows(a / "results.jsonl")) == _stable(read_rows(b / "results.jsonl"))
