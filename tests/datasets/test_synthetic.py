@@ -124,14 +124,13 @@ def test_camera_voxel_is_observed(frames):
 def test_dataset_files_read_back(tmp_path):
     calls = []
 
-    def progress(it):
-        calls.append(len(it))
-        return it
+    def progress(n):  # the CLI passes a tqdm bar's update
+        calls.append(n)
 
     cfg = SynthConfig(extra_views=1, camera=CameraConfig(stride_px=8), valid_fraction=0.34)
     index_path = generate_dataset(tmp_path / "ds", frames=3, grid=(32, 32, 8), voxel_m=0.25, seed=11,
                                   progress=progress, cfg=cfg)
-    assert calls == [3]
+    assert calls == [1, 1, 1]
     index = json.loads(index_path.read_text())
     assert [(r["sequence"], r["frame_id"], r["seed"]) for r in index["frames"]] == [
         ("00", "000000", TRAIN_SEED_BASE + 11), ("00", "000001", TRAIN_SEED_BASE + 12),

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,14 +220,14 @@ def frame_seeds(frames: int, seed: int, valid_fraction: float) -> list[tuple[str
 
 
 def generate_dataset(out_dir, frames: int, grid=(64, 64, 16), voxel_m: float = 0.2, seed: int = 0,
-                     progress: Callable[[Iterable], Iterable] | None = None, cfg: SynthConfig | None = None,
+                     progress: Callable[[int], object] | None = None, cfg: SynthConfig | None = None,
                      overwrite: bool = False) -> Path:
     """Write `frames` synthetic frames under out_dir/sequences/{00,08}/voxels/ and out_dir/index.json.
 
     Each frame: XXXXXX.bin (input), .label (raw ids via learning_map_inv), .invalid, .occluded.
-    `grid` and `voxel_m` override `cfg.grid_shape` / `cfg.voxel_m`. `progress` wraps the frame
-    iterable (pass `tqdm.tqdm` for a progress bar). An out_dir that already holds a dataset is an
-    error unless `overwrite`. Returns the path of index.json.
+    `grid` and `voxel_m` override `cfg.grid_shape` / `cfg.voxel_m`. `progress`, if given, is called
+    with 1 after each frame is written (e.g. a `tqdm` bar's `update`). An out_dir that already holds a
+    dataset is an error unless `overwrite`. Returns the path of index.json.
     """
     from agrnav.config import replace
     from agrnav.datasets.labels import learning_to_raw
@@ -248,9 +248,7 @@ def generate_dataset(out_dir, frames: int, grid=(64, 64, 16), voxel_m: float = 0
     save_yaml(cfg, out / "synth_config.yaml")
     counters = {TRAIN_SEQUENCE: 0, VALID_SEQUENCE: 0}
     records = []
-    items = range(len(plan))
-    for i in (progress(items) if progress is not None else items):
-        sequence, frame_seed = plan[i]
+    for sequence, frame_seed in plan:
         fr = generate_frame(frame_seed, cfg)
         fid = frame_name(counters[sequence])
         counters[sequence] += 1
@@ -262,6 +260,8 @@ def generate_dataset(out_dir, frames: int, grid=(64, 64, 16), voxel_m: float = 0
                         "grid": fr["grid"].to_dict(), "num_points": fr["num_points"],
                         "input_voxels": int(fr["input"].sum()), "occupied_voxels": int((fr["target"] > 0).sum()),
                         "invalid_voxels": int(fr["invalid"].sum())})
+        if progress is not None:
+            progress(1)
     index = {"format": INDEX_FORMAT, "seed": int(seed), "frames": records,
              "splits": {"train": [TRAIN_SEQUENCE], "valid": [VALID_SEQUENCE] if counters[VALID_SEQUENCE] else []},
              "grid_shape": list(cfg.grid_shape), "voxel_m": cfg.voxel_m, "config": to_dict(cfg)}
