@@ -56,6 +56,8 @@ def test_frame_seed_bands():
     assert valid == list(range(VALID_SEED_BASE + 5, VALID_SEED_BASE + 10))
     assert all(TRAIN_SEED_BASE <= s < VALID_SEED_BASE for s in train)
     assert frame_seeds(1, 0, 0.5) == [("00", TRAIN_SEED_BASE)]
+    assert [q for q, _ in frame_seeds(5, 0, 0.1)] == ["00"] * 4 + ["08"]  # small sets still get a valid frame
+    assert [q for q, _ in frame_seeds(5, 0, 0.0)] == ["00"] * 5
     for frames, seed in ((0, 0), (5, -1), (10, 10_000_000 - 5)):
         with pytest.raises(BadArgumentError):
             frame_seeds(frames, seed, 0.1)

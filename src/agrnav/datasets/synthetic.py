@@ -211,7 +211,9 @@ def frame_seeds(frames: int, seed: int, valid_fraction: float) -> list[tuple[str
     if seed + frames > _SEED_BAND:
         raise BadArgumentError(f"generate_dataset: expected seed + frames <= {_SEED_BAND} (one seed band), "
                                f"found {seed} + {frames}")
-    n_valid = int(round(frames * valid_fraction)) if frames > 1 else 0
+    # At least one validation frame whenever there is a share for it, so that a small dataset can
+    # still be scored on its valid split (sequence 08); at least one training frame always.
+    n_valid = min(max(int(round(frames * valid_fraction)), 1 if valid_fraction > 0 else 0), frames - 1)
     n_train = frames - n_valid
     out = [(TRAIN_SEQUENCE, TRAIN_SEED_BASE + seed + i) for i in range(n_train)]
     out += [(VALID_SEQUENCE, VALID_SEED_BASE + seed + i) for i in range(n_valid)]
