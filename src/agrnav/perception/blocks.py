@@ -55,7 +55,8 @@ class CrissCrossAttention(nn.Module):
         e_col = torch.einsum("bchw,bcgw->bhwg", q, k)
         # the self position lives in both the row and the column: drop it from the column only,
         # so that it is counted once in the joint softmax
-        self_mask = torch.eye(h, dtype=torch.bool, device=x.device).view(h, 1, h)  # [H,1,H]
+        rows = torch.arange(h, device=x.device)
+        self_mask = (rows.view(h, 1, 1) == rows.view(1, 1, h))  # [H,1,H], True where g == i
         e_col = e_col.masked_fill(self_mask, float("-inf"))
         # row energies e_row[b, i, j, u] = q[:, :, i, j] . k[:, :, i, u]              -> [B,H,W,W]
         e_row = torch.einsum("bchw,bchu->bhwu", q, k)
