@@ -1,6 +1,6 @@
 """Synthetic-data and camera speed: prints median and p90 timings (run: python benchmarks/bench_synth.py).
 
-Figures: frames/s of `generate_frame` at 64x64x16 and 256x256x32 (default SynthConfig: camera stride 4,
+Figures: frames/s of `generate_frame` at 64x64x16 and 256x256x32 (default SynthConfig: camera stride 8,
 4 extra views), one full-resolution 640x480 depth capture in the square room, and the numba ray
 caster against an equivalent chunked numpy broadcast (the choice the world module made).
 """

@@ -68,8 +68,9 @@ class SynthConfig:
                                              metadata={"help": "relative frequency of each world"})
     extra_views: int = field(default=4, metadata={"help": "nearby viewpoints whose rays also mark voxels valid"})
     extra_view_radius_m: float = field(default=2.0, metadata={"help": "extra viewpoints lie within this distance"})
-    camera: CameraConfig = field(default_factory=lambda: CameraConfig(stride_px=4),
-                                 metadata={"help": "depth camera (stride 4 keeps a frame fast)"})
+    camera: CameraConfig = field(default_factory=lambda: CameraConfig(stride_px=8),
+                                 metadata={"help": "depth camera; stride 8 = the simulator's default camera, "
+                                                   "so training inputs have the density the robot sees"})
     ground_probability: float = field(default=0.5, metadata={"help": "share of frames taken on the ground"})
     ground_camera_height_m: float = field(default=0.3, metadata={"help": "camera height when driving (m)"})
     flight_height_min_m: float = field(default=1.0, metadata={"help": "lowest flying camera height (m)"})
