@@ -178,22 +178,44 @@ def hidden_from(prims, start_m, camera_height_m: float = START_CAMERA_HEIGHT_M) 
 
 # ----- building blocks -----------------------------------------------------------------------
 class _Placer:
-    """Rejection placement of footprint circles with a minimum gap between them."""
+    """Rejection placement of footprints (circles, and axis-aligned rectangles) with a minimum gap."""
 
     def __init__(self, rng: np.random.Generator):
         self.rng = rng
-        self._c = np.zeros((64, 3))
-        self._n = 0
+        self._c = np.zeros((0, 3))   # circles: x, y, r
+        self._b = np.zeros((0, 4))   # rectangles: x0, y0, x1, y1
 
     def fits(self, x: float, y: float, r: float, gap: float) -> bool:
-        c = self._c[: self._n]
-        return bool(np.all(np.hypot(c[:, 0] - x, c[:, 1] - y) >= c[:, 2] + r + gap))
+        c, b = self._c, self._b
+        if len(c) and np.any(np.hypot(c[:, 0] - x, c[:, 1] - y) < c[:, 2] + r + gap):
+            return False
+        if len(b):
+            dx = np.maximum(np.maximum(b[:, 0] - x, x - b[:, 2]), 0.0)
+            dy = np.maximum(np.maximum(b[:, 1] - y, y - b[:, 3]), 0.0)
+            if np.any(np.hypot(dx, dy) < r + gap):
+                return False
+        return True
+
+    def fits_box(self, x0: float, y0: float, x1: float, y1: float, gap: float) -> bool:
+        """Does the rectangle keep `gap` to every footprint (circles by their closest point)?"""
+        c, b = self._c, self._b
+        if len(c):
+            dx = np.maximum(np.maximum(x0 - c[:, 0], c[:, 0] - x1), 0.0)
+            dy = np.maximum(np.maximum(y0 - c[:, 1], c[:, 1] - y1), 0.0)
+            if np.any(np.hypot(dx, dy) < c[:, 2] + gap):
+                return False
+        if len(b):
+            dx = np.maximum(np.maximum(b[:, 0] - x1, x0 - b[:, 2]), 0.0)
+            dy = np.maximum(np.maximum(b[:, 1] - y1, y0 - b[:, 3]), 0.0)
+            if np.any(np.hypot(dx, dy) < gap):
+                return False
+        return True
 
     def add(self, x: float, y: float, r: float) -> None:
-        if self._n == len(self._c):
-            self._c = np.concatenate([self._c, np.zeros_like(self._c)])
-        self._c[self._n] = (x, y, r)
-        self._n += 1
+        self._c = np.concatenate([self._c, [[x, y, r]]])
+
+    def add_box(self, x0: float, y0: float, x1: float, y1: float) -> None:
+        self._b = np.concatenate([self._b, [[x0, y0, x1, y1]]])
 
 
 def _mixed_floor(rng: np.random.Generator, lo_xy, hi_xy, tiles_xy) -> list[GroundPatch]:
@@ -385,21 +407,24 @@ def _street(rng: np.random.Generator) -> dict:
             yb0 = max(yb0, -half)
             if yb1 - yb0 > 0.5:
                 prims.append(Box((x, yb0, 0), (x1, yb1, float(rng.uniform(3.5, 9.5))), CLS_BUILDING))
-                placer.add((x + x1) / 2, (yb0 + yb1) / 2, 0.5 * math.hypot(x1 - x, yb1 - yb0))
+                placer.add_box(x, yb0, x1, yb1)
             x = x1 + float(rng.uniform(1.5, 6))
     # Cars parked along both kerbs and a few in the lanes.
-    for _ in range(int(rng.integers(3, 9))):
+    n_cars, cars = int(rng.integers(3, 9)), 0
+    for _ in range(n_cars * 5):
+        if cars >= n_cars:
+            break
         big = rng.random() < 0.2
         lx = float(rng.uniform(5.0, 7.0) if big else rng.uniform(3.8, 4.6))
         ly = float(rng.uniform(2.2, 2.5) if big else rng.uniform(1.7, 1.9))
         hz = float(rng.uniform(2.5, 3.2) if big else rng.uniform(1.4, 1.6))
         x = float(rng.uniform(-half + 3, half - 3))
         y = float(rng.choice([r0 + ly / 2 + 0.2, r1 - ly / 2 - 0.2, rng.uniform(r0 + ly / 2, r1 - ly / 2)]))
-        r = 0.5 * math.hypot(lx, ly)
-        if placer.fits(x, y, r, 0.5):
+        if placer.fits_box(x - lx / 2, y - ly / 2, x + lx / 2, y + ly / 2, 0.5):
             prims.append(Box((x - lx / 2, y - ly / 2, 0), (x + lx / 2, y + ly / 2, hz),
                              CLS_OTHER_VEHICLE if big else CLS_CAR))
-            placer.add(x, y, r)
+            placer.add_box(x - lx / 2, y - ly / 2, x + lx / 2, y + ly / 2)
+            cars += 1
     # Poles at the kerb, trees on the sidewalk's outer edge and on the terrain, bushes and fences.
     for _ in range(int(rng.integers(3, 8))):
         side = 1 if rng.random() < 0.5 else -1
@@ -408,7 +433,10 @@ def _street(rng: np.random.Generator) -> dict:
         if placer.fits(x, y, r, 0.8):
             prims.append(Cylinder((x, y), r, 0.0, float(rng.uniform(3.0, 6.0)), CLS_POLE))
             placer.add(x, y, r)
-    for _ in range(int(rng.integers(4, 12))):
+    n_trees, trees = int(rng.integers(4, 12)), 0
+    for _ in range(n_trees * 10):
+        if trees >= n_trees:
+            break
         side = 1 if rng.random() < 0.5 else -1
         y_lo, y_hi = (w1 - 0.5, half - 1.0) if side > 0 else (-half + 1.0, w0 + 0.5)
         x, y = float(rng.uniform(-half + 1, half - 1)), float(rng.uniform(y_lo, y_hi))
@@ -420,7 +448,8 @@ def _street(rng: np.random.Generator) -> dict:
         prims.append(Cylinder((x, y), trunk_r, 0.0, trunk_h, CLS_TRUNK))
         prims.append(Cylinder((x, y), crown, trunk_h - 0.3, trunk_h + float(rng.uniform(1.5, 3.0)), CLS_VEGETATION))
         placer.add(x, y, crown)
-    for _ in range(int(rng.integers(3, 10))):
+        trees += 1
+    for _ in range(int(rng.integers(3, 10)) * 3):
         side = 1 if rng.random() < 0.5 else -1
         y_lo, y_hi = (w1 + 0.3, half - 0.5) if side > 0 else (-half + 0.5, w0 - 0.3)
         x, y = float(rng.uniform(-half + 1, half - 1)), float(rng.uniform(y_lo, y_hi))
@@ -431,11 +460,10 @@ def _street(rng: np.random.Generator) -> dict:
                 placer.add(x, y, r)
         else:
             lx = float(rng.uniform(2.0, 6.0))
-            r = lx / 2
-            if placer.fits(x, y, r, 0.2):
+            if placer.fits_box(x - lx / 2, y - 0.04, x + lx / 2, y + 0.04, 0.2):
                 prims.append(Box((x - lx / 2, y - 0.04, 0), (x + lx / 2, y + 0.04, float(rng.uniform(0.9, 1.6))),
                                  CLS_FENCE))
-                placer.add(x, y, r)
+                placer.add_box(x - lx / 2, y - 0.04, x + lx / 2, y + 0.04)
     # hidden_indices stay empty: the street is for training data, where nobody asks for them.
     return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, height), "primitives": tuple(prims),
             "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal)}
