@@ -24,6 +24,14 @@ def _ray():
     return ray
 
 
+def _call(trial_fn: Callable, spec):
+    """The Ray task: `trial_fn` travels as an argument (Ray only decorates plain functions)."""
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    return trial_fn(spec)
+
+
 def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable, sink: Callable) -> None:
     """Run `trial_fn(spec)` for every spec as Ray tasks; call `sink(row, trace)` as each finishes."""
     from agrnav.bench.navigation import failure_row
@@ -37,8 +45,9 @@ def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable,
         else:
             ray.init(address=address, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=1, max_retries=1)(trial_fn)
-        refs = {remote.remote(s): s for s in specs}
+        remote = ray.remote(num_cpus=1, max_retries=1)(_call)
+        fn_ref = ray.put(trial_fn)
+        refs = {remote.remote(fn_ref, s): s for s in specs}
         pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
