@@ -52,8 +52,6 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from numba import types
-from numba.typed import Dict
 from scipy import ndimage
 
 from agrnav.errors import BadArgumentError
@@ -77,7 +75,7 @@ class SearchConfig:
     horizon_m: float = _f(5.0, "receding horizon: stop at the first node this far from the start")
     goal_tolerance_m: float = _f(0.2, "a node this close to the goal, slower than tolerance/tau, ends the search")
     shot_radius_m: float = _f(3.0, "try the one-shot polynomial from nodes within this distance of the goal")
-    heuristic_weight: float = _f(5.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
+    heuristic_weight: float = _f(2.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
     pos_bin_m: float = _f(0.1, "closed-set bin of position")
     vel_bin_mps: float = _f(1.0, "closed-set bin of velocity")
     check_step_m: float = _f(0.05, "spacing of collision checks along a primitive (at max speed)")
@@ -88,7 +86,7 @@ class SearchConfig:
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
-    max_nodes: int = _f(60000, "node budget (nodes stored); exhausted -> BUDGET")
+    max_nodes: int = _f(30000, "node budget (nodes stored); exhausted -> BUDGET")
     time_budget_s: float = _f(0.05, "wall-clock budget of one search")
     chunk_expansions: int = _f(64, "expansions per numba call between clock checks")
 
@@ -279,6 +277,22 @@ def _state_key(p, v, origin, inv_pos, inv_vel, vmax, nvb):
 
 # ----- the search core (numba) ---------------------------------------------------------------------
 
+@numba.njit(cache=True, inline="always")
+def _slot(tkeys, key):
+    """Open-addressing slot of `key` in tkeys (-1 = empty): where it is, or the empty slot to put it."""
+    mask = tkeys.size - 1
+    h = key * 2654435761
+    h = (h ^ (h >> 17)) & mask
+    while tkeys[h] != -1 and tkeys[h] != key:
+        h = (h + 1) & mask
+    return h
+
+
+@numba.njit(cache=True, inline="always")
+def nu_tmp(ux, uy, k):
+    return ux if k == 0 else uy
+
+
 @numba.njit(cache=True)
 def _heap_push(hf, hid, size, f, nid):
     i = size
@@ -354,7 +368,7 @@ def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground
 def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_pen,
                   start_p, goal_p, params, iparams,
                   npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
-                  hf, hid, counters, best_g, closed, shot_coef, n_iter):
+                  hf, hid, counters, tkeys, tg, tclosed, shot_coef, n_iter):
     """Run up to n_iter expansions. counters = [heap size, node count, expansions, result node, status].
 
     params = [vmax, amax, tau, rho, horizon, goal_tol, shot_radius, w_heur, pos_bin, vel_bin,
@@ -400,9 +414,12 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
         p0 = npos[cur]
         v0 = nvel[cur]
         key0 = _state_key(p0, v0, origin, inv_pos, inv_vel, vmax, nvb)
-        if key0 in closed:
+        slot0 = _slot(tkeys, key0)
+        if tkeys[slot0] == key0 and tclosed[slot0]:
             continue
-        closed[key0] = True
+        tkeys[slot0] = key0
+        tclosed[slot0] = True
+        tg[slot0] = ng[cur]
         counters[2] += 1
         dstart = math.sqrt((p0[0] - start_p[0]) ** 2 + (p0[1] - start_p[1]) ** 2 + (p0[2] - start_p[2]) ** 2)
         dgoal = math.sqrt((p0[0] - goal_p[0]) ** 2 + (p0[1] - goal_p[1]) ** 2 + (p0[2] - goal_p[2]) ** 2)
@@ -466,6 +483,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                         v_end[2] = 0.0
                     elif p_end[2] < ground_z:
                         continue  # an airborne primitive must end airborne; touch-down is a landing edge
+                    unorm2 = ux * ux + uy * uy + uz * uz
+                    g = ng[cur] + (unorm2 + (rho if child_ground and on_ground else air_cost)) * tau
+                    # Closed set and best-g pruning first: they are cheaper than the collision check.
+                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
+                    slot = _slot(tkeys, key)
+                    if tkeys[slot] == key and (tclosed[slot] or tg[slot] <= g):
+                        continue
                     # Samples no farther apart than check_step along the primitive (a bound on the
                     # distance it covers), so slow primitives cost few look-ups.
                     reach = 0.0
@@ -493,19 +517,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                                 break
                     if not ok:
                         continue
-                    unorm2 = ux * ux + uy * uy + uz * uz
-                    g = ng[cur] + (unorm2 + (rho if child_ground and on_ground else air_cost)) * tau
                     if count >= max_nodes:
                         counters[0] = size
                         counters[1] = count
                         counters[4] = 4
                         return
-                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
-                    if key in closed:
-                        continue
-                    if key in best_g and best_g[key] <= g:
-                        continue
-                    best_g[key] = g
+                    tkeys[slot] = key
+                    tg[slot] = g
                     h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
                     if child_ground and goal_label >= 0 \
                             and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
@@ -554,7 +572,21 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                         continue
                     p_end[2] = 0.0
                     v_end[2] = 0.0
-                    ns = n_check * int(land_mult[il])
+                    # The ground speed limits apply from touch-down on.
+                    sp = math.sqrt(v_end[0] ** 2 + v_end[1] ** 2)
+                    if use_cap and sp > _speed_cap(cap, origin, inv_vox, p_end[0], p_end[1]) + 1e-9:
+                        continue
+                    # int (2 c2 + 6 c3 s)^2 ds over [0, T], with a linear: T (a0^2 + a0 a1 + a1^2) / 3.
+                    eff_z = tl * (a_start * a_start + a_start * a_stop + a_stop * a_stop) / 3.0
+                    g = ng[cur] + (ux * ux + uy * uy) * tl + eff_z + air_cost * tl
+                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
+                    slot = _slot(tkeys, key)
+                    if tkeys[slot] == key and (tclosed[slot] or tg[slot] <= g):
+                        continue
+                    reach = abs(z0) + abs(w0) * tl
+                    for k in range(2):
+                        reach += abs(v0[k]) * tl + 0.5 * abs(nu_tmp(ux, uy, k)) * tl * tl
+                    ns = min(n_check * int(land_mult[il]), max(2, int(math.ceil(reach / check_step))))
                     for s in range(1, ns + 1):
                         t = tl * s / ns
                         x = p0[0] + v0[0] * t + 0.5 * ux * t * t
@@ -566,24 +598,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                             break
                     if not ok:
                         continue
-                    # The ground speed limits apply from touch-down on.
-                    sp = math.sqrt(v_end[0] ** 2 + v_end[1] ** 2)
-                    if use_cap and sp > _speed_cap(cap, origin, inv_vox, p_end[0], p_end[1]) + 1e-9:
-                        continue
-                    # int (c2*2 + 6 c3 s)^2 ds over [0, T], with a linear: T (a0^2 + a0 a1 + a1^2) / 3.
-                    eff_z = tl * (a_start * a_start + a_start * a_stop + a_stop * a_stop) / 3.0
-                    g = ng[cur] + (ux * ux + uy * uy) * tl + eff_z + air_cost * tl
                     if count >= max_nodes:
                         counters[0] = size
                         counters[1] = count
                         counters[4] = 4
                         return
-                    key = _state_key(p_end, v_end, origin, inv_pos, inv_vel, vmax, nvb)
-                    if key in closed:
-                        continue
-                    if key in best_g and best_g[key] <= g:
-                        continue
-                    best_g[key] = g
+                    tkeys[slot] = key
+                    tg[slot] = g
                     h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
                     if goal_label >= 0 and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
                         h += takeoff_pen
@@ -631,6 +652,7 @@ class Edge:
             p = c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3]))
             v = c[:, 1] + s * (2 * c[:, 2] + 3 * s * c[:, 3])
             a = 2 * c[:, 2] + 6 * s * c[:, 3]
+            p[:, 2] = np.maximum(p[:, 2], 0.0)  # the check allowed -1e-9: round-off at touch-down
             return p, v, a
         p = self.p0 + self.v0 * s + 0.5 * self.u * s * s
         v = self.v0 + self.u * s
@@ -641,7 +663,7 @@ class Edge:
             d, e = -z0 - w0 * t, -w0
             c2, c3 = (3 * d - e * t) / t ** 2, (e * t - 2 * d) / t ** 3
             ss = s[:, 0]
-            p[:, 2] = z0 + ss * (w0 + ss * (c2 + ss * c3))
+            p[:, 2] = np.maximum(z0 + ss * (w0 + ss * (c2 + ss * c3)), 0.0)
             v[:, 2] = w0 + ss * (2 * c2 + 3 * ss * c3)
             a[:, 2] = 2 * c2 + 6 * ss * c3
         elif self.p0[2] == 0.0 and self.v0[2] == 0.0 and self.u[2] == 0.0:
@@ -763,8 +785,11 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     hf[0] = nf[0]
     hid[0] = 0
     counters = np.array([1, 1, 0, -1, 0], dtype=np.int64)
-    best_g = Dict.empty(key_type=types.int64, value_type=types.float64)
-    closed = Dict.empty(key_type=types.int64, value_type=types.boolean)
+    # Hash table of the closed set and best g per state bin (open addressing, load <= 1/2).
+    tsize = 1 << int(math.ceil(math.log2(2 * (cfg.max_nodes + 2))))
+    tkeys = np.full(tsize, -1, dtype=np.int64)
+    tg = np.empty(tsize)
+    tclosed = np.zeros(tsize, dtype=np.bool_)
     shot = np.zeros((4, 4))
     # The horizon only ends the search when the goal lies beyond it; a goal inside it must be reached.
     horizon = cfg.horizon_m if np.linalg.norm(gp - sp) > cfg.horizon_m else math.inf
@@ -782,7 +807,7 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     while True:
         _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, label, goal_label,
                       takeoff_pen, sp, gp, params, iparams,
-                      npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, best_g, closed,
+                      npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, tkeys, tg, tclosed,
                       shot, cfg.chunk_expansions)
         if counters[4] != 0:
             status = SearchStatus(int(counters[4]))

@@ -1,0 +1,114 @@
+"""B-spline: analytic values, derivatives against finite differences, fitting round trips, bad inputs."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agrnav.errors import BadArgumentError
+from agrnav.planning.bspline import UniformBspline, allocate_times, fit_bspline, fit_waypoints, ground_air_intervals
+
+
+def _random_spline(seed, n=8, dt=0.2):
+    rng = np.random.default_rng(seed)
+    return UniformBspline(rng.normal(size=(n, 3)), dt)
+
+
+def test_knot_values_match_the_basis_at_u0():
+    q = np.arange(18, dtype=float).reshape(6, 3) ** 2
+    s = UniformBspline(q, 0.5)
+    for j in range(s.num_segments):
+        p = s.evaluate([j * 0.5])[0]
+        assert np.allclose(p, (q[j] + 4 * q[j + 1] + q[j + 2]) / 6)
+    assert np.allclose(s.evaluate([s.duration_s])[0], (q[-3] + 4 * q[-2] + q[-1]) / 6)
+
+
+def test_linear_control_points_give_constant_velocity():
+    q = np.outer(np.arange(7.0), [1.0, -2.0, 0.5])
+    s = UniformBspline(q, 0.25)
+    t = np.linspace(0, s.duration_s, 33)
+    assert np.allclose(s.evaluate(t, 1), [4.0, -8.0, 2.0])
+    assert np.allclose(s.evaluate(t, 2), 0.0, atol=1e-9)
+
+
+@given(st.integers(0, 10_000))
+@settings(max_examples=30, deadline=None)
+def test_derivatives_match_finite_differences(seed):
+    s = _random_spline(seed)
+    t = np.random.default_rng(seed).uniform(0.01, s.duration_s - 0.01, 10)
+    h = 1e-6
+    for k in (1, 2, 3):
+        fd = (s.evaluate(t + h, k - 1) - s.evaluate(t - h, k - 1)) / (2 * h)
+        assert np.allclose(s.evaluate(t, k), fd, atol=1e-4 * (1 + np.abs(fd).max()))
+
+
+def test_curve_is_c2_across_knots():
+    s = _random_spline(3)
+    for j in range(1, s.num_segments):
+        t = j * s.dt_s
+        for k in (0, 1, 2):
+            assert np.allclose(s.evaluate([t - 1e-9], k), s.evaluate([t + 1e-9], k), atol=1e-5)
+
+
+def test_convex_hull_bounds_velocity():
+    s = _random_spline(5, n=12)
+    vmax = np.abs(s.velocity_control_points()).max(axis=0)
+    amax = np.abs(s.acceleration_control_points()).max(axis=0)
+    t = np.linspace(0, s.duration_s, 500)
+    assert np.all(np.abs(s.evaluate(t, 1)) <= vmax + 1e-9)
+    assert np.all(np.abs(s.evaluate(t, 2)) <= amax + 1e-9)
+
+
+def test_fit_reproduces_a_cubic_path_and_boundary_derivatives():
+    t = np.linspace(0, 2.0, 41)
+    p = np.stack([t ** 2 - t ** 3 / 3, 0.5 * t, np.zeros_like(t)], axis=1)
+    v0, v1 = np.array([0, 0.5, 0]), np.array([0, 0.5, 0])
+    s = fit_bspline(t, p, 0.2, start_vel=v0, start_acc=[2, 0, 0], end_vel=v1, end_acc=[-2, 0, 0])
+    assert s.duration_s == pytest.approx(2.0)
+    assert np.allclose(s.evaluate(t), p, atol=2e-3)
+    assert np.allclose(s.evaluate([0.0], 1)[0], v0, atol=1e-3)
+    assert np.allclose(s.evaluate([2.0], 1)[0], v1, atol=1e-3)
+    assert np.allclose(s.evaluate([0.0], 2)[0], [2, 0, 0], atol=0.05)
+
+
+def test_fit_shrinks_dt_to_whole_segments():
+    t = np.array([0.0, 0.5])
+    s = fit_bspline(t, np.array([[0, 0, 0], [1, 0, 0.0]]), 0.2)
+    assert s.num_segments == 3 and s.dt_s == pytest.approx(0.5 / 3)
+
+
+def test_repeated_waypoints_and_still_robot():
+    pts = np.array([[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 0, 0], [2, 0, 0.0]])
+    times = allocate_times(pts, 1.0)
+    assert np.all(np.isfinite(times)) and times[-1] == pytest.approx(2.0)
+    s = fit_waypoints(pts, 1.0, 0.2)
+    assert np.allclose(s.evaluate([0.0])[0], [0, 0, 0], atol=1e-3)
+    assert np.allclose(s.evaluate([s.duration_s])[0], [2, 0, 0], atol=1e-3)
+    still = fit_waypoints(np.zeros((3, 3)), 1.0, 0.2)
+    assert np.allclose(still.evaluate(np.linspace(0, still.duration_s, 5)), 0.0)
+
+
+@pytest.mark.parametrize("q,dt", [(np.zeros((3, 3)), 0.2), (np.zeros((5, 3)), 0.0), (np.zeros((5, 3)), -1.0),
+                                  (np.zeros((5, 2)), 0.2), (np.full((5, 3), np.nan), 0.2)])
+def test_structural_errors(q, dt):
+    with pytest.raises(BadArgumentError):
+        UniformBspline(q, dt)
+
+
+def test_fit_rejects_bad_times():
+    with pytest.raises(BadArgumentError):
+        fit_bspline([0.0, 0.0], np.zeros((2, 3)), 0.2)
+    with pytest.raises(BadArgumentError):
+        fit_bspline([0.0, 1.0], np.zeros((3, 3)), 0.2)
+
+
+def test_ground_air_split_of_a_hop():
+    t = np.linspace(0, 4.0, 81)
+    z = np.where((t > 1) & (t < 3), 0.5 * np.sin((t - 1) * np.pi / 2), 0.0)
+    s = fit_bspline(t, np.stack([t, 0 * t, z], axis=1), 0.2)
+    iv = ground_air_intervals(s)
+    assert [g for _, _, g in iv] == [True, False, True]
+    assert iv[0][0] == 0.0 and iv[-1][1] == pytest.approx(s.duration_s)
+    t_up, t_down = iv[1][0], iv[1][1]
+    assert s.evaluate([t_up])[0, 2] == pytest.approx(0.1, abs=1e-6)
+    assert s.evaluate([t_down])[0, 2] == pytest.approx(0.1, abs=1e-6)
