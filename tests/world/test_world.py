@@ -157,3 +157,40 @@ def test_primitive_validation():
 def test_floor_class_lookup():
     w = _world(GroundPatch((-5, -5), (0, 5), 9), GroundPatch((0, -5), (5, 5), 17))
     assert w.floor_class([[-1, 0], [1, 0], [9, 9]]).tolist() == [9, 17, 0]
+
+
+def test_sphere_collision_matches_sampled_distance():
+    """Oracle: the distance to a solid is the minimum over a dense sample of its surface (and 0 inside)."""
+    rng = np.random.default_rng(4)
+    box = Box((0, 0, 0.5), (1.0, 0.6, 1.3), 13)
+    cyl = Cylinder((3, 0), 0.4, 0.2, 1.0, 18)
+    g = np.linspace(0, 1, 41)
+    u, v = np.meshgrid(g, g, indexing="ij")
+    u, v = u.ravel(), v.ravel()
+    lo, hi = np.array(box.min_m), np.array(box.max_m)
+    faces = []
+    for a in range(3):
+        b, c = [k for k in range(3) if k != a]
+        for side in (lo[a], hi[a]):
+            f = np.empty((len(u), 3))
+            f[:, a], f[:, b], f[:, c] = side, lo[b] + u * (hi[b] - lo[b]), lo[c] + v * (hi[c] - lo[c])
+            faces.append(f)
+    ang = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    zs = np.linspace(0.2, 1.0, 40)
+    side = np.stack([3 + 0.4 * np.cos(ang)[:, None] + 0 * zs, 0.4 * np.sin(ang)[:, None] + 0 * zs,
+                     0 * ang[:, None] + zs], axis=-1).reshape(-1, 3)
+    rr = np.linspace(0, 0.4, 20)
+    disc = np.stack([3 + rr[:, None] * np.cos(ang), rr[:, None] * np.sin(ang)], axis=-1).reshape(-1, 2)
+    caps = np.concatenate([np.c_[disc, np.full(len(disc), 0.2)], np.c_[disc, np.full(len(disc), 1.0)]])
+    surface = np.concatenate(faces + [side, caps])
+    w = World("t", 0, (-5, -5, 0), (5, 5, 5), (box, cyl), (0, 0, 0), (1, 0, 0))
+    centres = rng.uniform([-1, -1, 0.5], [4.5, 1.5, 2.0], (300, 3))
+    d = np.min(np.linalg.norm(centres[:, None, :] - surface[None], axis=2), axis=1)
+    d = np.minimum(d, centres[:, 2])  # the floor plane z = 0 always counts
+    for c, dist in zip(centres, d):
+        inside = w.collides_sphere(c, 0.0)
+        if inside:
+            continue
+        # Sampling over-estimates the distance by at most the sample spacing (about 0.03 m).
+        assert not w.collides_sphere(c, max(dist - 0.035, 0.0) * 0.999) or dist < 0.035
+        assert w.collides_sphere(c, dist + 1e-9)
