@@ -231,3 +231,14 @@ def test_numba_trilinear_helper_agrees_with_query():
     dq, gq = e.query_one(p)
     assert d == pytest.approx(dq) and np.allclose([gx, gy, gz], gq)
     assert e.query(np.zeros((0, 3)))[0].shape == (0,)
+
+
+def test_matches_scipy_on_a_room_sized_block():
+    from scipy import ndimage
+    rng = np.random.default_rng(21)
+    occ = _random_world(rng, (40, 33, 20), 30)
+    got = signed_distance(occ, 0.1, 10.0)
+    outside = ndimage.distance_transform_edt(~occ, sampling=0.1)
+    inside = ndimage.distance_transform_edt(occ, sampling=0.1)
+    ref = np.clip(np.where(occ, 0.05 - inside, outside - 0.05), -10.0, 10.0)
+    np.testing.assert_allclose(got, ref, atol=1e-5)

@@ -282,7 +282,7 @@ def test_classes_checked():
 
 
 @pytest.mark.parametrize("bad", [{"p_hit": 0.4}, {"p_miss": 0.6}, {"p_occupied": 0.95}, {"p_min": 0.0},
-                                 {"min_range_m": 6.0}, {"local_update_half_m": [1.0, 0.0, 1.0]},
+                                 {"p_prior": 0.85}, {"min_range_m": 6.0}, {"local_update_half_m": [1.0, 0.0, 1.0]},
                                  {"inflation_m": -0.1}, {"unknown_is_free": 1}, {"bogus": 1}])
 def test_config_validation(bad):
     with pytest.raises(BadConfigError):

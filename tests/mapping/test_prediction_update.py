@@ -39,7 +39,10 @@ def assert_same(a: PredictionLayer, b: PredictionLayer):
     np.testing.assert_array_equal(a.classes, b.classes)
     np.testing.assert_array_equal(a.ground_class, b.ground_class)
     np.testing.assert_array_equal(a.stamp[a.occupied], b.stamp[b.occupied])
-    assert sorted(a._flat.tolist()) == sorted(b._flat.tolist()) == np.flatnonzero(a.occupied).tolist()
+    def ijk(layer):
+        k = layer._keys
+        return sorted(zip((k >> 42).tolist(), ((k >> 21) & (2**21 - 1)).tolist(), (k & (2**21 - 1)).tolist()))
+    assert ijk(a) == ijk(b) == [tuple(v) for v in np.argwhere(a.occupied).tolist()]
 
 
 window = st.builds(
@@ -70,10 +73,11 @@ def test_query_equals_merge(seed, windows, respect, radius, with_cls):
         m._frame += 1  # the next window comes a frame later
 
 
-def test_map_voxel_takes_window_voxel_of_its_centre():
+@settings(max_examples=40, deadline=None)
+@given(w=window, seed=st.integers(0, 2**31 - 1))
+def test_map_voxel_takes_window_voxel_of_its_centre(w, seed):
     m = OccupancyMap(MAP)  # all unknown: every voxel may take a prediction
-    w = GridSpec((-0.93, -0.61, 0.04), 0.23, (7, 6, 4))  # not aligned with the map, another voxel size
-    rng = np.random.default_rng(4)
+    rng = np.random.default_rng(seed)
     occ = rng.random(w.shape) < 0.5
     cls = rng.integers(1, 20, w.shape).astype(np.uint8)
     layer = PredictionLayer(MAP)

@@ -2,9 +2,12 @@
 
 The parents (Fast-Planner, TABV, AGRNav; FACTS.md section 4) keep an exact Euclidean distance
 transform of the occupancy grid, signed, and read it with trilinear interpolation for the
-B-spline collision cost. The exact transform here is scipy's `distance_transform_edt`
-(Maurer et al. 2003, "A linear time algorithm for computing exact Euclidean distance transforms
-of binary images in arbitrary dimensions"), run once on the free voxels and once on the occupied.
+B-spline collision cost. The exact transform is computed in numba with the separable
+lower-envelope-of-parabolas algorithm of Felzenszwalb and Huttenlocher 2012 ("Distance transforms
+of sampled functions", Theory of Computing 8, section 3), exact and linear in the voxels: once with
+the occupied voxels as sites (distance outside) and once with the free ones (distance inside).
+scipy's `distance_transform_edt` (Maurer et al. 2003) gives the same numbers (the tests compare
+both and a brute force) but is several times slower than the local update budget allows.
 
 Zero level (the one convention every function here follows):
     A free voxel's value is the distance between its centre and the nearest occupied voxel
@@ -15,7 +18,7 @@ holds -voxel/2, and the trilinear interpolant crosses zero exactly on the shared
 level approximates the obstacle surface, and the value approximates the distance to it. Values are
 clipped to [-max_distance_m, +max_distance_m]. A grid with no occupied voxel is +max_distance_m
 everywhere; a grid with no free voxel is -max_distance_m everywhere (BAD_INPUTS 13). Voxels outside
-the grid count as free (unknown is free for planning, FACTS.md section 4).
+the grid are neither: they are no obstacle to measure from and no free space to escape to.
 
 Queries (`EsdfMap.query`, `trilinear`): the field is sampled at voxel centres and interpolated
 trilinearly. A query outside the box of centres is clamped to it on each axis; on a clamped axis
@@ -35,7 +38,6 @@ import math
 
 import numba
 import numpy as np
-from scipy import ndimage
 
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
@@ -66,6 +68,120 @@ def _check_occupied(occupied, name: str = "occupied") -> np.ndarray:
     return a
 
 
+#: "No site on this line yet" in squared voxel units; exact in float64 when q^2 (< 2^32) is added.
+_FAR = 1.0e12
+
+
+@numba.njit(cache=True)
+def _envelope_1d(f, n, out, v, z):
+    """out[q] = min_p (q - p)^2 + f[p] for q, p in 0..n-1 (Felzenszwalb-Huttenlocher, algorithm DT(f))."""
+    k = 0
+    v[0] = 0
+    z[0] = -np.inf
+    z[1] = np.inf
+    for q in range(1, n):
+        fq = f[q] + q * q
+        p = v[k]
+        s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        # z[0] = -inf stops this before k goes negative: every s is finite.
+        while s <= z[k]:
+            k -= 1
+            p = v[k]
+            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = np.inf
+    k = 0
+    for q in range(n):
+        while z[k + 1] < q:
+            k += 1
+        p = v[k]
+        out[q] = (q - p) * (q - p) + f[p]
+
+
+@numba.njit(cache=True)
+def _pass(d, axis, limit_sq, f, g, v, z):
+    """One separable pass of the envelope along `axis` (1 or 2) of d [X, Y, Z], in place.
+
+    Lines that are all zero or all beyond the limit do not change and are skipped: in a room most
+    lines are, which is where the time of a dense transform goes.
+    """
+    nx, ny, nz = d.shape
+    n = ny if axis == 1 else nx
+    n_a = nx if axis == 1 else ny
+    for a in range(n_a):
+        for k in range(nz):
+            all_far = True
+            all_zero = True
+            for q in range(n):
+                val = d[a, q, k] if axis == 1 else d[q, a, k]
+                f[q] = val
+                if val < _FAR:
+                    all_far = False
+                if val != 0.0:
+                    all_zero = False
+            if all_far or all_zero:
+                continue
+            _envelope_1d(f, n, g, v, z)
+            for q in range(n):
+                val = g[q] if g[q] <= limit_sq else _FAR
+                if axis == 1:
+                    d[a, q, k] = val
+                else:
+                    d[q, a, k] = val
+
+
+@numba.njit(cache=True)
+def _sq_edt(sites, limit_vox):
+    """Squared distance (voxel units) from each voxel centre to the nearest site centre.
+
+    Exact where it is at most limit_vox**2; beyond that (and where there is no site) the value is
+    >= _FAR. Pass 1 along z is a two-sweep 1-D distance; passes along y and x take the lower
+    envelope of parabolas (Felzenszwalb-Huttenlocher). Values beyond the limit can never give a
+    result within it, so they are set to _FAR as they appear, which makes whole lines skippable.
+    """
+    nx, ny, nz = sites.shape
+    limit_sq = float(limit_vox) * float(limit_vox)
+    d = np.empty((nx, ny, nz), dtype=np.float64)
+    m = max(nx, max(ny, nz))
+    f = np.empty(m)
+    g = np.empty(m)
+    v = np.empty(m, dtype=np.int64)
+    z = np.empty(m + 1)
+    for i in range(nx):
+        for j in range(ny):
+            last = -1
+            for k in range(nz):
+                if sites[i, j, k]:
+                    last = k
+                f[k] = (k - last) if last >= 0 else _FAR
+            last = -1
+            for k in range(nz - 1, -1, -1):
+                if sites[i, j, k]:
+                    last = k
+                t = (last - k) if last >= 0 else _FAR
+                r = min(f[k], t)
+                d[i, j, k] = r * r if r <= limit_vox else _FAR
+    _pass(d, 1, limit_sq, f, g, v, z)
+    _pass(d, 0, limit_sq, f, g, v, z)
+    return d
+
+
+@numba.njit(cache=True)
+def _combine(occ, outside_sq, inside_sq, voxel_m, cap, out):
+    half = 0.5 * voxel_m
+    nx, ny, nz = occ.shape
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if occ[i, j, k]:
+                    d = half - math.sqrt(inside_sq[i, j, k]) * voxel_m
+                else:
+                    d = math.sqrt(outside_sq[i, j, k]) * voxel_m - half
+                out[i, j, k] = min(max(d, -cap), cap)
+
+
 def _signed_distance_raw(occ: np.ndarray, voxel_m: float, max_distance_m: float) -> np.ndarray:
     """Signed distance of a validated bool grid (no argument checks)."""
     n_occ = int(np.count_nonzero(occ))
@@ -73,14 +189,16 @@ def _signed_distance_raw(occ: np.ndarray, voxel_m: float, max_distance_m: float)
         return np.full(occ.shape, max_distance_m, dtype=np.float32)
     if n_occ == occ.size:
         return np.full(occ.shape, -max_distance_m, dtype=np.float32)
-    half = 0.5 * voxel_m
-    # EDT gives each nonzero voxel the distance to the nearest zero voxel: on ~occ that is the
-    # distance from a free centre to the nearest occupied centre, on occ the other way round.
-    outside = ndimage.distance_transform_edt(~occ, sampling=voxel_m)
-    inside = ndimage.distance_transform_edt(occ, sampling=voxel_m)
-    d = np.where(occ, half - inside, outside - half)
-    np.clip(d, -max_distance_m, max_distance_m, out=d)
-    return d.astype(np.float32)
+    occ = np.ascontiguousarray(occ)
+    # Occupied voxels as sites: the distance from a free centre to the nearest occupied centre;
+    # free voxels as sites: the other way round. Exact up to one voxel past the cap, which is all
+    # that the clipped result can show.
+    limit = int(min(math.ceil(max_distance_m / voxel_m + 0.5) + 1, 2 * max(occ.shape) + 2))
+    outside = _sq_edt(occ, limit)
+    inside = _sq_edt(~occ, limit)
+    out = np.empty(occ.shape, dtype=np.float32)
+    _combine(occ, outside, inside, float(voxel_m), float(max_distance_m), out)
+    return out
 
 
 def signed_distance(occupied, voxel_m: float, max_distance_m: float) -> np.ndarray:
@@ -270,9 +388,9 @@ class EsdfMap:
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
         self._occupied[box] = occ[box]
         local = _signed_distance_raw(self._occupied[win], self.grid.voxel_m, self.max_distance_m)
-        # Voxels outside the grid count as free, so a window cut by the grid's own edge is exact;
-        # a window cut inside the grid only lacks voxels farther than the margin, which cannot
-        # change a clipped value in the output region.
+        # A window cut by the grid's own edge sees what the global transform sees there; a window
+        # cut inside the grid only lacks voxels farther than the margin, which cannot change a
+        # clipped value in the output region.
         rel = tuple(slice(a - w, b - w) for a, b, w in zip(out_lo, out_hi, win_lo))
         # In place (the array is ours): views handed out by `distance` see the refreshed field.
         self._dist.flags.writeable = True

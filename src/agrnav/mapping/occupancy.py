@@ -52,7 +52,8 @@ class OccupancyConfig:
     p_max: float = field(default=0.90, metadata={"help": "upper clamp of the occupancy probability"})
     p_occupied: float = field(default=0.80, metadata={"help": "a voxel is occupied above this probability"})
     p_prior: float | None = field(
-        default=None, metadata={"help": "probability of a never-observed voxel; None = p_min (the parents)"})
+        default=None,
+        metadata={"help": "probability of a never-observed voxel, below p_occupied; None = p_min (the parents)"})
     min_range_m: float = field(default=0.2, metadata={"help": "points nearer the sensor are dropped (m)"})
     max_range_m: float = field(
         default=5.0, metadata={"help": "rays are cut at this range, farther points give no hit (m)"})
@@ -83,9 +84,10 @@ class OccupancyConfig:
                 f"OccupancyConfig: expected p_min < p_occupied < p_max, found {lo}, {po}, {hi}")
         if self.p_prior is not None:
             pp = prob("p_prior")
-            if not lo <= pp <= hi:
-                raise BadConfigError(f"OccupancyConfig.p_prior: expected within [p_min, p_max] = [{lo}, {hi}], "
-                                     f"found {pp}")
+            # Below the threshold: a never-observed voxel must not read as occupied.
+            if not lo <= pp < po:
+                raise BadConfigError(f"OccupancyConfig.p_prior: expected within [p_min, p_occupied) = "
+                                     f"[{lo}, {po}), found {pp}")
         r0, r1 = self.min_range_m, self.max_range_m
         if not (isinstance(r0, (int, float)) and isinstance(r1, (int, float)) and math.isfinite(r1)
                 and 0 <= r0 < r1):

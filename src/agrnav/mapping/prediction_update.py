@@ -89,7 +89,11 @@ class PredictionLayer:
         self._cls = np.full(grid.shape, NO_CLASS, dtype=np.uint8)
         self._stamp = np.zeros(grid.shape, dtype=np.int32)
         self._ground = np.full(grid.shape[:2], NO_CLASS, dtype=np.uint8)
-        self._flat = np.zeros(0, dtype=np.int64)  # the predicted voxels, as C-order flat indices
+        if max(grid.shape) > _MASK + 1:
+            raise BadArgumentError(f"grid.shape: expected at most {_MASK + 1} voxels per axis, found {grid.shape}")
+        self._keys = np.zeros(0, dtype=np.int64)  # the predicted voxels, packed ijk (see _BITS)
+        self._spare = np.zeros(0, dtype=np.int64)  # query_update's other list buffer
+        self._centers = tuple(grid.axis_centers_m(a) for a in range(3))
 
     @staticmethod
     def _ro(a: np.ndarray) -> np.ndarray:
@@ -119,13 +123,13 @@ class PredictionLayer:
 
     @property
     def num_predicted(self) -> int:
-        return int(self._flat.size)
+        return int(self._keys.shape[0])
 
     def clear(self) -> None:
         self._occ[...] = False
         self._cls[...] = NO_CLASS
         self._ground[...] = NO_CLASS
-        self._flat = np.zeros(0, dtype=np.int64)
+        self._keys = np.zeros(0, dtype=np.int64)
 
 
 # ----- shared preparation: validation and the per-axis index tables ------------------------------
@@ -143,15 +147,42 @@ class _Prepared:
     frame: int
 
 
-def _window_tables(map_grid: GridSpec, window: GridSpec, axis: int):
-    c = map_grid.axis_centers_m(axis)
-    w = np.floor((c - window.origin_m[axis]) / window.voxel_m).astype(np.int64)
-    n = window.shape[axis]
+@numba.njit(cache=True)
+def _axis_tables(centers, w_origin, w_voxel, n):
+    """Per axis: window index of each map centre (-1 outside) and each window index's run [lo, hi) of map indices."""
+    m = centers.shape[0]
+    w_of = np.empty(m, dtype=np.int64)
+    lo = np.zeros(n, dtype=np.int64)
+    hi = np.zeros(n, dtype=np.int64)
     # w is non-decreasing in the map index, so each window index owns a contiguous run of it.
-    lo = np.searchsorted(w, np.arange(n), side="left").astype(np.int64)
-    hi = np.searchsorted(w, np.arange(n), side="right").astype(np.int64)
-    w_of = np.where((w >= 0) & (w < n), w, -1).astype(np.int64)
+    below = 0  # map indices whose centre lies below window index 0
+    for i in range(m):
+        w = int(math.floor((centers[i] - w_origin) / w_voxel))  # GridSpec.world_to_index's arithmetic
+        if w < 0:
+            below = i + 1
+        w_of[i] = w if 0 <= w < n else -1
+    for a in range(n):
+        lo[a] = below
+        hi[a] = below
+    for i in range(m):
+        w = w_of[i]
+        if w >= 0:
+            if hi[w] == lo[w]:
+                lo[w] = i
+            hi[w] = i + 1
+    # Window indices that hold no map centre get an empty run at the right place (kept sorted).
+    last = below
+    for a in range(n):
+        if hi[a] == lo[a]:
+            lo[a] = last
+            hi[a] = last
+        else:
+            last = hi[a]
     return w_of, lo, hi
+
+
+def _window_tables(map_grid: GridSpec, window: GridSpec, axis: int, centers: np.ndarray):
+    return _axis_tables(centers, float(window.origin_m[axis]), float(window.voxel_m), int(window.shape[axis]))
 
 
 def _prepare(occ_map, layer, window_grid, pred_occ, pred_cls, robot_pos_m, cfg) -> _Prepared:
@@ -200,8 +231,9 @@ def _prepare(occ_map, layer, window_grid, pred_occ, pred_cls, robot_pos_m, cfg) 
     if r is None or r.shape != (3,) or not np.all(np.isfinite(r)):
         raise BadArgumentError(f"robot_pos_m: expected 3 finite numbers, found {robot_pos_m!r}")
     g = occ_map.grid
-    tables = [_window_tables(g, window_grid, a) for a in range(3)]
-    d2 = tuple((g.axis_centers_m(a) - r[a]) ** 2 for a in range(3))
+    centers = layer._centers
+    tables = [_window_tables(g, window_grid, a, centers[a]) for a in range(3)]
+    d2 = tuple((centers[a] - r[a]) ** 2 for a in range(3))
     gk = int(math.floor((cfg.ground_z_m - window_grid.origin_m[2]) / window_grid.voxel_m))
     if not 0 <= gk < window_grid.shape[2]:
         gk = -1
@@ -232,7 +264,8 @@ def merge_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
     layer._occ = np.where(inside, new, layer._occ)
     layer._cls = np.where(inside, np.where(new, cls_full, np.uint8(NO_CLASS)), layer._cls).astype(np.uint8)
     layer._stamp = np.where(new, np.int32(pp.frame), layer._stamp).astype(np.int32)
-    layer._flat = np.flatnonzero(layer._occ).astype(np.int64)
+    ijk = np.argwhere(layer._occ).astype(np.int64)
+    layer._keys = (ijk[:, 0] << (2 * _BITS)) | (ijk[:, 1] << _BITS) | ijk[:, 2]
     if pp.ground_k >= 0:
         col_in = (wx >= 0)[:, None] & (wy >= 0)[None, :]
         ixy = np.ix_(np.maximum(wx, 0), np.maximum(wy, 0))
@@ -245,51 +278,62 @@ def merge_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
 
 # ----- (b) query: O(M) through index tables -----------------------------------------------------
 
+#: Predicted voxels are listed as packed ijk (i << 42 | j << 21 | k): 8 bytes each, decoded with
+#: shifts (integer division would dominate the loop), which limits a layer to 2**21 voxels per axis.
+_BITS = 21
+_MASK = (1 << _BITS) - 1
+
+
 @numba.njit(cache=True)
-def _query_kernel(prev, wx_of, wy_of, wz_of, new_w, wocc_shape, wcls_flat, xlo, xhi, ylo, yhi, zlo, zhi,
-                  dx2, dy2, dz2, r2, log_odds, known, l_occ, free_stamp, frame, respect,
+def _query_kernel(prev, wx_of, wy_of, wz_of, wocc, wcls, xlo, xhi, ylo, yhi, zlo, zhi,
+                  dx2, dy2, dz2, r2, log_odds, l_occ, free_stamp, frame, respect,
                   l_occ_arr, l_cls, l_stamp, ny, nz, out):
-    """Replace the layer inside the window; returns (n_kept, n_out, n_replaced) with out[:n_out] the new list."""
+    """Replace the layer inside the window; returns (n_kept, n_out, n_replaced), out[:n_out] the new list.
+
+    `log_odds > l_occ` alone means observed occupied: OccupancyConfig keeps the prior below the
+    threshold, so a never-observed voxel never passes it.
+    """
     n_out = 0
     n_replaced = 0
     # 1. Previous predictions: drop those whose centre lies in the window, keep the rest.
     for t in range(prev.shape[0]):
-        f = prev[t]
-        i = f // (ny * nz)
-        j = (f // nz) % ny
-        k = f % nz
+        key = prev[t]
+        i = key >> (2 * _BITS)
+        j = (key >> _BITS) & _MASK
+        k = key & _MASK
         if wx_of[i] >= 0 and wy_of[j] >= 0 and wz_of[k] >= 0:
+            f = (i * ny + j) * nz + k
             l_occ_arr[f] = False
             l_cls[f] = 255
             n_replaced += 1
         else:
-            out[n_out] = f
+            out[n_out] = key
             n_out += 1
     n_kept = n_out
-    # 2. Predicted-occupied window voxels query their map voxels.
-    wy_n = wocc_shape[1]
-    wz_n = wocc_shape[2]
-    for t in range(new_w.shape[0]):
-        w = new_w[t]
-        a = w // (wy_n * wz_n)
-        b = (w // wz_n) % wy_n
-        c = w % wz_n
-        cl = wcls_flat[w]
-        for i in range(xlo[a], xhi[a]):
-            for j in range(ylo[b], yhi[b]):
-                for k in range(zlo[c], zhi[c]):
-                    f = (i * ny + j) * nz + k
-                    if known[f] and log_odds[f] > l_occ:
-                        continue  # observed occupied: it does not query
-                    if respect and free_stamp[f] == frame:
-                        continue  # observed free in the latest frame
-                    if dx2[i] + dy2[j] + dz2[k] <= r2:
-                        continue  # inside the robot
-                    l_occ_arr[f] = True
-                    l_cls[f] = cl
-                    l_stamp[f] = frame
-                    out[n_out] = f
-                    n_out += 1
+    # 2. Predicted-occupied window voxels query the map voxels whose centres they hold.
+    for a in range(wocc.shape[0]):
+        for b in range(wocc.shape[1]):
+            for c in range(wocc.shape[2]):
+                if not wocc[a, b, c]:
+                    continue
+                cl = wcls[a, b, c]
+                for i in range(xlo[a], xhi[a]):
+                    for j in range(ylo[b], yhi[b]):
+                        base = (i * ny + j) * nz
+                        kij = (i << (2 * _BITS)) | (j << _BITS)
+                        for k in range(zlo[c], zhi[c]):
+                            f = base + k
+                            if log_odds[f] > l_occ:
+                                continue  # observed occupied: it does not query
+                            if respect and free_stamp[f] == frame:
+                                continue  # observed free in the latest frame
+                            if dx2[i] + dy2[j] + dz2[k] <= r2:
+                                continue  # inside the robot
+                            l_occ_arr[f] = True
+                            l_cls[f] = cl
+                            l_stamp[f] = frame
+                            out[n_out] = kij | k
+                            n_out += 1
     return n_kept, n_out, n_replaced
 
 
@@ -308,24 +352,31 @@ def query_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
     """The paper's update: only map voxels inside the window, and only where predicted occupied, are touched."""
     cfg = PredictionUpdateConfig() if cfg is None else cfg
     pp = _prepare(occ_map, layer, window_grid, pred_occ, pred_cls, robot_pos_m, cfg)
-    new_w = np.flatnonzero(pp.occ).astype(np.int64)
     (xlo, ylo, zlo), (xhi, yhi, zhi) = pp.lo, pp.hi
+    n_new = int(np.count_nonzero(pp.occ))
     # Upper bound of the new list: kept old entries plus every map voxel of every predicted window voxel.
     per = int((xhi - xlo).max(initial=0)) * int((yhi - ylo).max(initial=0)) * int((zhi - zlo).max(initial=0))
-    out = np.empty(layer._flat.size + new_w.size * per, dtype=np.int64)
+    need = layer._keys.shape[0] + n_new * per
+    # Two buffers used in turn: the new list is written into the one the old list is not in, and
+    # reused next time (no allocation or page faults per update).
+    spare = layer._spare
+    if spare.shape[0] < need:
+        spare = np.empty(max(need, 2 * spare.shape[0]), dtype=np.int64)
+    out = spare
     ny, nz = occ_map.grid.shape[1], occ_map.grid.shape[2]
     n_kept, n_out, n_replaced = _query_kernel(
-        layer._flat, pp.w_of[0], pp.w_of[1], pp.w_of[2], new_w, np.asarray(window_grid.shape, dtype=np.int64),
-        pp.cls.reshape(-1), xlo, xhi, ylo, yhi, zlo, zhi, pp.d2[0], pp.d2[1], pp.d2[2], pp.r2,
-        occ_map._log_odds.reshape(-1), occ_map._known.reshape(-1), np.float32(occ_map.cfg.l_occupied),
+        layer._keys, pp.w_of[0], pp.w_of[1], pp.w_of[2], pp.occ, pp.cls, xlo, xhi, ylo, yhi, zlo, zhi,
+        pp.d2[0], pp.d2[1], pp.d2[2], pp.r2,
+        occ_map._log_odds.reshape(-1), np.float32(occ_map.cfg.l_occupied),
         occ_map._free_stamp.reshape(-1), np.int32(pp.frame),
         cfg.respect_observed_free and pp.frame > 0,  # stamps start at 0: frame 0 observed nothing
         layer._occ.reshape(-1), layer._cls.reshape(-1), layer._stamp.reshape(-1), ny, nz, out)
-    layer._flat = out[:n_out].copy()
+    layer._spare = layer._keys.base if layer._keys.base is not None else layer._keys
+    layer._keys = out[:n_out]
     if pp.ground_k >= 0:
         _ground_kernel(np.ascontiguousarray(pp.occ[:, :, pp.ground_k]), np.ascontiguousarray(pp.cls[:, :, pp.ground_k]),
                        xlo, xhi, ylo, yhi, layer._ground)
-    return UpdateReport(int(new_w.size), int(n_out - n_kept), int(n_replaced))
+    return UpdateReport(n_new, int(n_out - n_kept), int(n_replaced))
 
 
 # ----- what the planner reads -----------------------------------------------------------------
