@@ -147,3 +147,23 @@ def test_segmentation_head_receptive_field_reaches_dilation_3():
     # distance 8 reached (index 10), distance 9 not (index 9) -- shows the dilation is really 3
     assert d[10] > 0
     assert math.isclose(float(d[9]), 0.0, abs_tol=1e-7)
+
+
+def test_segmentation_head_eval_folds_batch_norm_exactly():
+    """The eval path folds BN into the convs; it must equal the unfolded conv-BN computation."""
+    torch.manual_seed(6)
+    head = SegmentationHead3d(5)
+    head.train()
+    for _ in range(3):
+        head(torch.randn(2, 1, 6, 5, 4))  # non-trivial running statistics
+    with torch.no_grad():
+        for br in head.branches:
+            br.bn1.weight.uniform_(0.5, 2.0)
+            br.bn2.bias.uniform_(-1.0, 1.0)
+    head.eval()
+    x = torch.randn(1, 1, 7, 6, 5)
+    with torch.no_grad():
+        h = F.relu(head.conv_in(x))
+        y = h + sum(br.bn2(br.conv2(F.relu(br.bn1(br.conv1(h))))) for br in head.branches)
+        reference = head.conv_out(F.relu(y))
+        torch.testing.assert_close(head(x), reference, rtol=1e-5, atol=1e-5)

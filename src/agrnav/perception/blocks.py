@@ -102,7 +102,24 @@ class _DilatedBranch(nn.Module):
         self.bn2 = nn.BatchNorm3d(channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.bn2(self.conv2(F.relu(self.bn1(self.conv1(x)))))
+        if self.training:
+            return self.bn2(self.conv2(F.relu(self.bn1(self.conv1(x)))))
+        # eval: batch norm is an affine map with frozen statistics; folding it into the conv weights
+        # gives the same result without two passes over the 3D volume (the head is ~90 % of the cost)
+        d = self.conv1.dilation
+        w1, b1 = _fold_bn(self.conv1, self.bn1)
+        w2, b2 = _fold_bn(self.conv2, self.bn2)
+        h = F.relu(F.conv3d(x, w1, b1, padding=self.conv1.padding, dilation=d))
+        return F.conv3d(h, w2, b2, padding=self.conv2.padding, dilation=d)
+
+
+def _fold_bn(conv: nn.Conv3d, bn: nn.BatchNorm3d) -> tuple[torch.Tensor, torch.Tensor]:
+    """Weights and bias of conv followed by eval-mode BN: BN(conv(x)) == conv3d(x, w, b)."""
+    scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)  # [C_out]
+    bias = bn.bias - bn.running_mean * scale
+    if conv.bias is not None:
+        bias = bias + conv.bias * scale
+    return conv.weight * scale.view(-1, 1, 1, 1, 1), bias
 
 
 class SegmentationHead3d(nn.Module):
