@@ -9,12 +9,7 @@ import pytest
 from agrnav.bench.navigation import BenchConfig, read_rows, run_benchmark, run_trial
 
 ray = pytest.importorskip("ray")
-
-
-def _fake(spec):
-    from test_navigation import fake_execute
-
-    return fake_execute(spec)
+from fakes import fake_execute  # noqa: E402 - after the skip
 
 
 def _stable(rows):
@@ -28,7 +23,7 @@ def test_ray_matches_process_pool(tmp_path):
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([here, os.environ.get("PYTHONPATH", "")])}})
     try:
-        fn = functools.partial(run_trial, execute=_fake)
+        fn = functools.partial(run_trial, execute=fake_execute)
         base = dict(envs=("square_room",), methods=("zhang", "agrnav"), trials=3, seed=11, workers=2, plots=False)
         a = run_benchmark(BenchConfig(out_dir=str(tmp_path / "pool"), **base), trial_fn=fn)
         b = run_benchmark(BenchConfig(out_dir=str(tmp_path / "ray"), backend="ray", **base), trial_fn=fn)

@@ -82,3 +82,42 @@ def test_evidence_scaling_keeps_the_parents_time_to_occupied():
     assert logit(o5.p_hit) == pytest.approx(6 * logit(o30.p_hit))
     assert logit(o5.p_miss) == pytest.approx(6 * logit(o30.p_miss))
     assert occupancy_config(EpisodeConfig(evidence_rate_hz=0.0)).p_hit == o30.p_hit
+
+
+def test_incremental_planning_maps_equal_a_global_recompute():
+    from agrnav.grid import GridSpec
+    from agrnav.mapping.esdf import signed_distance
+    from agrnav.planning.map_view import inflate
+    from agrnav.sim.episode import _PlanningMaps
+
+    grid = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 36, 12))
+    cfg = EpisodeConfig(inflation_m=0.4, esdf_max_distance_m=1.0)
+    maps = _PlanningMaps(grid, cfg)
+    rng = np.random.default_rng(4)
+    occ = np.zeros(grid.shape, bool)
+    for _ in range(4):
+        lo = rng.integers(0, [30, 26, 6])
+        occ = occ.copy()
+        occ[lo[0]:lo[0] + 8, lo[1]:lo[1] + 8, lo[2]:lo[2] + 5] ^= rng.random((8, 8, 5)) < 0.2
+        maps.refresh(occ)
+        assert np.array_equal(maps.inflated, inflate(occ, 0.1, 0.4))
+        assert np.allclose(maps.esdf.distance, signed_distance(occ, 0.1, 1.0), atol=1e-6)
+        # the gather test against the raw grid agrees with the dilated map at random points
+        pts = rng.uniform([0, 0, 0], [4.0, 3.6, 1.2], size=(200, 3))
+        for p in pts[:40]:
+            assert maps.blocked(p[None], occ) == maps.blocked(p[None])
+
+
+def test_local_refresh_leaves_far_changes_pending():
+    from agrnav.grid import GridSpec
+    from agrnav.sim.episode import _PlanningMaps
+
+    grid = GridSpec((0.0, 0.0, 0.0), 0.1, (200, 20, 10))
+    maps = _PlanningMaps(grid, EpisodeConfig(local_box_half_m=2.0))
+    occ = np.zeros(grid.shape, bool)
+    occ[10, 10, 2] = True   # near the robot
+    occ[180, 10, 2] = True  # 17 m away
+    maps.refresh(occ, center_m=(1.0, 1.0, 0.0))
+    assert maps.inflated[10, 10, 2] and not maps.inflated[180, 10, 2]
+    maps.refresh(occ, center_m=(17.5, 1.0, 0.0))
+    assert maps.inflated[180, 10, 2]

@@ -68,8 +68,9 @@ class EpisodeConfig:
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
-    local_box_half_m: float = field(default=7.0, metadata={
-        "help": "half size (x-y) of the box around the robot where the planner's map is refreshed, m"})
+    local_box_half_m: float = field(default=6.0, metadata={
+        "help": "half size (x-y) of the box around the robot where the planner's ESDF and inflation are "
+                "refreshed at a replan (planning horizon 5 m + 1 m), m"})
     max_plan_failures: int = field(default=5, metadata={
         "help": "consecutive failed replans with no usable trajectory before 'planner_failure'"})
     plan_retry_s: float = field(default=0.2, metadata={"help": "retry period after a failed replan, sim s"})
@@ -147,6 +148,7 @@ class _PlanningMaps:
 
         self.grid = grid
         self.inflation_m = cfg.inflation_m
+        self.local_box_half_m = cfg.local_box_half_m
         self.occupied = np.zeros(grid.shape, dtype=bool)
         self.inflated = np.zeros(grid.shape, dtype=bool)
         self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
@@ -155,16 +157,29 @@ class _PlanningMaps:
             raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
                                    f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
 
-    def refresh(self, occupied: np.ndarray) -> float:
-        """Take the new occupancy; returns the wall-clock seconds spent (ESDF and inflation)."""
+    def refresh(self, occupied: np.ndarray, center_m=None) -> float:
+        """Take the new occupancy (only inside the local box around `center_m`, when given; changes
+        outside it wait for a later refresh nearer to them); returns the wall-clock seconds spent."""
         t0 = time.perf_counter()
-        diff = occupied != self.occupied
+        shape = np.asarray(self.grid.shape)
+        if center_m is None:
+            b_lo, b_hi = np.zeros(3, dtype=np.int64), shape.copy()
+        else:
+            c = self.grid.world_to_index(np.asarray(center_m, dtype=float))
+            h = int(math.ceil(self.local_box_half_m / self.grid.voxel_m))
+            b_lo = np.array([max(c[0] - h, 0), max(c[1] - h, 0), 0])
+            b_hi = np.array([min(c[0] + h + 1, shape[0]), min(c[1] + h + 1, shape[1]), shape[2]])
+            if np.any(b_hi <= b_lo):
+                return time.perf_counter() - t0
+        box = tuple(slice(a, b) for a, b in zip(b_lo, b_hi))
+        diff = occupied[box] != self.occupied[box]
         if not diff.any():
             return time.perf_counter() - t0
-        box = np.array([np.flatnonzero(diff.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
+        ext = np.array([np.flatnonzero(diff.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
                         for ax in range(3)])
-        self.occupied = occupied.copy()
-        out_lo, out_hi = self.esdf.update_box(self.occupied, box[:, 0], box[:, 1] + 1)
+        lo, hi = b_lo + ext[:, 0], b_lo + ext[:, 1] + 1
+        self.occupied[box] = occupied[box]
+        out_lo, out_hi = self.esdf.update_box(self.occupied, lo, hi)
         region = tuple(slice(a, b) for a, b in zip(out_lo, out_hi))
         # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
         # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
@@ -367,7 +382,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         if need and step >= next_plan_step:
             t0 = time.perf_counter()
             occ = prediction.combined(omap) if prediction is not None else omap.blocked()
-            t_esdf = maps.refresh(occ)
+            t_esdf = maps.refresh(occ, state.position_m)
             wall["esdf"] += t_esdf
             ground_cls = None
             if method.speed_compensation:
@@ -460,6 +475,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         "final_goal_dist_m": float(np.linalg.norm(state.position_m - goal)),
         "start_x_m": float(world.start_m[0]), "start_y_m": float(world.start_m[1]),
         "goal_x_m": float(goal[0]), "goal_y_m": float(goal[1]), "episode_seed": int(seed),
+        "world_resample_count": int(getattr(world, "resample_count", 0)),
+        "hidden_obstacles": len(getattr(world, "hidden_indices", ())),
         "plan_statuses": ",".join(f"{k}:{v}" for k, v in sorted(plan_statuses.items())),
     }
     for s in STAGES:

@@ -1,0 +1,27 @@
+"""Stand-in trial functions for the runner tests (importable by name in worker processes)."""
+
+import time
+
+import numpy as np
+
+
+def fake_execute(spec):
+    """Metrics that depend only on (world seed, method): what a deterministic episode gives."""
+    rng = np.random.default_rng([spec.world_seed, len(spec.method)])
+    t = float(rng.uniform(8, 20))
+    outcome = "success" if rng.random() < 0.8 else "collision"
+    return {"outcome": outcome, "time_s": t, "path_length_m": t * 2.0, "avg_power_w": float(rng.uniform(200, 900)),
+            "energy_j": t * 500.0, "air_time_s": t * 0.2, "wall_total_s": float(np.random.default_rng().random())}, \
+        ({"t_s": np.arange(3.0), "p_m": np.zeros((3, 3))} if spec.want_trace else None)
+
+
+def raising_execute(spec):
+    if spec.trial == 1:
+        raise RuntimeError("planner exploded")
+    return fake_execute(spec)
+
+
+def slow_execute(spec):
+    if spec.trial == 0:
+        time.sleep(10.0)
+    return fake_execute(spec)
