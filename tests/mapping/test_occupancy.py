@@ -293,3 +293,28 @@ def test_config_yaml_round_trip(tmp_path):
     from agrnav.config import load_yaml, save_yaml
     cfg = OccupancyConfig(inflation_m=0.3, unknown_is_free=False)
     assert load_yaml(OccupancyConfig, save_yaml(cfg, tmp_path / "occ.yaml")) == cfg
+
+
+def test_chunked_cloud_equals_one_pass(monkeypatch):
+    import agrnav.mapping.occupancy as occ_mod
+    rng = np.random.default_rng(9)
+    pts = rng.uniform((-0.5, -0.5, -0.2), (4.5, 3.5, 2.5), (5000, 3))
+    pts[::50] = np.nan
+    cls = rng.integers(0, 20, len(pts))
+    ref = OccupancyMap(GRID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r1 = ref.integrate(pts, EYE, cls)
+        monkeypatch.setattr(occ_mod, "CHUNK_POINTS", 333)
+        m = OccupancyMap(GRID)
+        r2 = m.integrate(pts, EYE, cls)
+    assert r1 == r2
+    np.testing.assert_array_equal(m.log_odds, ref.log_odds)
+    np.testing.assert_array_equal(m.ground_class, ref.ground_class)
+
+
+def test_many_duplicate_and_far_points_bounded():
+    # BAD_INPUTS 7 in small: duplicates collapse to one ray per end voxel; far points are cut.
+    pts = np.repeat([[1.05, 1.05, 1.05], [1e6, 2e5, 3e5]], 200_000, axis=0)
+    rep = OccupancyMap(GRID).integrate(pts, EYE)
+    assert rep.n_rays_cast == 2 and rep.n_clipped_range == 200_000 and rep.n_hit_voxels == 1

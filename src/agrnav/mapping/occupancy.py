@@ -250,7 +250,11 @@ def _as_cloud(points_m) -> np.ndarray:
             f"points_m: expected shape [N, 3] (x, y, z) or [N, 4] (x, y, z, intensity), found {p.shape}")
     if not (np.issubdtype(p.dtype, np.floating) or np.issubdtype(p.dtype, np.integer)):
         raise BadArgumentError(f"points_m: expected a numeric array, found dtype {p.dtype}")
-    return np.ascontiguousarray(p[:, :3], dtype=np.float64)
+    return p
+
+
+#: Points converted to float64 at a time: bounds the extra memory of a huge cloud (BAD_INPUTS 7).
+CHUNK_POINTS = 1 << 20
 
 
 def _ball_offsets(radius_vox: float) -> np.ndarray:
@@ -338,11 +342,14 @@ class OccupancyMap:
         big = np.iinfo(np.int64).max
         bbox = np.array([big, big, big, -1, -1, -1], dtype=np.int64)
         nx, ny, nz = self.grid.shape
-        _integrate_kernel(pts, cls, classes is not None, o, self.grid.origin, self.grid.voxel_m,
-                          nx, ny, nz, float(cfg.min_range_m), float(cfg.max_range_m),
-                          np.asarray(cfg.local_update_half_m, dtype=np.float64), float(cfg.ground_max_z_m),
-                          self._hit, self._miss, self._ray_stamp, np.int32(self._frame), self._ground_class,
-                          counts, bbox)
+        half = np.asarray(cfg.local_update_half_m, dtype=np.float64)
+        for start in range(0, n_pts, CHUNK_POINTS):
+            stop = min(start + CHUNK_POINTS, n_pts)
+            chunk = np.ascontiguousarray(pts[start:stop, :3], dtype=np.float64)
+            _integrate_kernel(chunk, cls[start:stop] if classes is not None else cls, classes is not None, o,
+                              self.grid.origin, self.grid.voxel_m, nx, ny, nz, float(cfg.min_range_m),
+                              float(cfg.max_range_m), half, float(cfg.ground_max_z_m), self._hit, self._miss,
+                              self._ray_stamp, np.int32(self._frame), self._ground_class, counts, bbox)
         if counts[_C_NAN] and not self._warned_nan:
             self._warned_nan = True
             warnings.warn(f"points_m: dropped {int(counts[_C_NAN])} of {n_pts} points with NaN or Inf "
