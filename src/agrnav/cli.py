@@ -54,8 +54,8 @@ def _cmd_data_synth(args) -> int:
 
     with tqdm(total=args.frames, desc="synth frames", unit="frame") as bar:
         out = generate_dataset(args.out, frames=args.frames, grid=tuple(args.grid), voxel_m=args.voxel_m,
-                               seed=args.seed, progress=lambda n=1: bar.update(n))
-    print(f"wrote {args.frames} frames to {out}")
+                               seed=args.seed, progress=lambda n=1: bar.update(n), overwrite=args.overwrite)
+    print(f"wrote {args.frames} frames; index: {out}")
     return 0
 
 
@@ -181,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="grid shape in voxels (default 64 64 16)")
     p.add_argument("--voxel-m", type=_positive_float, default=0.2, help="voxel size in metres (default 0.2)")
     p.add_argument("--seed", type=int, default=0, help="dataset seed (frames use disjoint world seeds)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset in --out")
     p.set_defaults(func=_cmd_data_synth)
 
     # ssc
