@@ -15,6 +15,7 @@ number of predicted voxels is realistic. Timings include argument checks.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -98,6 +99,9 @@ def main() -> None:
             assert np.array_equal(layer_q.occupied, layer_m.occupied)
             n_pts.append(rep.n_points)
             n_pred.append(int(pred_occ.sum()))
+    load = os.getloadavg()
+    print(f"machine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
+          f"(cpu time excludes waiting for a core, not slower shared cores or caches)")
     print(f"square_room 200 x 200 x 50 at 0.1 m; camera {camera.cfg.width_px} x {camera.cfg.height_px} "
           f"stride {args.stride}; {args.seeds} seeds x {args.frames} frames")
     print(f"points per frame      median {np.median(n_pts):.0f}; "
