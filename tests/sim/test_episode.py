@@ -71,7 +71,9 @@ def test_episode_is_deterministic_and_perception_runs_at_its_rate():
     b = run_episode(w, Method("e", StraightPlanner(2.0), predictor=EchoPredictor(), update_rule="query"), cfg).metrics
     assert _stable(a) == _stable(b)
     assert a["outcome"] == "success"
-    assert a["perception_calls"] == pred.calls == int(np.ceil(a["time_s"] / 0.5))
+    # one call 0.05 s (the latency) before each 0.5 s tick: steps 9, 19, ... of 0.05 s
+    steps = int(round(a["time_s"] / 0.05))
+    assert a["perception_calls"] == pred.calls == steps // 10 > 0
 
 
 def test_evidence_scaling_keeps_the_parents_time_to_occupied():

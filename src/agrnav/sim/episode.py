@@ -7,17 +7,36 @@ locally, and the hierarchical planner replans every second (FACTS.md section 4) 
 current trajectory meets a newly known obstacle. The robot tracks the trajectory; its body is
 checked against the ground-truth world, never the map.
 
-Time. The loop runs on simulated time in steps of `dt_s`. Camera frames arrive every
-`camera_period_s`, perception runs every `perception_period_s`, both on the sim clock, so a run is
-deterministic for a seed whatever the machine's load. Stage wall-clock times are measured and
-reported, but never feed back into the simulation unless asked (below).
+One step of `dt_s` (sim time), in order:
+1. camera (every `camera_period_s`): a depth frame from the camera `camera_height_m` above the
+   robot, looking along its heading, fused into the log-odds map; rays with no return carve free
+   space up to the range. The sim renders 5 Hz, not the parents' 30 Hz, to stay fast; each frame
+   carries 30 Hz-worth of log-odds evidence (`evidence_rate_hz`, see `occupancy_config`) so an
+   obstacle still needs the parents' 0.2 s to appear.
+2. perception (methods with a network, every `perception_period_s`): the 64 x 64 x 16 window at
+   0.2 m around the robot (agrnav.sim.perception_step) from the observed map (or the last frame),
+   through the network. Latency: a prediction started at t from the map as it was at t becomes
+   usable at t + latency, `latency_mode="configured"` (default, deterministic) using
+   `perception_latency_s` = 0.05 s (the paper's 20 FPS), `"measured"` the network's wall clock
+   here (realistic, not reproducible bit for bit). It is scheduled `latency` before each periodic
+   replan, so that replan sees it; until then the planner sees the previous prediction. Usable
+   predictions are written by the method's update rule (query or merge, identical layers).
+3. check: after new map data, the rest of the current trajectory is tested against the occupied
+   voxels (observed, plus predicted) grown by `inflation_m`; a hit triggers a replan.
+4. replan (periodic every `replan_period_s` on the sim clock, or triggered by 3, or when the
+   trajectory ran out): ESDF and inflation refreshed in the box around the robot, the planner
+   called from the trajectory's reference state. Failure keeps the old trajectory while it is
+   still clear, else the robot stops (hovers if airborne); attempts repeat every `plan_retry_s`;
+   `max_plan_failures` in a row with nothing to follow end the episode as `planner_failure`. A
+   planner that raises ends it as `crash`. Planning takes no sim time (its wall clock is
+   reported), as in the parents' simulator where the replan runs between two control ticks.
+5. track and meter: the robot follows the reference (agrnav.sim.robot), its body swept against
+   the world (collision ends the episode), energy = power of the mode (agrnav.sim.energy) x dt.
+Success: within `goal_tolerance_m` of the goal; `timeout` after `timeout_s` of sim time.
 
-Perception latency. A prediction started at sim time t from the map as it was at t becomes usable
-at t + latency: `latency_mode="configured"` (default) uses `perception_latency_s` (deterministic;
-the default 0.05 s is the paper's 20 FPS), `"measured"` uses the wall-clock time the network took
-on this machine (realistic, not reproducible bit for bit). Until then the planner sees the previous
-prediction. Planning is instantaneous in sim time (its wall clock is reported), as in the parents'
-simulator where the replan runs between two control ticks.
+Everything runs on the sim clock and draws no random numbers, so a world and a method give the
+same metrics on every run and every worker count (configured latency, planners on node budgets);
+stage wall-clock times are reported as `wall_<stage>_s` but never feed back.
 """
 
 from __future__ import annotations
@@ -48,7 +67,9 @@ class EpisodeConfig:
     evidence_rate_hz: float = field(default=30.0, metadata={
         "help": "frame rate whose log-odds evidence per second one sim frame carries (parents: 30 Hz); 0 = none"})
     camera_height_m: float = field(default=0.3, metadata={"help": "camera height above the robot position, m"})
-    perception_period_s: float = field(default=0.5, metadata={"help": "scene-completion period, sim s"})
+    perception_period_s: float = field(default=1.0, metadata={
+        "help": "scene-completion period (= the replanning period, so each periodic replan meets a fresh "
+                "prediction), sim s"})
     perception_latency_s: float = field(default=0.05, metadata={
         "help": "delay before a prediction is usable (latency_mode=configured), s"})
     perception_input: Literal["map", "last_frame"] = field(default="map", metadata={
@@ -307,7 +328,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     traj, traj_t0 = None, 0.0
     last_points = np.zeros((0, 3))
     pending: list[tuple[int, object]] = []  # (step at which usable, WindowPrediction)
-    next_plan_step = 0
+    retry_step = 0  # after a failed replan, the next attempt waits until this step
+    lat_steps = int(math.ceil(cfg.perception_latency_s / dt - 1e-9))
     fails = 0
     m = {"replans": 0, "plan_failures": 0, "blocked_replans": 0, "takeoffs": 0, "perception_calls": 0,
          "camera_frames": 0, "energy_j": 0.0, "ground_time_s": 0.0, "hover_time_s": 0.0, "fly_time_s": 0.0,
@@ -343,7 +365,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             m["camera_frames"] += 1
             changed = True
         # 2. perception on the robot-centred window; usable after its latency
-        if prediction is not None and step % perc_every == 0:
+        # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
+        if prediction is not None and (step + lat_steps) % perc_every == 0:
             t0 = time.perf_counter()
             window = window_grid(grid, state.position_m[:2], cfg.window_voxel_m, cfg.window_shape,
                                  cfg.window_z_min_m)
@@ -363,7 +386,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             wall["update"] += time.perf_counter() - t0
             changed = True
         # 3. does the rest of the trajectory meet something we now know?
-        need = traj is None or step >= next_plan_step
+        need = traj is None or step % replan_every == 0
         if traj is not None and not need:
             tau = t - traj_t0
             if tau >= traj.duration_s:
@@ -379,7 +402,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                     need = True
                     m["blocked_replans"] += 1
         # 4. replan
-        if need and step >= next_plan_step:
+        if need and step >= retry_step:
             t0 = time.perf_counter()
             occ = prediction.combined(omap) if prediction is not None else omap.blocked()
             t_esdf = maps.refresh(occ, state.position_m)
@@ -408,11 +431,10 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 fails = 0
                 m["replans"] += 1
                 tr_replan.append(t)
-                next_plan_step = step + replan_every
             else:
                 fails += 1
                 m["plan_failures"] += 1
-                next_plan_step = step + retry_every
+                retry_step = step + retry_every
                 # The old trajectory is kept only while it is still clear of what we know.
                 if traj is not None:
                     tau = t - traj_t0
