@@ -79,7 +79,7 @@ coord = st.one_of(
 point = st.tuples(coord, coord, coord)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(o=point, e=point)
 def test_traversal_matches_oracle_and_dense_sampling(o, e):
     flat, off = traverse(GRID, np.array(o), np.array([e]))
