@@ -39,10 +39,9 @@ def assert_same(a: PredictionLayer, b: PredictionLayer):
     np.testing.assert_array_equal(a.classes, b.classes)
     np.testing.assert_array_equal(a.ground_class, b.ground_class)
     np.testing.assert_array_equal(a.stamp[a.occupied], b.stamp[b.occupied])
-    def ijk(layer):
-        k = layer._keys
-        return sorted(zip((k >> 42).tolist(), ((k >> 21) & (2**21 - 1)).tolist(), (k & (2**21 - 1)).tolist()))
-    assert ijk(a) == ijk(b) == [tuple(v) for v in np.argwhere(a.occupied).tolist()]
+    assert a.num_predicted == b.num_predicted
+    np.testing.assert_array_equal(a._col_count, a.occupied.sum(axis=2))
+    np.testing.assert_array_equal(b._col_count, b.occupied.sum(axis=2))
 
 
 window = st.builds(
@@ -60,8 +59,8 @@ def test_query_equals_merge(seed, windows, respect, radius, with_cls):
     m = random_map(rng) if seed % 5 else OccupancyMap(MAP)  # also a map that saw no frame yet
     cfg = PredictionUpdateConfig(respect_observed_free=respect, robot_radius_m=radius,
                                  ground_z_m=float(rng.uniform(-0.3, 0.5)))
-    la, lb = PredictionLayer(MAP), PredictionLayer(MAP)
-    for w in windows:
+    la, lb, lc = PredictionLayer(MAP), PredictionLayer(MAP), PredictionLayer(MAP)
+    for n, w in enumerate(windows):
         occ = rng.random(w.shape) < 0.4
         cls = rng.integers(0, 20, w.shape).astype(np.uint8) if with_cls else None
         robot = rng.uniform(MAP.origin, MAP.max_m)
@@ -69,6 +68,8 @@ def test_query_equals_merge(seed, windows, respect, radius, with_cls):
         rb = merge_update(m, lb, w, occ, cls, robot, cfg)
         assert ra == rb
         assert_same(la, lb)
+        (merge_update if n % 2 else query_update)(m, lc, w, occ, cls, robot, cfg)  # the two mixed
+        assert_same(la, lc)
         np.testing.assert_array_equal(combined_occupancy(m, la), combined_occupancy(m, lb))
         m._frame += 1  # the next window comes a frame later
 

@@ -8,9 +8,10 @@ and give identical layers (tested on random maps):
 
 - `merge_update`: resamples the whole predicted window onto the whole map grid and combines it with
   the observed map over every voxel: O(N), N = voxels of the map.
-- `query_update`: walks the sparse list of the previous prediction (to replace it) and the
-  predicted-occupied window voxels (to write the new one) through per-axis index tables between
-  the window and the map (O(X + Y + Z) to build): O(M_prev + M_new + window columns).
+- `query_update`: clears the map box under the window (to replace the previous prediction) and
+  lets only the predicted-occupied window voxels write their map voxels, through per-axis index
+  tables between the window and the map (O(X + Y + Z) to build): O(M), M = map voxels under the
+  window, independent of the map's size and of how much of it earlier predictions covered.
 
 Resampling: a map voxel takes the prediction of the window voxel that contains its centre (GridSpec
 floor rule), so windows of another voxel size (0.2 m window over a 0.1 m map) or not aligned with
@@ -89,10 +90,8 @@ class PredictionLayer:
         self._cls = np.full(grid.shape, NO_CLASS, dtype=np.uint8)
         self._stamp = np.zeros(grid.shape, dtype=np.int32)
         self._ground = np.full(grid.shape[:2], NO_CLASS, dtype=np.uint8)
-        if max(grid.shape) > _MASK + 1:
-            raise BadArgumentError(f"grid.shape: expected at most {_MASK + 1} voxels per axis, found {grid.shape}")
-        self._keys = np.zeros(0, dtype=np.int64)  # the predicted voxels, packed ijk (see _BITS)
-        self._spare = np.zeros(0, dtype=np.int64)  # query_update's other list buffer
+        # Predicted voxels per map column, so that clearing a window skips the empty columns.
+        self._col_count = np.zeros(grid.shape[:2], dtype=np.int32)
         self._centers = tuple(grid.axis_centers_m(a) for a in range(3))
 
     @staticmethod
@@ -123,13 +122,13 @@ class PredictionLayer:
 
     @property
     def num_predicted(self) -> int:
-        return int(self._keys.shape[0])
+        return int(np.count_nonzero(self._occ))
 
     def clear(self) -> None:
         self._occ[...] = False
         self._cls[...] = NO_CLASS
         self._ground[...] = NO_CLASS
-        self._keys = np.zeros(0, dtype=np.int64)
+        self._col_count[...] = 0
 
 
 # ----- shared preparation: validation and the per-axis index tables ------------------------------
@@ -264,8 +263,7 @@ def merge_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
     layer._occ = np.where(inside, new, layer._occ)
     layer._cls = np.where(inside, np.where(new, cls_full, np.uint8(NO_CLASS)), layer._cls).astype(np.uint8)
     layer._stamp = np.where(new, np.int32(pp.frame), layer._stamp).astype(np.int32)
-    ijk = np.argwhere(layer._occ).astype(np.int64)
-    layer._keys = (ijk[:, 0] << (2 * _BITS)) | (ijk[:, 1] << _BITS) | ijk[:, 2]
+    layer._col_count = np.count_nonzero(layer._occ, axis=2).astype(np.int32)
     if pp.ground_k >= 0:
         col_in = (wx >= 0)[:, None] & (wy >= 0)[None, :]
         ixy = np.ix_(np.maximum(wx, 0), np.maximum(wy, 0))
@@ -278,39 +276,33 @@ def merge_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
 
 # ----- (b) query: O(M) through index tables -----------------------------------------------------
 
-#: Predicted voxels are listed as packed ijk (i << 42 | j << 21 | k): 8 bytes each, decoded with
-#: shifts (integer division would dominate the loop), which limits a layer to 2**21 voxels per axis.
-_BITS = 21
-_MASK = (1 << _BITS) - 1
-
-
 @numba.njit(cache=True)
-def _query_kernel(prev, wx_of, wy_of, wz_of, wocc, wcls, xlo, xhi, ylo, yhi, zlo, zhi,
+def _query_kernel(x0, x1, y0, y1, z0, z1, wocc, wcls, xlo, xhi, ylo, yhi, zlo, zhi,
                   dx2, dy2, dz2, r2, log_odds, l_occ, free_stamp, frame, respect,
-                  l_occ_arr, l_cls, l_stamp, ny, nz, out):
-    """Replace the layer inside the window; returns (n_kept, n_out, n_replaced), out[:n_out] the new list.
+                  l_occ_arr, l_cls, l_stamp, col_count, ny, nz):
+    """Replace the layer inside the window; returns (n_replaced, n_set).
 
+    [x0, x1) x [y0, y1) x [z0, z1) is the map box whose centres lie in the window (the union of the
+    runs), cleared first: O(window), whatever the size of the map or of the earlier predictions.
     `log_odds > l_occ` alone means observed occupied: OccupancyConfig keeps the prior below the
     threshold, so a never-observed voxel never passes it.
     """
-    n_out = 0
     n_replaced = 0
-    # 1. Previous predictions: drop those whose centre lies in the window, keep the rest.
-    for t in range(prev.shape[0]):
-        key = prev[t]
-        i = key >> (2 * _BITS)
-        j = (key >> _BITS) & _MASK
-        k = key & _MASK
-        if wx_of[i] >= 0 and wy_of[j] >= 0 and wz_of[k] >= 0:
-            f = (i * ny + j) * nz + k
-            l_occ_arr[f] = False
-            l_cls[f] = 255
-            n_replaced += 1
-        else:
-            out[n_out] = key
-            n_out += 1
-    n_kept = n_out
-    # 2. Predicted-occupied window voxels query the map voxels whose centres they hold.
+    for i in range(x0, x1):
+        for j in range(y0, y1):
+            if col_count[i, j] == 0:
+                continue  # most columns hold no prediction: one read instead of a column scan
+            base = (i * ny + j) * nz
+            cleared = 0
+            for k in range(z0, z1):
+                if l_occ_arr[base + k]:
+                    l_occ_arr[base + k] = False
+                    l_cls[base + k] = 255
+                    cleared += 1
+            col_count[i, j] -= cleared
+            n_replaced += cleared
+    n_set = 0
+    # Predicted-occupied window voxels query the map voxels whose centres they hold.
     for a in range(wocc.shape[0]):
         for b in range(wocc.shape[1]):
             for c in range(wocc.shape[2]):
@@ -320,7 +312,6 @@ def _query_kernel(prev, wx_of, wy_of, wz_of, wocc, wcls, xlo, xhi, ylo, yhi, zlo
                 for i in range(xlo[a], xhi[a]):
                     for j in range(ylo[b], yhi[b]):
                         base = (i * ny + j) * nz
-                        kij = (i << (2 * _BITS)) | (j << _BITS)
                         for k in range(zlo[c], zhi[c]):
                             f = base + k
                             if log_odds[f] > l_occ:
@@ -332,9 +323,9 @@ def _query_kernel(prev, wx_of, wy_of, wz_of, wocc, wcls, xlo, xhi, ylo, yhi, zlo
                             l_occ_arr[f] = True
                             l_cls[f] = cl
                             l_stamp[f] = frame
-                            out[n_out] = kij | k
-                            n_out += 1
-    return n_kept, n_out, n_replaced
+                            col_count[i, j] += 1
+                            n_set += 1
+    return n_replaced, n_set
 
 
 @numba.njit(cache=True)
@@ -354,29 +345,18 @@ def query_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
     pp = _prepare(occ_map, layer, window_grid, pred_occ, pred_cls, robot_pos_m, cfg)
     (xlo, ylo, zlo), (xhi, yhi, zhi) = pp.lo, pp.hi
     n_new = int(np.count_nonzero(pp.occ))
-    # Upper bound of the new list: kept old entries plus every map voxel of every predicted window voxel.
-    per = int((xhi - xlo).max(initial=0)) * int((yhi - ylo).max(initial=0)) * int((zhi - zlo).max(initial=0))
-    need = layer._keys.shape[0] + n_new * per
-    # Two buffers used in turn: the new list is written into the one the old list is not in, and
-    # reused next time (no allocation or page faults per update).
-    spare = layer._spare
-    if spare.shape[0] < need:
-        spare = np.empty(max(need, 2 * spare.shape[0]), dtype=np.int64)
-    out = spare
     ny, nz = occ_map.grid.shape[1], occ_map.grid.shape[2]
-    n_kept, n_out, n_replaced = _query_kernel(
-        layer._keys, pp.w_of[0], pp.w_of[1], pp.w_of[2], pp.occ, pp.cls, xlo, xhi, ylo, yhi, zlo, zhi,
+    n_replaced, n_set = _query_kernel(
+        xlo[0], xhi[-1], ylo[0], yhi[-1], zlo[0], zhi[-1], pp.occ, pp.cls, xlo, xhi, ylo, yhi, zlo, zhi,
         pp.d2[0], pp.d2[1], pp.d2[2], pp.r2,
         occ_map._log_odds.reshape(-1), np.float32(occ_map.cfg.l_occupied),
         occ_map._free_stamp.reshape(-1), np.int32(pp.frame),
         cfg.respect_observed_free and pp.frame > 0,  # stamps start at 0: frame 0 observed nothing
-        layer._occ.reshape(-1), layer._cls.reshape(-1), layer._stamp.reshape(-1), ny, nz, out)
-    layer._spare = layer._keys.base if layer._keys.base is not None else layer._keys
-    layer._keys = out[:n_out]
+        layer._occ.reshape(-1), layer._cls.reshape(-1), layer._stamp.reshape(-1), layer._col_count, ny, nz)
     if pp.ground_k >= 0:
         _ground_kernel(np.ascontiguousarray(pp.occ[:, :, pp.ground_k]), np.ascontiguousarray(pp.cls[:, :, pp.ground_k]),
                        xlo, xhi, ylo, yhi, layer._ground)
-    return UpdateReport(n_new, int(n_out - n_kept), int(n_replaced))
+    return UpdateReport(n_new, int(n_set), int(n_replaced))
 
 
 # ----- what the planner reads -----------------------------------------------------------------
