@@ -1,0 +1,122 @@
+"""Evaluation of a trained checkpoint on a SemanticKITTI-format dataset.
+
+Runs the network over every frame (argmax of the logits) and scores it with the SemanticKITTI
+scene-completion metrics (Behley et al. 2019, section 4.2; FACTS.md section 3): one confusion
+matrix over all frames, IoU / precision / recall of the occupied classes 1..19, and mIoU. A
+two-class occupancy checkpoint (OPNet) is scored on occupancy: its targets are mapped to
+empty / occupied, so its IoU, precision and recall compare with the semantic models' and its
+"mIoU" is the IoU of the occupied class (it predicts no semantics).
+
+    result = evaluate_checkpoint("src/agrnav/checkpoints/sconet", "/data/synth_test", split="test")
+    result["metrics"]["iou"]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agrnav.errors import BadArgumentError
+from agrnav.training.losses import IGNORE_INDEX, to_occupancy_target
+
+
+@torch.no_grad()
+def confusion_over(model: torch.nn.Module, dataset, indices: Sequence[int], device: torch.device | str,
+                   batch_size: int, num_classes: int,
+                   on_prediction: Callable[[int, np.ndarray], None] | None = None,
+                   progress: bool = False, desc: str = "evaluate") -> tuple[torch.Tensor, int]:
+    """Confusion matrix (int64 [C, C], rows prediction, columns truth) of `model` over dataset items
+    `indices`, and the number of frames. Voxels whose target is 255 are not counted. With a
+    2-class model the targets are mapped to occupancy. `on_prediction(index, classes uint8 [X,Y,Z])`
+    sees every predicted grid (for writing prediction files).
+    """
+    from tqdm import tqdm
+
+    device = torch.device(device)
+    was_training = model.training
+    model.eval()
+    conf = torch.zeros(num_classes * num_classes, dtype=torch.int64, device=device)
+    idx = list(indices)
+    bar = tqdm(total=len(idx), desc=desc, unit="frame", leave=False, disable=not progress)
+    try:
+        for start in range(0, len(idx), batch_size):
+            chunk = idx[start:start + batch_size]
+            items = [dataset[i] for i in chunk]
+            x = torch.stack([it[0] for it in items]).to(device)
+            y = torch.stack([it[1] for it in items]).to(device)
+            if num_classes == 2:
+                y = to_occupancy_target(y)
+            logits = model(x)
+            if logits.shape[1] != num_classes or logits.shape[2:] != x.shape[2:]:
+                raise BadArgumentError(f"model output: expected logits [B, {num_classes}, {tuple(x.shape[2:])}], "
+                                       f"found {tuple(logits.shape)}")
+            if not bool(torch.isfinite(logits).all()):
+                raise BadArgumentError("model output: expected finite logits, found NaN or Inf")
+            pred = logits.argmax(dim=1)
+            mask = y != IGNORE_INDEX
+            if bool(((y >= num_classes) & mask).any()):
+                raise BadArgumentError(f"targets: expected classes 0..{num_classes - 1} or 255, "
+                                       f"found {torch.unique(y[mask & (y >= num_classes)]).tolist()}")
+            conf += torch.bincount(pred[mask] * num_classes + y[mask], minlength=num_classes * num_classes)
+            if on_prediction is not None:
+                for i, p in zip(chunk, pred.to(torch.uint8).cpu().numpy()):
+                    on_prediction(i, p)
+            bar.update(len(chunk))
+    finally:
+        bar.close()
+        model.train(was_training)
+    return conf.reshape(num_classes, num_classes).cpu(), len(idx)
+
+
+def metrics_from_confusion(conf: np.ndarray, frames: int) -> dict:
+    """The SSCConfusion metrics (iou, precision, recall, miou, per_class_iou, frames) of a matrix."""
+    from agrnav.metrics import SSCConfusion
+
+    c = np.asarray(conf, dtype=np.int64)
+    return SSCConfusion.from_matrix(c, frames=frames).compute()
+
+
+def evaluate_checkpoint(ckpt_dir: str | Path, data_root: str | Path, split: str | None = None,
+                        sequences: Sequence[str] | None = None, write_predictions_to: str | Path | None = None,
+                        device: str = "cpu", batch_size: int = 1, max_frames: int | None = None,
+                        progress: bool = False) -> dict:
+    """Metrics of checkpoint `ckpt_dir` on the frames of `data_root` (a split or explicit sequences;
+    the 'valid' split when neither is given), at the checkpoint's own grid.
+
+    Returns {"metrics": dict(iou, precision, recall, miou, per_class_iou, frames, voxels),
+    "frames": int, ...} as `evaluate_prediction_files` does, plus "checkpoint", "model",
+    "num_classes" and "sequences". With `write_predictions_to`, every predicted grid is also written
+    as `sequences/NN/predictions/XXXXXX.label` under that root (raw ids; for an occupancy model
+    occupied voxels are written as class 1).
+    """
+    from agrnav.datasets.semantic_kitti import SemanticKittiDataset, write_prediction
+    from agrnav.perception import load_checkpoint
+
+    if batch_size < 1:
+        raise BadArgumentError(f"evaluate_checkpoint: batch_size expected >= 1, found {batch_size}")
+    if max_frames is not None and max_frames < 1:
+        raise BadArgumentError(f"evaluate_checkpoint: max_frames expected >= 1 or None, found {max_frames}")
+    model, cfg = load_checkpoint(ckpt_dir, device=device)
+    if split is None and sequences is None:
+        split = "valid"
+    ds = SemanticKittiDataset(data_root, split=None if sequences is not None else split,
+                              sequences=list(sequences) if sequences is not None else None,
+                              shape=tuple(cfg.grid_shape), augment=False)
+    n = len(ds) if max_frames is None else min(len(ds), max_frames)
+
+    on_prediction = None
+    if write_predictions_to is not None:
+        out_root = Path(write_predictions_to)
+
+        def on_prediction(i: int, classes: np.ndarray) -> None:
+            seq, fid = ds.frames[i]
+            write_prediction(out_root, seq, fid, classes)
+
+    conf, frames = confusion_over(model, ds, range(n), device, batch_size, cfg.num_classes,
+                                  on_prediction=on_prediction, progress=progress)
+    metrics = metrics_from_confusion(conf.numpy(), frames)
+    return {"metrics": metrics, "frames": frames, "checkpoint": str(ckpt_dir), "model": cfg.model_name,
+            "num_classes": cfg.num_classes, "data_root": str(data_root), "sequences": list(ds.sequences)}
