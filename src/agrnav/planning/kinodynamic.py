@@ -88,6 +88,7 @@ class SearchConfig:
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
     max_nodes: int = _f(30000, "node budget (nodes stored); exhausted -> BUDGET")
     time_budget_s: float = _f(0.05, "wall-clock budget of one search")
+    shot_patience: int = _f(150, "expansions allowed after the first feasible shot before its best is taken")
     chunk_expansions: int = _f(64, "expansions per numba call between clock checks")
 
 
@@ -368,8 +369,9 @@ def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground
 def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_pen,
                   start_p, goal_p, params, iparams,
                   npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
-                  hf, hid, counters, tkeys, tg, tclosed, shot_coef, n_iter):
-    """Run up to n_iter expansions. counters = [heap size, node count, expansions, result node, status].
+                  hf, hid, counters, tkeys, tg, tclosed, shot_best, n_iter):
+    """Run up to n_iter expansions. counters = [heap size, node count, expansions, result node, status,
+    best goal node, expansions at the first shot].
 
     params = [vmax, amax, tau, rho, horizon, goal_tol, shot_radius, w_heur, pos_bin, vel_bin,
               ground_z, air_ratio, kmax, vmin_curv]; iparams = [frontier_penalty, allow_flight,
@@ -390,6 +392,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
     kmax = params[12]
     vmin_curv = params[13]
     check_step = params[14]
+    patience = params[15]
     frontier = iparams[0] != 0
     allow_flight = iparams[1] != 0
     n_check = iparams[2]
@@ -411,6 +414,12 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
             counters[4] = 3
             return
         cur, size = _heap_pop(hf, hid, size)
+        if nkind[cur] == 2:
+            counters[3] = cur
+            counters[4] = 1
+            counters[0] = size
+            counters[1] = count
+            return
         p0 = npos[cur]
         v0 = nvel[cur]
         key0 = _state_key(p0, v0, origin, inv_pos, inv_vel, vmax, nvb)
@@ -421,36 +430,61 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
         tclosed[slot0] = True
         tg[slot0] = ng[cur]
         counters[2] += 1
+        # Patience: a bounded number of expansions after the first shot may find a cheaper one.
+        if counters[6] >= 0 and counters[2] - counters[6] > patience:
+            counters[3] = counters[5]
+            counters[4] = 1
+            counters[0] = size
+            counters[1] = count
+            return
         dstart = math.sqrt((p0[0] - start_p[0]) ** 2 + (p0[1] - start_p[1]) ** 2 + (p0[2] - start_p[2]) ** 2)
         dgoal = math.sqrt((p0[0] - goal_p[0]) ** 2 + (p0[1] - goal_p[1]) ** 2 + (p0[2] - goal_p[2]) ** 2)
         speed0 = math.sqrt(v0[0] ** 2 + v0[1] ** 2 + v0[2] ** 2)
         if dgoal <= goal_tol and speed0 * tau <= goal_tol and nground[cur]:
             counters[3] = cur
             counters[4] = 1
-            shot_coef[0, 0] = 0.0  # no shot needed: flagged by a zero duration in shot_coef[0, 0]
             counters[0] = size
             counters[1] = count
             return
-        if dgoal <= shot_radius:
+        if dgoal <= shot_radius and count < max_nodes:
             jopt, topt = time_effort_heuristic(p0, v0, goal_p, zero3, rho)
-            # The time-optimal T of the heuristic often asks for more than the acceleration limit;
-            # slower shots (1.5, 2, 3 x T*) are tried before giving up on this node.
+            # The time-optimal T of the heuristic often asks for more than the acceleration limit,
+            # so slower shots (1.5, 2, 3 x T*) are tried too. A feasible shot is not the end: it is
+            # pushed as a goal node with its full cost (h = 0), and the search ends when a goal
+            # node is popped, so a slow shot cannot beat a cheaper path found later.
+            best_c = np.inf
+            best_t = 0.0
             for mult in range(4):
                 if topt <= 0.0:
                     break
                 t_shot = topt * (1.0 if mult == 0 else (1.5 if mult == 1 else (2.0 if mult == 2 else 3.0)))
                 coef = cubic_coeffs(p0, v0, goal_p, zero3, t_shot)
                 ns = max(4, int(math.ceil(n_check * t_shot / tau)))
-                ok, _frac = _check_shot(coef, t_shot, occ, origin, inv_vox, vmax, amax, ns, ground_z, kmax,
-                                        vmin_curv, cap, use_cap)
+                ok, frac = _check_shot(coef, t_shot, occ, origin, inv_vox, vmax, amax, ns, ground_z, kmax,
+                                       vmin_curv, cap, use_cap)
                 if ok:
-                    counters[3] = cur
-                    counters[4] = 1
-                    shot_coef[0, 0] = t_shot
-                    shot_coef[1:, :] = coef
-                    counters[0] = size
-                    counters[1] = count
-                    return
+                    rate = rho if frontier else rho * (1.0 + (air_ratio - 1.0) * frac)
+                    c_shot = min_effort(p0, v0, goal_p, zero3, t_shot) + rate * t_shot
+                    if c_shot < best_c:
+                        best_c = c_shot
+                        best_t = t_shot
+            if best_t > 0.0 and ng[cur] + best_c < shot_best[0]:
+                shot_best[0] = ng[cur] + best_c
+                n = count
+                counters[5] = n
+                if counters[6] < 0:
+                    counters[6] = counters[2]
+                count += 1
+                npos[n, :] = goal_p
+                nvel[n, :] = 0.0
+                ng[n] = ng[cur] + best_c
+                nf[n] = ng[n]
+                nparent[n] = cur
+                nu[n, :] = 0.0
+                ndur[n] = best_t
+                nkind[n] = 2
+                nground[n] = goal_p[2] < ground_z
+                size = _heap_push(hf, hid, size, nf[n], n)
         if dstart >= horizon:
             counters[3] = cur
             counters[4] = 2
@@ -784,19 +818,19 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     nground[0] = start_ground
     hf[0] = nf[0]
     hid[0] = 0
-    counters = np.array([1, 1, 0, -1, 0], dtype=np.int64)
+    counters = np.array([1, 1, 0, -1, 0, -1, -1], dtype=np.int64)
     # Hash table of the closed set and best g per state bin (open addressing, load <= 1/2).
     tsize = 1 << int(math.ceil(math.log2(2 * (cfg.max_nodes + 2))))
     tkeys = np.full(tsize, -1, dtype=np.int64)
     tg = np.empty(tsize)
     tclosed = np.zeros(tsize, dtype=np.bool_)
-    shot = np.zeros((4, 4))
+    shot_best = np.array([np.inf])
     # The horizon only ends the search when the goal lies beyond it; a goal inside it must be reached.
     horizon = cfg.horizon_m if np.linalg.norm(gp - sp) > cfg.horizon_m else math.inf
     params = np.array([cfg.max_vel_mps, cfg.max_acc_mps2, cfg.tau_s, cfg.rho, horizon, cfg.goal_tolerance_m,
                        cfg.shot_radius_m, cfg.heuristic_weight, cfg.pos_bin_m, cfg.vel_bin_mps, cfg.ground_z_m,
                        cfg.air_power_ratio, cfg.max_curvature_1pm, cfg.curvature_min_speed_mps,
-                       cfg.check_step_m])
+                       cfg.check_step_m, cfg.shot_patience])
     iparams = np.array([int(cfg.parent_frontier_penalty), int(cfg.allow_flight), n_check, cfg.max_nodes],
                        dtype=np.int64)
     label, goal_label = _ground_components(occ, origin, float(voxel_m), gp, cfg)
@@ -808,13 +842,17 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
         _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, label, goal_label,
                       takeoff_pen, sp, gp, params, iparams,
                       npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, tkeys, tg, tclosed,
-                      shot, cfg.chunk_expansions)
+                      shot_best, cfg.chunk_expansions)
         if counters[4] != 0:
             status = SearchStatus(int(counters[4]))
             break
         if time.perf_counter() - t_begin > budget:
             status = SearchStatus.TIMEOUT
             break
+    if status in (SearchStatus.NO_PATH, SearchStatus.BUDGET, SearchStatus.TIMEOUT) and counters[5] >= 0:
+        # A feasible shot was found before the budget ran out: it is a valid (if not best) path.
+        status = SearchStatus.REACHED_GOAL
+        counters[3] = counters[5]
     elapsed = time.perf_counter() - t_begin
     expanded, stored = int(counters[2]), int(counters[1])
     if status not in (SearchStatus.REACHED_GOAL, SearchStatus.REACHED_HORIZON):
@@ -832,14 +870,12 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     edges = []
     for n in chain:
         par = int(nparent[n])
-        edges.append(Edge(npos[par].copy(), nvel[par].copy(), nu[n].copy(), float(ndur[n]), int(nkind[n])))
+        if nkind[n] == 2:
+            coef = cubic_coeffs(npos[par], nvel[par], gp, np.zeros(3), float(ndur[n]))
+            edges.append(Edge(npos[par].copy(), nvel[par].copy(), np.zeros(3), float(ndur[n]), 2, coef))
+        else:
+            edges.append(Edge(npos[par].copy(), nvel[par].copy(), nu[n].copy(), float(ndur[n]), int(nkind[n])))
     cost = float(ng[end])
     end_p, end_v = npos[end].copy(), nvel[end].copy()
-    if status == SearchStatus.REACHED_GOAL and shot[0, 0] > 0:
-        t_shot = float(shot[0, 0])
-        coef = shot[1:, :].copy()
-        edges.append(Edge(npos[end].copy(), nvel[end].copy(), np.zeros(3), t_shot, 2, coef))
-        cost += min_effort(npos[end], nvel[end], gp, np.zeros(3), t_shot) + cfg.rho * t_shot
-        end_p, end_v = gp.copy(), np.zeros(3)
     return SearchResult(status, tuple(edges), cost, expanded, stored, elapsed, (end_p, end_v),
                         "goal reached" if status == SearchStatus.REACHED_GOAL else "horizon reached")

@@ -23,7 +23,7 @@ points uphill, FACTS.md section 4) is, with s = sign(a x b) and N = |a||b||c|, c
 
 The first three control points (the start position, velocity and acceleration) are fixed; so are
 the last three when the path ends at the goal at rest (then the endpoint term is zero). Ground
-control points (z < 0.1 m in the initial fit) are bounded to z in [-0.01, 0.01] and snapped to
+control points (|z| <= 0.01 m in the initial fit) are bounded to z in [-0.01, 0.01] and snapped to
 z = 0 afterwards, so a ground segment lies exactly on the floor. Solver: NLopt LD_LBFGS with an
 evaluation budget (300) and a time budget (5 ms); cost and gradient in numba.
 
@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from agrnav.mapping.esdf import trilinear
-from agrnav.planning.bspline import GROUND_Z_M, UniformBspline
+from agrnav.planning.bspline import UniformBspline
 
 
 def _f(default, help_: str):
@@ -63,8 +63,7 @@ class OptimizerConfig:
     max_curvature_1pm: float = _f(0.5, "kmax of the ground (car-like) mode")
     max_vel_mps: float = _f(2.5, "velocity limit per axis")
     max_acc_mps2: float = _f(2.0, "acceleration limit per axis")
-    ground_z_m: float = _f(GROUND_Z_M, "control points below this in the initial fit are ground points")
-    ground_z_bound_m: float = _f(0.01, "ground control points keep |z| <= this during optimisation")
+    ground_z_bound_m: float = _f(0.01, "control points with |z| <= this in the fit are ground points and keep it")
     max_evaluations: int = _f(300, "NLopt evaluation budget")
     time_budget_s: float = _f(0.005, "NLopt time budget (0 = none)")
     max_stretch_ratio: float = _f(1.1, "largest knot-span stretch per iteration")
@@ -235,7 +234,9 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
     dt = spline.dt_s
     dist = np.ascontiguousarray(distance, dtype=np.float32)
     origin = np.asarray(origin_m, dtype=float).reshape(3)
-    ground = q0[:, 2] < cfg.ground_z_m
+    # Ground points are those the fitted path puts on the floor (|z| within the bound), not every
+    # point below the mode threshold: a take-off's first air points must stay free to rise.
+    ground = np.abs(q0[:, 2]) <= cfg.ground_z_bound_m
     vm = np.full(n - 1, cfg.max_vel_mps) if vmax_seg is None else np.asarray(vmax_seg, dtype=float).reshape(n - 1)
     end_t = q0[-2] if end_target_m is None else np.asarray(end_target_m, dtype=float).reshape(3)
     free = np.ones(n, dtype=bool)
