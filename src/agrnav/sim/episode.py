@@ -43,7 +43,9 @@ from __future__ import annotations
 
 import math
 import time
+import traceback
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -285,6 +287,14 @@ def occupancy_config(cfg: EpisodeConfig) -> OccupancyConfig:
     return replace(occ, p_hit=min(scale(occ.p_hit), 1 - 1e-9), p_miss=max(scale(occ.p_miss), 1e-9))
 
 
+def _rest_of(traj, tau_s: float, step_s: float = 0.05) -> np.ndarray:
+    """Positions [N, 3] of the trajectory from tau_s to its end, the end point included."""
+    if tau_s >= traj.duration_s:
+        return np.zeros((0, 3))
+    ts = np.append(np.arange(tau_s, traj.duration_s, step_s), traj.duration_s)
+    return np.asarray(traj.sample(ts)[0], dtype=float).reshape(-1, 3)
+
+
 def _ticks(period_s: float, dt_s: float) -> int:
     return max(1, int(round(period_s / dt_s)))
 
@@ -393,8 +403,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 need = True
             elif changed:
                 t0 = time.perf_counter()
-                ts = np.arange(tau, traj.duration_s, 0.05)
-                p_rest = np.asarray(traj.sample(ts)[0]).reshape(-1, 3)
+                p_rest = _rest_of(traj, tau)
                 occ_now = prediction.combined(omap) if prediction is not None else omap.blocked()
                 hit_rest = maps.blocked(p_rest, occ_now)
                 wall["check"] += time.perf_counter() - t0
@@ -421,7 +430,9 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 res = method.planner.plan(State(p0, v0, a0), goal, pmap)
             except Exception as e:  # noqa: BLE001 - a planner that raises ends the episode as 'crash'
                 wall["plan"] += time.perf_counter() - t1
-                outcome, error = "crash", f"{type(e).__name__}: {e}"
+                where = traceback.extract_tb(e.__traceback__)[-1]
+                outcome = "crash"
+                error = f"{type(e).__name__}: {e!r} at {Path(where.filename).name}:{where.lineno} ({where.name})"
                 break
             wall["plan"] += time.perf_counter() - t1
             status = getattr(res.status, "name", str(res.status))
@@ -438,8 +449,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 # The old trajectory is kept only while it is still clear of what we know.
                 if traj is not None:
                     tau = t - traj_t0
-                    rest = np.asarray(traj.sample(np.arange(tau, traj.duration_s, 0.05))[0]).reshape(-1, 3) \
-                        if tau < traj.duration_s else np.zeros((0, 3))
+                    rest = _rest_of(traj, tau)
                     if len(rest) == 0 or maps.blocked(rest):
                         traj = None
                 if fails >= cfg.max_plan_failures and traj is None:

@@ -33,6 +33,8 @@ from agrnav.errors import BadArgumentError, BadInputFileError
 UpdateRule = Literal["none", "merge", "query"]
 
 _REGISTRY: dict[str, Callable[..., Method]] = {}
+#: "No wall-clock limit" for the planners in the simulator (node and evaluation budgets bound them).
+_NO_LIMIT_S = 600.0
 
 
 @dataclass
@@ -112,19 +114,32 @@ def limit_threads(n: int = 1) -> int | None:
     return prev
 
 
-def _kinodynamic_planner(planner_config, speed_compensation: bool):
+def sim_planner_config(speed_compensation: bool, planner_config=None):
+    """The planner config the simulator uses: budgets in nodes and evaluations, no wall-clock limits.
+
+    The planners' defaults stop a search after 50 ms and NLopt after 5 ms of wall clock, so on a
+    loaded machine the same world would give other trajectories; in the benchmark the node budget
+    (30,000) and the evaluation budget (300) bound the work instead, so a seed reproduces its rows
+    on any load and worker count. The wall-clock time of each plan is still reported.
+    """
     from agrnav.config import replace
-    from agrnav.planning import Planner, PlannerConfig
+    from agrnav.planning.planner import PlannerConfig
 
     cfg = planner_config if planner_config is not None else PlannerConfig()
-    if hasattr(cfg, "speed_compensation"):
-        cfg = replace(cfg, speed_compensation=speed_compensation)
-    return Planner(cfg)
+    return replace(cfg, time_budget_s=_NO_LIMIT_S, use_speed_compensation=speed_compensation,
+                   search=replace(cfg.search, time_budget_s=_NO_LIMIT_S),
+                   optimizer=replace(cfg.optimizer, time_budget_s=0.0))
+
+
+def _kinodynamic_planner(planner_config, speed_compensation: bool):
+    from agrnav.planning.planner import Planner
+
+    return Planner(sim_planner_config(speed_compensation, planner_config))
 
 
 @register_method("fan")
 def _fan(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    from agrnav.planning import FanPlanner
+    from agrnav.planning.fan import FanPlanner
 
     planner = FanPlanner(planner_config) if planner_config is not None else FanPlanner()
     return Method("fan", planner=planner)
