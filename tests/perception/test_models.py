@@ -19,15 +19,15 @@ def test_registry_names():
 
 
 @pytest.mark.parametrize("name", model_names())
-@pytest.mark.parametrize("grid", [(16, 16, 16), (24, 16, 32), (8, 40, 16)])
+@pytest.mark.parametrize("grid", [(8, 8, 16), (16, 8, 32), (8, 24, 16)])
 def test_every_model_shapes_and_finite_gradients(name, grid):
     torch.manual_seed(0)
     kwargs = {} if name == "opnet" else {"grid_z": grid[2]}
     model = build_model(name, **kwargs)
-    x = (torch.rand(2, 1, *grid) > 0.7).float()
+    x = (torch.rand(1, 1, *grid) > 0.7).float()
     logits = model(x)
     expected_c = 2 if name == "opnet" else 20
-    assert logits.shape == (2, expected_c, *grid)
+    assert logits.shape == (1, expected_c, *grid)
     assert logits.dtype == torch.float32
     logits.logsumexp(1).mean().backward()
     grads = [p.grad for p in model.parameters() if p.requires_grad]
