@@ -146,3 +146,26 @@ def test_trial_specs_are_trial_major_and_share_worlds():
     specs = trial_specs(BenchConfig(trials=2, seed=5))
     assert [s.trial for s in specs[:8]] == [0] * 8
     assert {s.world_seed for s in specs if s.trial == 1} == {6}
+
+
+def test_demo_writes_a_figure_and_a_summary(tmp_path):
+    from agrnav.bench.navigation import demo
+    from agrnav.sim.episode import EpisodeConfig
+
+    s = demo(tmp_path / "demo", seed=0, method="zhang", episode=EpisodeConfig(timeout_s=3.0))
+    assert s["outcome"] in ("success", "collision", "planner_failure", "timeout", "crash")
+    assert s["time_s"] <= 3.0 + 1e-9 and s["method"] == "zhang"
+    assert (tmp_path / "demo" / "demo.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "demo" / "demo.json").read_text())["seed"] == 0
+
+
+@pytest.mark.slow  # real episodes in spawned workers (numba caches load per process)
+def test_real_episodes_identical_with_one_and_two_workers(tmp_path):
+    from agrnav.sim.episode import EpisodeConfig
+
+    base = dict(envs=("square_room", "corridor"), methods=("zhang",), trials=2, seed=3, plots=False,
+                episode=EpisodeConfig(timeout_s=4.0))
+    a = read_rows(run_benchmark(BenchConfig(out_dir=str(tmp_path / "a"), workers=1, **base)) / "results.jsonl")
+    b = read_rows(run_benchmark(BenchConfig(out_dir=str(tmp_path / "b"), workers=2, **base)) / "results.jsonl")
+    assert len(a) == 4 and all(r["outcome"] != "error" for r in a), [r.get("error") for r in a]
+    assert _stable(a) == _stable(b)
