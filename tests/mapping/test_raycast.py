@@ -62,7 +62,9 @@ def oracle(grid: GridSpec, o, e) -> list[int]:
     return out
 
 
-def dense(grid: GridSpec, o, e, n=20001) -> set[int]:
+def dense(grid: GridSpec, o, e, n=20011) -> set[int]:
+    # n prime: no sample falls on a simple fraction of the segment, where the "nice" coordinates
+    # hypothesis draws put edge and corner crossings that touch a voxel in a single point.
     t = np.linspace(0.0, 1.0, n, endpoint=False)[:, None]
     pts = np.asarray(o, float) + t * (np.asarray(e, float) - np.asarray(o, float))
     ijk = grid.world_to_index(pts)

@@ -43,6 +43,18 @@ def _next_t(i, step, q, d):
     return math.inf
 
 
+@numba.njit(cache=True, inline="always")
+def _entry_index(s, d):
+    """Index of the voxel a segment runs into from coordinate s (voxel units) moving with sign d."""
+    fl = math.floor(s)
+    if d > 0:
+        # s a hair below an integer face (rounding of the entry point) is on that face.
+        return int(fl) + 1 if fl + 1.0 - s < 1e-9 else int(fl)
+    if d < 0:
+        return int(fl) - 1 if s - fl < 1e-9 else int(fl)
+    return int(fl)
+
+
 @numba.njit(cache=True)
 def _walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
     """Walk one segment (world coordinates); count, write flat indices at buf[pos:], or mark buf[flat] = 1."""
@@ -84,9 +96,9 @@ def _walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
     jx = int(math.floor(px))
     jy = int(math.floor(py))
     jz = int(math.floor(pz))
-    if t0 == t1:
-        # The segment only touches the box in one point; it counts when that point is the origin
-        # and lies in the box by the floor rule (a camera sitting on a voxel face).
+    if t1 - t0 <= TIE_EPS:
+        # The segment only touches the box in one point (up to the tie tolerance: an edge grazed);
+        # it counts when that point is the origin and lies in the box by the floor rule.
         ix = int(math.floor(qx))
         iy = int(math.floor(qy))
         iz = int(math.floor(qz))
@@ -106,9 +118,16 @@ def _walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
         sz = qz + dz * t0
     else:
         sx, sy, sz = qx, qy, qz
-    ix = int(math.floor(sx))
-    iy = int(math.floor(sy))
-    iz = int(math.floor(sz))
+    if t0 > 0.0:
+        # A clipped segment enters on a box face, possibly on a voxel face too: the voxel it runs
+        # into lies above that face when moving up an axis and below it when moving down.
+        ix = _entry_index(sx, dx)
+        iy = _entry_index(sy, dy)
+        iz = _entry_index(sz, dz)
+    else:
+        ix = int(math.floor(sx))
+        iy = int(math.floor(sy))
+        iz = int(math.floor(sz))
     # A clipped entry point can round to just outside the box; the true entry voxel is the edge one.
     ix = min(max(ix, 0), nx - 1)
     iy = min(max(iy, 0), ny - 1)
