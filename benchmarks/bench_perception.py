@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 
 import torch
@@ -35,7 +36,8 @@ def main() -> None:
     args = ap.parse_args()
     dev = torch.device(args.device)
     name = torch.cuda.get_device_name(dev) if dev.type == "cuda" else platform.processor() or platform.machine()
-    print(f"torch {torch.__version__}, device {args.device} ({name}), threads {torch.get_num_threads()}")
+    print(f"torch {torch.__version__}, device {args.device} ({name}), threads {torch.get_num_threads()}, "
+          f"load average before {os.getloadavg()[0]:.2f} (other processes share the CPU when > 0.5)")
     results = []
     for dtype in args.dtype:
         small = measure("sconet", (64, 64, 16), device=args.device, dtype=dtype, warmup=5, iters=args.iters)
@@ -48,6 +50,7 @@ def main() -> None:
             print(_line(r))
         ratio = big["sconet"]["median_ms"] / big["lmscnet_ss"]["median_ms"]
         print(f"SCONet / LMSCNet-SS latency at 256x256x32 ({dtype}): {ratio:.3f}   target <= 1.15")
+    print(f"load average after {os.getloadavg()[0]:.2f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)
