@@ -1,0 +1,386 @@
+"""Fan et al. 2019 baseline: grid A* with an aerial cost, then greedy motion primitives, no smoothing.
+
+After D. D. Fan, R. Thakker, T. Bartlett et al., "Autonomous Hybrid Ground/Aerial Mobility in
+Unknown Environments", IROS 2019, as summarised in FACTS.md section 4: a global grid A* whose
+cells above the ground cost more (so it drives where it can and flies where it must), then, at
+each step, a set of motion primitives is rolled out from the current state and the one that ends
+closest to a local target about 5 m ahead along the A* path, minus a clearance bonus, is executed
+directly. There is no trajectory optimisation: the executed trajectory is the chain of primitives
+(piecewise constant acceleration, C1), returned as a `Trajectory` of pieces.
+
+Choices made here (the paper leaves them open): A* runs on the map max-pooled by `astar_pool`
+(0.2 m cells on the 0.1 m room) with 26-connectivity minus the two pure vertical moves (a
+driving robot cannot follow a vertical climb), `astar_margin_cells` away from obstacles; a move
+into a cell whose bottom is above the ground layer costs `aerial_cost` times its length plus
+`height_cost` per metre of height; the primitives are the 125 accelerations {-a, -a/2, 0, a/2, a}^3
+held `step_s` (0.4 s), rejected when
+they collide with the inflated map or break the velocity limit; on the ground az = 0 or take-off,
+and an airborne primitive reaching z < 0.1 m lands with the same vertical cubic as the hybrid A*.
+Score = |p_end - target| - clearance_weight * min(ESDF along it, clearance_cap_m)
++ path_weight * (distance of p_end from the A* path) + near the goal a speed term that makes it brake;
+within `brake_radius_m` of the goal the minimum-effort cubic to the goal at rest (the same one-shot
+as the hybrid A*) ends the plan once it is feasible and collision free.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from scipy import ndimage
+
+from agrnav.mapping.esdf import trilinear
+from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs, time_effort_heuristic
+from agrnav.planning.map_view import PlanningMap
+from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
+from agrnav.planning.state import State
+
+
+def _f(default, help_: str):
+    return field(default=default, metadata={"help": help_})
+
+
+@dataclass(frozen=True)
+class FanConfig:
+    max_vel_mps: float = _f(2.5, "velocity limit per axis")
+    max_acc_mps2: float = _f(2.0, "acceleration limit per axis")
+    astar_pool: int = _f(2, "A* runs on the map max-pooled by this factor")
+    astar_margin_cells: int = _f(2, "A* keeps this many pooled cells away from obstacles")
+    aerial_cost: float = _f(5.0, "length multiplier of A* moves into cells above the ground layer")
+    height_cost: float = _f(1.0, "extra A* cost per metre of height of the cell entered")
+    local_target_m: float = _f(5.0, "the local target lies this far ahead along the A* path")
+    step_s: float = _f(0.4, "duration of one executed motion primitive")
+    clearance_weight: float = _f(0.5, "weight of the clearance bonus in the primitive score")
+    clearance_cap_m: float = _f(1.0, "clearance above this earns no more bonus")
+    path_weight: float = _f(1.0, "weight of the distance from the A* path in the primitive score")
+    brake_radius_m: float = _f(2.0, "within this distance of the goal the score also penalises speed")
+    goal_tolerance_m: float = _f(0.3, "the plan ends this close to the goal")
+    horizon_m: float = _f(5.0, "the plan ends after this much travel (receding horizon)")
+    max_steps: int = _f(60, "most primitives in one plan")
+    time_budget_s: float = _f(0.2, "budget of one plan() call")
+    ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+
+
+# ----- grid A* with an aerial cost (numba) -----------------------------------------------------------
+
+@numba.njit(cache=True)
+def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expansions):
+    """Path of cell indices [M, 3] from start to goal (26-connected), or an empty array."""
+    nx, ny, nz = blocked.shape
+    n = nx * ny * nz
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    cap = 27 * max_expansions + 2
+    hf = np.empty(cap)
+    hid = np.empty(cap, dtype=np.int64)
+    s = (start[0] * ny + start[1]) * nz + start[2]
+    t = (goal[0] * ny + goal[1]) * nz + goal[2]
+    g[s] = 0.0
+    hf[0] = 0.0
+    hid[0] = s
+    size = 1
+    expansions = 0
+    while size > 0 and expansions < max_expansions:
+        cur = hid[0]
+        size -= 1
+        hf[0] = hf[size]
+        hid[0] = hid[size]
+        i = 0
+        while True:
+            lft = 2 * i + 1
+            if lft >= size:
+                break
+            m = lft
+            if lft + 1 < size and hf[lft + 1] < hf[lft]:
+                m = lft + 1
+            if hf[i] <= hf[m]:
+                break
+            hf[m], hf[i] = hf[i], hf[m]
+            hid[m], hid[i] = hid[i], hid[m]
+            i = m
+        if closed[cur]:
+            continue
+        closed[cur] = True
+        expansions += 1
+        if cur == t:
+            break
+        ci = cur // (ny * nz)
+        cj = (cur // nz) % ny
+        ck = cur % nz
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                for dk in range(-1, 2):
+                    if di == 0 and dj == 0:
+                        continue  # no pure vertical moves: a driving robot cannot follow a vertical climb
+                    a = ci + di
+                    b = cj + dj
+                    c = ck + dk
+                    if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or c < k_ground:
+                        continue
+                    if blocked[a, b, c]:
+                        continue
+                    nb = (a * ny + b) * nz + c
+                    if closed[nb]:
+                        continue
+                    step = math.sqrt(di * di + dj * dj + dk * dk) * cell_m
+                    if c > k_ground:
+                        step = step * aerial + height_cost * (c - k_ground) * cell_m
+                    ng = g[cur] + step
+                    if ng < g[nb]:
+                        g[nb] = ng
+                        parent[nb] = cur
+                        h = math.sqrt((a - goal[0]) ** 2 + (b - goal[1]) ** 2 + (c - goal[2]) ** 2) * cell_m
+                        if size < cap:
+                            j = size
+                            hf[j] = ng + h
+                            hid[j] = nb
+                            size += 1
+                            while j > 0:
+                                par = (j - 1) >> 1
+                                if hf[par] <= hf[j]:
+                                    break
+                                hf[par], hf[j] = hf[j], hf[par]
+                                hid[par], hid[j] = hid[j], hid[par]
+                                j = par
+    if not closed[t]:
+        return np.empty((0, 3), dtype=np.int64)
+    count = 1
+    x = t
+    while x != s:
+        x = parent[x]
+        count += 1
+    out = np.empty((count, 3), dtype=np.int64)
+    x = t
+    for q in range(count - 1, -1, -1):
+        out[q, 0] = x // (ny * nz)
+        out[q, 1] = (x // nz) % ny
+        out[q, 2] = x % nz
+        if q > 0:
+            x = parent[x]
+    return out
+
+
+@numba.njit(cache=True)
+def _min_clearance(dist, origin, voxel, pts):
+    out = np.empty(pts.shape[0])
+    for n in range(pts.shape[0]):
+        out[n] = trilinear(dist, origin, voxel, pts[n])[0]
+    return out
+
+
+def _pool(occ: np.ndarray, f: int) -> np.ndarray:
+    if f <= 1:
+        return occ.copy()
+    sx, sy, sz = (int(math.ceil(s / f)) for s in occ.shape)
+    pad = np.zeros((sx * f, sy * f, sz * f), dtype=bool)
+    pad[: occ.shape[0], : occ.shape[1], : occ.shape[2]] = occ
+    return pad.reshape(sx, f, sy, f, sz, f).any(axis=(1, 3, 5))
+
+
+class FanPlanner:
+    """Same plan() signature and PlanResult as Planner."""
+
+    def __init__(self, cfg: FanConfig | None = None) -> None:
+        self.cfg = cfg or FanConfig()
+        levels = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * self.cfg.max_acc_mps2
+        self._controls = np.array(np.meshgrid(levels, levels, levels, indexing="ij")).reshape(3, -1).T
+
+    def global_path(self, p0, goal, pmap: PlanningMap) -> np.ndarray:
+        """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), or empty."""
+        cfg = self.cfg
+        g = pmap.grid
+        f = max(1, int(cfg.astar_pool))
+        blocked = _pool(pmap.occupied_inflated, f)
+        if cfg.astar_margin_cells > 0:
+            # A margin so the path climbs before an obstacle, not at its face where no primitive
+            # from a driving robot can follow it.
+            blocked = ndimage.binary_dilation(blocked, iterations=int(cfg.astar_margin_cells))
+        cell = g.voxel_m * f
+        k_ground = int(math.floor((0.0 - g.origin_m[2]) / cell))
+        to_cell = lambda p: np.clip(np.floor((np.asarray(p) - g.origin) / cell).astype(np.int64), 0,
+                                    np.asarray(blocked.shape) - 1)
+        s, t = to_cell(p0), to_cell(goal)
+        s[2] = max(s[2], k_ground)
+        t[2] = max(t[2], k_ground)
+        blocked[tuple(s)] = False  # the robot's own and the goal's coarse cells may hold a pooled obstacle
+        blocked[tuple(t)] = False
+        cells = _astar(blocked, s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground,
+                       int(blocked.size))
+        if cells.shape[0] == 0:
+            return np.zeros((0, 3))
+        pts = g.origin + (cells + 0.5) * cell
+        pts[cells[:, 2] == k_ground, 2] = 0.0
+        pts[0], pts[-1] = p0, goal
+        return pts
+
+    @staticmethod
+    def local_target(path: np.ndarray, p: np.ndarray, ahead_m: float) -> np.ndarray:
+        """The point ahead_m of path length beyond the path point nearest to p (the end if shorter)."""
+        i = int(np.argmin(np.linalg.norm(path - p, axis=1)))
+        seg = np.linalg.norm(np.diff(path[i:], axis=0), axis=1)
+        acc = np.concatenate([[0.0], np.cumsum(seg)])
+        if acc[-1] <= ahead_m:
+            return path[-1].copy()
+        j = int(np.searchsorted(acc, ahead_m))
+        w = (ahead_m - acc[j - 1]) / max(seg[j - 1], 1e-12)
+        return path[i + j - 1] + w * (path[i + j] - path[i + j - 1])
+
+    def _rollout(self, p, v, on_ground, pmap):
+        """Candidate primitives from (p, v): list of (Edge, end p, end v, samples [S,3], ground_end)."""
+        cfg = self.cfg
+        tau = cfg.step_s
+        u = self._controls
+        if on_ground:
+            u = u[u[:, 2] >= 0.0]
+        s = np.linspace(0.0, tau, 9)[1:]
+        pe = p + v * tau + 0.5 * u * tau * tau
+        ve = v + u * tau
+        ok = np.all(np.abs(ve) <= cfg.max_vel_mps + 1e-9, axis=1)
+        out = []
+        for k in np.flatnonzero(ok):
+            uk = u[k]
+            ground_end = on_ground and uk[2] == 0.0
+            if ground_end:
+                e = Edge(p.copy(), np.array([v[0], v[1], 0.0]), np.array([uk[0], uk[1], 0.0]), tau, 0)
+            elif pe[k, 2] < cfg.ground_z_m:
+                if on_ground:
+                    continue
+                e = Edge(p.copy(), v.copy(), np.array([uk[0], uk[1], 0.0]), tau, 1)  # land
+                _pp, vv, aa = e.sample(s)
+                if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+                    continue
+                ground_end = True
+            else:
+                e = Edge(p.copy(), v.copy(), uk.copy(), tau, 0)
+            pts, vv, _aa = e.sample(s)
+            # Keep a way out: the straight braking path from the end state must be free too.
+            t_stop = np.abs(vv[-1]).max() / cfg.max_acc_mps2
+            brake = pts[-1] + vv[-1][None, :] * (t_stop * np.array([0.25, 0.5]))[:, None]
+            if not pmap.is_free(np.vstack([pts, brake])).all():
+                continue
+            out.append((e, pts[-1].copy(), vv[-1].copy(), pts, ground_end))
+        return out
+
+    def _final_shot(self, p, v, goal, pmap) -> Edge | None:
+        """The minimum-effort cubic to the goal at rest, at T* x {1, 1.5, 2, 3}, if feasible and free."""
+        cfg = self.cfg
+        _j, t_opt = time_effort_heuristic(p, v, goal, np.zeros(3), 10.0)
+        if t_opt <= 0:
+            return None
+        for mult in (1.0, 1.5, 2.0, 3.0):
+            t = t_opt * mult
+            e = Edge(p.copy(), v.copy(), np.zeros(3), t, 2, cubic_coeffs(p, v, goal, np.zeros(3), t))
+            pts, vv, aa = e.sample(np.linspace(0.0, t, max(8, int(t / 0.02))))
+            if np.abs(vv).max() <= cfg.max_vel_mps + 1e-9 and np.abs(aa).max() <= cfg.max_acc_mps2 + 1e-9 \
+                    and pts[:, 2].min() >= -1e-9 and pmap.is_free(pts).all():
+                return e
+        return None
+
+    def plan(self, start: State, goal_m, pmap: PlanningMap, time_budget_s: float | None = None) -> PlanResult:
+        t_begin = time.perf_counter()
+        cfg = self.cfg
+        timings = {"search": 0.0, "optimize": 0.0, "total": 0.0}
+
+        def done(status, traj=None, msg="", snapped=None, nodes=0):
+            timings["total"] = time.perf_counter() - t_begin
+            return PlanResult(status, traj, timings, msg, snapped, nodes)
+
+        for name in ("max_vel_mps", "max_acc_mps2", "step_s", "local_target_m", "horizon_m"):
+            val = getattr(cfg, name)
+            if not (math.isfinite(val) and val > 0):
+                return done(PlanStatus.BAD_INPUT, msg=f"FanConfig.{name}: expected a finite number > 0, found {val!r}")
+        if not isinstance(start, State) or not start.is_finite():
+            return done(PlanStatus.BAD_INPUT, msg="start: expected a State with finite p, v, a")
+        goal = np.asarray(goal_m, dtype=float).reshape(-1)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            return done(PlanStatus.BAD_INPUT, msg=f"goal_m: expected 3 finite numbers, found {goal_m!r}")
+        budget = cfg.time_budget_s if time_budget_s is None else float(time_budget_s)
+        if not (budget > 0):
+            return done(PlanStatus.TIMEOUT, msg=f"time budget {budget} s leaves no time to plan")
+        goal = goal.copy()
+        if goal[2] < cfg.ground_z_m:
+            goal[2] = 0.0
+        p = np.array(start.p_m)
+        v = np.clip(start.v_mps, -cfg.max_vel_mps, cfg.max_vel_mps)
+        on_ground = p[2] < cfg.ground_z_m and abs(v[2]) < 1e-3
+        if on_ground:
+            p[2], v[2] = 0.0, 0.0
+        g = pmap.grid
+        for name, q in (("start", p), ("goal", goal)):
+            if not (g.contains_point(q) and q[2] >= 0.0):
+                return done(PlanStatus.OUT_OF_BOUNDS, msg=f"{name} {q.tolist()} outside the map")
+        if not pmap.is_free(p):
+            return done(PlanStatus.START_OCCUPIED, msg=f"start {p.tolist()} is inside the inflated map")
+        snapped = None
+        if not pmap.is_free(goal):
+            snapped = snap_to_free_ground(pmap, goal, PlannerConfig().goal_snap_radius_m)
+            if snapped is None:
+                return done(PlanStatus.GOAL_OCCUPIED, msg=f"goal {goal.tolist()} is inside the inflated map")
+            goal = snapped
+        if np.linalg.norm(goal - p) < cfg.goal_tolerance_m and np.linalg.norm(v) < 1e-6:
+            still = Edge(p.copy(), np.zeros(3), np.zeros(3), cfg.step_s, 0)
+            res = SearchResult(SearchStatus.REACHED_GOAL, (still,), 0.0, 0, 0, 0.0, (p.copy(), np.zeros(3)))
+            return done(PlanStatus.OK, Trajectory(pieces=res), "within the goal tolerance: stay", snapped)
+        path = self.global_path(p, goal, pmap)
+        timings["search"] = time.perf_counter() - t_begin
+        if path.shape[0] == 0:
+            return done(PlanStatus.NO_PATH, msg="grid A*: the goal is not connected to the start", snapped=snapped)
+        dist = pmap.distance
+        origin = g.origin
+        edges: list[Edge] = []
+        start_p = p.copy()
+        status_msg = "step limit"
+        seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        reps = np.maximum(1, np.ceil(seg_len / 0.1)).astype(int)
+        dense = np.concatenate([path[i] + np.linspace(0, 1, r, endpoint=False)[:, None] * (path[i + 1] - path[i])
+                                for i, r in enumerate(reps)] + [path[-1:]])
+        for _step in range(cfg.max_steps):
+            shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
+            if shot is not None:
+                edges.append(shot)
+                p, v = goal.copy(), np.zeros(3)
+                status_msg = "goal reached"
+                break
+            if time.perf_counter() - t_begin > budget:
+                if not edges:
+                    return done(PlanStatus.TIMEOUT, msg=f"time budget {budget:.4f} s exhausted", snapped=snapped)
+                status_msg = "time budget: partial plan"
+                break
+            target = self.local_target(path, p, cfg.local_target_m)
+            cands = self._rollout(p, v, on_ground, pmap)
+            if not cands:
+                if not edges:
+                    return done(PlanStatus.NO_PATH, msg="every motion primitive collides", snapped=snapped)
+                status_msg = "stuck: every primitive collides"
+                break
+            ends = np.array([c[1] for c in cands])
+            clear = np.array([_min_clearance(dist, origin, g.voxel_m, np.ascontiguousarray(c[3])).min()
+                              for c in cands])
+            score = np.linalg.norm(ends - target, axis=1) - cfg.clearance_weight * np.minimum(clear,
+                                                                                              cfg.clearance_cap_m)
+            # Keep to the A* path: without this the greedy choice heads for a target beyond a wall
+            # on the ground and stalls at the wall instead of climbing where the path climbs.
+            dev = np.min(np.linalg.norm(ends[:, None, :] - dense[None, :, :], axis=2), axis=1)
+            score = score + cfg.path_weight * dev
+            dgoal = np.linalg.norm(ends - goal, axis=1)
+            near = dgoal < cfg.brake_radius_m
+            speeds = np.linalg.norm(np.array([c[2] for c in cands]), axis=1)
+            score = score + np.where(near, 0.5 * speeds * (1.0 - dgoal / cfg.brake_radius_m), 0.0)
+            best = int(np.argmin(score))
+            e, p, v, _pts, on_ground = cands[best]
+            if on_ground:
+                p[2], v[2] = 0.0, 0.0
+            edges.append(e)
+            if np.linalg.norm(p - goal) <= cfg.goal_tolerance_m:
+                status_msg = "goal reached"
+                break
+            if np.linalg.norm(p - start_p) >= cfg.horizon_m:
+                status_msg = "horizon reached"
+                break
+        res = SearchResult(SearchStatus.REACHED_GOAL, tuple(edges), 0.0, len(edges), len(edges),
+                           time.perf_counter() - t_begin, (p.copy(), v.copy()))
+        return done(PlanStatus.OK, Trajectory(pieces=res), f"fan: {status_msg}", snapped, len(edges))
