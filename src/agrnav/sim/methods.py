@@ -139,10 +139,12 @@ def _kinodynamic_planner(planner_config, speed_compensation: bool):
 
 @register_method("fan")
 def _fan(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    from agrnav.planning.fan import FanPlanner
+    from agrnav.config import replace
+    from agrnav.planning.fan import FanConfig, FanPlanner
 
-    planner = FanPlanner(planner_config) if planner_config is not None else FanPlanner()
-    return Method("fan", planner=planner)
+    cfg = planner_config if planner_config is not None else FanConfig()
+    # wall-clock budget off for reproducible rows, as for the kinodynamic planner (see sim_planner_config)
+    return Method("fan", planner=FanPlanner(replace(cfg, time_budget_s=_NO_LIMIT_S)))
 
 
 @register_method("zhang")
