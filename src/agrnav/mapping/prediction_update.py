@@ -302,11 +302,16 @@ def _query_kernel(x0, x1, y0, y1, z0, z1, wocc, wcls, xlo, xhi, ylo, yhi, zlo, z
             col_count[i, j] -= cleared
             n_replaced += cleared
     n_set = 0
-    # Predicted-occupied window voxels query the map voxels whose centres they hold.
+    # Predicted-occupied window voxels query the map voxels whose centres they hold; window
+    # voxels that hold no map centre (outside the map, or below its floor) are not visited.
     for a in range(wocc.shape[0]):
+        if xlo[a] == xhi[a]:
+            continue
         for b in range(wocc.shape[1]):
+            if ylo[b] == yhi[b]:
+                continue
             for c in range(wocc.shape[2]):
-                if not wocc[a, b, c]:
+                if zlo[c] == zhi[c] or not wocc[a, b, c]:
                     continue
                 cl = wcls[a, b, c]
                 for i in range(xlo[a], xhi[a]):
