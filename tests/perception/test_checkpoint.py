@@ -66,6 +66,8 @@ def test_save_refuses_inconsistent_inputs(tmp_path):
         save_checkpoint(tmp_path, m, "sconet", {"grid_z": 16}, grid_shape=(16, 16, 16), voxel_m=0.2)
     with pytest.raises(CheckpointMismatchError, match="unexpected keys"):
         save_checkpoint(tmp_path, m, "sconet_no_cca", {"grid_z": 8}, grid_shape=(16, 16, 8), voxel_m=0.2)
+    with pytest.raises(BadArgumentError, match="extra_config"):
+        save_checkpoint(tmp_path, m, "sconet", {"grid_z": 8}, {"obj": object()}, grid_shape=(16, 16, 8), voxel_m=0.2)
     assert not (tmp_path / WEIGHTS_FILE).exists()
 
 

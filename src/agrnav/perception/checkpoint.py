@@ -136,11 +136,16 @@ def save_checkpoint(directory: str | os.PathLike, model: nn.Module, model_name: 
     _check_grid_fits(reference, shape, "save_checkpoint")
     cfg = CheckpointConfig(model_name=model_name, model_kwargs=kwargs, num_classes=int(reference.num_classes),
                            grid_shape=shape, voxel_m=voxel, extra=extra)
+    try:
+        config_text = yaml.safe_dump(cfg.to_dict(), sort_keys=False)
+    except yaml.YAMLError as e:
+        raise BadArgumentError(f"save_checkpoint extra_config: expected plain YAML-safe values (dicts, lists, "
+                               f"numbers, strings), found something else: {e}") from None
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     tmp_w, tmp_c = out / (WEIGHTS_FILE + ".tmp"), out / (CONFIG_FILE + ".tmp")
     save_file(state, str(tmp_w), metadata={"format": FORMAT, "model_name": model_name})
-    tmp_c.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    tmp_c.write_text(config_text)
     os.replace(tmp_w, out / WEIGHTS_FILE)
     os.replace(tmp_c, out / CONFIG_FILE)
     return out
