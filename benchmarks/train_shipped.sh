@@ -8,8 +8,9 @@
 #   4. each evaluated on the held-out test frames -> $DATA/test_metrics.md (markdown table) and .json.
 # Usage: benchmarks/train_shipped.sh [stage...]   stages: data train ship eval (default: all)
 # Environment: DATA (default /work/data/agrnav_synth), RUNS (default /work/data/agrnav_runs),
-#   TRAIN_FRAMES (1300, 10 % of them validation), TEST_FRAMES (100), BUDGET_S (per model, 540),
-#   MODELS (default "sconet opnet lmscnet_ss sconet_no_dsc sconet_no_cca sconet_no_mvit"), THREADS (1:
+#   TRAIN_FRAMES (1300, 10 % of them validation), TEST_FRAMES (100), BUDGET_S (per model, 1080),
+#   MODELS (default "sconet opnet lmscnet_ss"; the ablations sconet_no_dsc sconet_no_cca sconet_no_mvit
+#   did not fit the hour this machine had), THREADS (1:
 #   on a shared 2-core machine two OpenMP threads ran a step 3-8x slower than one).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,9 +18,9 @@ DATA=${DATA:-/work/data/agrnav_synth}
 RUNS=${RUNS:-/work/data/agrnav_runs}
 TRAIN_FRAMES=${TRAIN_FRAMES:-1300}
 TEST_FRAMES=${TEST_FRAMES:-100}
-BUDGET_S=${BUDGET_S:-540}
+BUDGET_S=${BUDGET_S:-1080}
 THREADS=${THREADS:-1}
-MODELS=${MODELS:-"sconet opnet lmscnet_ss sconet_no_dsc sconet_no_cca sconet_no_mvit"}
+MODELS=${MODELS:-"sconet opnet lmscnet_ss"}
 STAGES=${*:-"data train ship eval"}
 
 has() { [[ " $STAGES " == *" $1 "* ]]; }
@@ -50,8 +51,10 @@ command_for() {  # the exact training command of model $1
 
 if has train; then
   for m in $MODELS; do
-    if [ -e "$RUNS/$m/train_log.jsonl" ]; then echo "skip $m (trained)"; continue; fi
     cmd=$(command_for "$m")
+    # A folder with a trainer state is continued (--resume): the budget counts over all its runs, so an
+    # interrupted or shorter-budget run is topped up to BUDGET_S and a finished one does nothing.
+    [ -e "$RUNS/$m/last/trainer_state.pt" ] && cmd="$cmd --resume"
     echo "$(date -u +%FT%TZ) $cmd"
     $cmd
   done

@@ -86,11 +86,12 @@ def evaluate_checkpoint(ckpt_dir: str | Path, data_root: str | Path, split: str 
     """Metrics of checkpoint `ckpt_dir` on the frames of `data_root` (a split or explicit sequences;
     the 'valid' split when neither is given), at the checkpoint's own grid.
 
-    Returns {"metrics": dict(iou, precision, recall, miou, per_class_iou, frames, voxels),
-    "frames": int, ...} as `evaluate_prediction_files` does, plus "checkpoint", "model",
-    "num_classes" and "sequences". With `write_predictions_to`, every predicted grid is also written
-    as `sequences/NN/predictions/XXXXXX.label` under that root (raw ids; for an occupancy model
-    occupied voxels are written as class 1).
+    Returns the keys of `evaluate_prediction_files` ("metrics": iou, precision, recall, miou,
+    per_class_iou, frames, voxels; "frames", "class_names", "per_class", "sequences", "split",
+    "confusion", "data_root") plus "checkpoint", "model" and "num_classes". With
+    `write_predictions_to`, every predicted grid is also written as
+    `sequences/NN/predictions/XXXXXX.label` under that root (raw ids; for an occupancy model
+    occupied voxels are written as class 1, i.e. raw id 10).
     """
     from agrnav.datasets.semantic_kitti import SemanticKittiDataset, write_prediction
     from agrnav.perception import load_checkpoint
@@ -118,5 +119,14 @@ def evaluate_checkpoint(ckpt_dir: str | Path, data_root: str | Path, split: str 
     conf, frames = confusion_over(model, ds, range(n), device, batch_size, cfg.num_classes,
                                   on_prediction=on_prediction, progress=progress)
     metrics = metrics_from_confusion(conf.numpy(), frames)
-    return {"metrics": metrics, "frames": frames, "checkpoint": str(ckpt_dir), "model": cfg.model_name,
-            "num_classes": cfg.num_classes, "data_root": str(data_root), "sequences": list(ds.sequences)}
+    if cfg.num_classes == 2:
+        names = ["empty", "occupied"]
+    else:
+        from agrnav.datasets.labels import CLASS_NAMES
+
+        names = list(CLASS_NAMES)[:cfg.num_classes]
+    return {"metrics": metrics, "frames": frames, "class_names": names,
+            "per_class": dict(zip(names, metrics["per_class_iou"])), "sequences": list(ds.sequences),
+            "split": None if sequences is not None else split, "confusion": conf.tolist(),
+            "data_root": str(data_root), "checkpoint": str(ckpt_dir), "model": cfg.model_name,
+            "num_classes": cfg.num_classes}

@@ -161,9 +161,15 @@ def _parse_override(key: str, text: str) -> Any:
         inner = stripped[1:-1] if stripped.startswith("[") and stripped.endswith("]") else stripped
         return [s.strip().strip("'\"") for s in inner.split(",") if s.strip()]
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise BadConfigError(f"--override {key}={text}: not a valid YAML value ({e})") from None
+    if isinstance(value, str) and (float in args or tp is float):
+        try:  # YAML 1.1 reads "1e-6" (no dot) as a string
+            return float(value)
+        except ValueError:
+            pass
+    return value
 
 
 def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...] = (),
