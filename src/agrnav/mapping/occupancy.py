@@ -39,6 +39,7 @@ from agrnav.mapping.raycast import _walk
 
 
 def logit(p: float) -> float:
+    """log(p / (1 - p)): a probability as log-odds."""
     return math.log(p / (1.0 - p))
 
 
