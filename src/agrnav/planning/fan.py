@@ -60,7 +60,7 @@ class FanConfig:
     goal_tolerance_m: float = _f(0.3, "the plan ends this close to the goal")
     horizon_m: float = _f(5.0, "the plan ends after this much travel (receding horizon)")
     max_steps: int = _f(60, "most primitives in one plan")
-    time_budget_s: float = _f(0.2, "budget of one plan() call")
+    time_budget_s: float = _f(1.0, "budget of one plan() call")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
 
 

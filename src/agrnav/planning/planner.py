@@ -56,6 +56,9 @@ class PlannerConfig:
     speed: SpeedCompensationConfig = field(default_factory=SpeedCompensationConfig,
                                            metadata={"help": "semantic ground speed table"})
     use_speed_compensation: bool = _f(True, "cap ground speed by the class under the path (needs ground_class)")
+    fallback_heuristic_weight: float = _f(5.0, "greedier retry when the first search runs out of nodes or time")
+    first_search_share: float = _f(0.5, "share of the remaining budget the first search may use")
+    speed_compensation_in_search: bool = _f(False, "also cap the search's ground primitives (slower search)")
     optimize: bool = _f(True, "run the B-spline optimiser (False: fitted search path only)")
     knot_span_s: float = _f(0.2, "B-spline knot span")
     fit_sample_s: float = _f(0.05, "spacing of the search path samples the B-spline is fitted to")
@@ -272,8 +275,26 @@ class Planner:
             cap = ground_speed_cap(pmap.ground_class, cfg.search.max_vel_mps, cfg.speed)
         t_search = time.perf_counter()
         remaining = budget - (t_search - t_begin)
+        # By default the caps act in the back end only (per ground control point, then stretching):
+        # capping the search's primitives too makes it explore far more nodes (the heuristic cannot
+        # know the caps), for paths the back end slows down anyway.
+        search_cap = cap if cfg.speed_compensation_in_search else None
         res = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m, cfg.search,
-                     ground_speed_cap=cap, time_budget_s=remaining)
+                     ground_speed_cap=search_cap, time_budget_s=remaining * cfg.first_search_share)
+        if res.status in (SearchStatus.BUDGET, SearchStatus.TIMEOUT) and \
+                cfg.fallback_heuristic_weight > cfg.search.heuristic_weight:
+            # The accumulated air cost makes the near-optimal search explore every cheap ground state
+            # before it accepts a flight; a greedier weight finds a (costlier) flight quickly.
+            left = budget - (time.perf_counter() - t_begin)
+            retry = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
+                           replace(cfg.search, heuristic_weight=cfg.fallback_heuristic_weight),
+                           ground_speed_cap=search_cap, time_budget_s=left)
+            if retry.ok:
+                res = SearchResult(retry.status, retry.edges, retry.cost, res.nodes_expanded + retry.nodes_expanded,
+                                   retry.nodes_stored, res.time_s + retry.time_s, retry.end_state,
+                                   retry.message + f" (greedy retry, w = {cfg.fallback_heuristic_weight})")
+            else:
+                res = retry
         timings["search"] = time.perf_counter() - t_search
         if not res.ok:
             status = PlanStatus.TIMEOUT if res.status == SearchStatus.TIMEOUT else PlanStatus.NO_PATH

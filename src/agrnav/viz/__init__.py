@@ -1,0 +1,1 @@
+"""Plots. matplotlib is imported lazily inside the plotting functions, never at package import."""
