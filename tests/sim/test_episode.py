@@ -123,3 +123,10 @@ def test_local_refresh_leaves_far_changes_pending():
     assert maps.inflated[10, 10, 2] and not maps.inflated[180, 10, 2]
     maps.refresh(occ, center_m=(17.5, 1.0, 0.0))
     assert maps.inflated[180, 10, 2]
+
+
+def test_a_robot_that_stops_moving_ends_as_a_stalled_timeout():
+    m = run_episode(_world(), Method("s", StraightPlanner(0.02)), EpisodeConfig(timeout_s=60.0, stall_time_s=5.0,
+                                                                                  stall_dist_m=0.5)).metrics
+    assert m["outcome"] == "timeout" and m["error"].startswith("stalled")
+    assert m["time_s"] == pytest.approx(5.0)

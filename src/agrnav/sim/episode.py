@@ -62,6 +62,10 @@ class EpisodeConfig:
 
     dt_s: float = field(default=0.05, metadata={"help": "simulation step, s"})
     timeout_s: float = field(default=60.0, metadata={"help": "episode ends as 'timeout' after this sim time, s"})
+    stall_time_s: float = field(default=10.0, metadata={
+        "help": "episode also ends as 'timeout' (stalled) when the robot moved less than stall_dist_m in this "
+                "much sim time; it can no longer arrive faster than a timeout would tell, s"})
+    stall_dist_m: float = field(default=0.5, metadata={"help": "see stall_time_s, m"})
     goal_tolerance_m: float = field(default=0.5, metadata={"help": "success when within this distance of the goal, m"})
     camera_period_s: float = field(default=0.2, metadata={"help": "depth frame period (5 Hz), sim s"})
     camera_stride_px: int = field(default=8, metadata={
@@ -107,7 +111,7 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         positive = ("dt_s", "timeout_s", "goal_tolerance_m", "camera_period_s", "perception_period_s",
                     "replan_period_s", "map_voxel_m", "window_voxel_m", "esdf_max_distance_m", "local_box_half_m",
-                    "plan_retry_s", "camera_height_m", "map_height_m")
+                    "plan_retry_s", "camera_height_m", "map_height_m", "stall_time_s", "stall_dist_m")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -334,6 +338,9 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     replan_every = _ticks(cfg.replan_period_s, dt)
     retry_every = _ticks(cfg.plan_retry_s, dt)
     max_steps = int(math.ceil(cfg.timeout_s / dt))
+    stall_every = _ticks(1.0, dt)
+    stall_n = max(1, int(round(cfg.stall_time_s / (stall_every * dt))))
+    history = [state.position_m.copy()]
 
     traj, traj_t0 = None, 0.0
     last_points = np.zeros((0, 3))
@@ -492,6 +499,10 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             outcome = "success"
         elif step >= max_steps:
             outcome = "timeout"
+        elif step % stall_every == 0:
+            history.append(state.position_m.copy())
+            if len(history) > stall_n and np.linalg.norm(history[-1] - history[-1 - stall_n]) < cfg.stall_dist_m:
+                outcome, error = "timeout", f"stalled: moved less than {cfg.stall_dist_m} m in {cfg.stall_time_s} s"
 
     time_s = step * dt
     air = m["hover_time_s"] + m["fly_time_s"]
