@@ -117,3 +117,15 @@ def test_nan_logits_raise_never_returned(sconet_dir):
         pred.model.head.conv_out.bias[3] = float("inf")
     with pytest.raises(AgrnavError, match="finite"):
         pred.predict_logits(_grid())
+
+
+def test_bf16_predictor_close_to_fp32(sconet_dir):
+    occ = _grid(5)
+    ref = Predictor.from_checkpoint(sconet_dir).predict_logits(occ)
+    pred = Predictor.from_checkpoint(sconet_dir, dtype="bf16")
+    logits = pred.predict_logits(occ)
+    assert logits.dtype == np.float32
+    # bf16 keeps 8 mantissa bits: relative error ~ 2^-8 per op, a few ops deep
+    assert np.abs(logits - ref).max() <= 0.05 * max(1.0, np.abs(ref).max())
+    with pytest.raises(BadArgumentError, match="dtype"):
+        Predictor.from_checkpoint(sconet_dir, dtype="int8")
