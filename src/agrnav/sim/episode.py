@@ -326,7 +326,10 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     camera = DepthCamera(CameraConfig(stride_px=cfg.camera_stride_px))
     meter = EnergyModel(cfg.energy)
     maps = _PlanningMaps(grid, cfg)
-    prediction = (_PredictionState(grid, method.update_rule, cfg.robot.radius_m)
+    # No prediction within the search's inflation (+ one voxel) of the robot: the robot stands there
+    # collision-free, and a predicted voxel that close would put its own start inside the inflated
+    # map and freeze it (START_OCCUPIED) on a guess the robot's presence already contradicts.
+    prediction = (_PredictionState(grid, method.update_rule, cfg.inflation_m + grid.voxel_m)
                   if method.predictor is not None else None)
 
     goal = np.asarray(world.goal_m, dtype=float)
