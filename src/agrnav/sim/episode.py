@@ -291,12 +291,36 @@ def occupancy_config(cfg: EpisodeConfig) -> OccupancyConfig:
     return replace(occ, p_hit=min(scale(occ.p_hit), 1 - 1e-9), p_miss=max(scale(occ.p_miss), 1e-9))
 
 
-def _rest_of(traj, tau_s: float, step_s: float = 0.05) -> np.ndarray:
-    """Positions [N, 3] of the trajectory from tau_s to its end, the end point included."""
-    if tau_s >= traj.duration_s:
-        return np.zeros((0, 3))
-    ts = np.append(np.arange(tau_s, traj.duration_s, step_s), traj.duration_s)
-    return np.asarray(traj.sample(ts)[0], dtype=float).reshape(-1, 3)
+class _Following:
+    """A trajectory being followed from step `k0`, sampled once at the loop's steps (dt apart).
+
+    The loop only ever asks for the reference at whole steps since the plan, so one vectorised
+    `sample` per plan replaces a scalar call per step.
+    """
+
+    def __init__(self, traj, k0: int, dt_s: float) -> None:
+        self.traj = traj
+        self.k0 = k0
+        self.duration_s = float(traj.duration_s)
+        n = int(math.floor(self.duration_s / dt_s + 1e-9)) + 1
+        ts = np.minimum(np.arange(n + 1) * dt_s, self.duration_s)  # the end point closes the list
+        p, v, a = (np.asarray(x, dtype=float).reshape(-1, 3) for x in traj.sample(ts))
+        self.p, self.v, self.a = p, v, a
+        self.last = len(ts) - 1
+
+    def index(self, step: int) -> int:
+        return min(step - self.k0, self.last)
+
+    def finished(self, step: int) -> bool:
+        return step - self.k0 >= self.last
+
+    def state(self, step: int):
+        i = self.index(step)
+        return self.p[i], self.v[i], self.a[i]
+
+    def rest(self, step: int) -> np.ndarray:
+        """Positions [N, 3] from this step to the end, the end point included."""
+        return self.p[self.index(step):]
 
 
 def _ticks(period_s: float, dt_s: float) -> int:
@@ -345,7 +369,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     stall_n = max(1, int(round(cfg.stall_time_s / (stall_every * dt))))
     history = [state.position_m.copy()]
 
-    traj, traj_t0 = None, 0.0
+    traj: _Following | None = None
     last_points = np.zeros((0, 3))
     pending: list[tuple[int, object]] = []  # (step at which usable, WindowPrediction)
     retry_step = 0  # after a failed replan, the next attempt waits until this step
@@ -408,14 +432,12 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         # 3. does the rest of the trajectory meet something we now know?
         need = traj is None or step % replan_every == 0
         if traj is not None and not need:
-            tau = t - traj_t0
-            if tau >= traj.duration_s:
+            if traj.finished(step):
                 need = True
             elif changed:
                 t0 = time.perf_counter()
-                p_rest = _rest_of(traj, tau)
                 occ_now = prediction.combined(omap) if prediction is not None else omap.blocked()
-                hit_rest = maps.blocked(p_rest, occ_now)
+                hit_rest = maps.blocked(traj.rest(step), occ_now)
                 wall["check"] += time.perf_counter() - t0
                 if hit_rest:
                     need = True
@@ -432,8 +454,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             pmap = PlanningMap(grid, maps.inflated, maps.esdf, ground_cls)
             t1 = time.perf_counter()
             wall["update"] += t1 - t0 - t_esdf
-            if traj is not None and t - traj_t0 < traj.duration_s:
-                p0, v0, a0 = (np.asarray(x, dtype=float).reshape(3) for x in traj.sample(t - traj_t0))
+            if traj is not None and not traj.finished(step):
+                p0, v0, a0 = traj.state(step)
             else:
                 p0, v0, a0 = state.position_m, np.zeros(3), np.zeros(3)
             try:
@@ -448,7 +470,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             status = getattr(res.status, "name", str(res.status))
             plan_statuses[status] = plan_statuses.get(status, 0) + 1
             if res.trajectory is not None and status == "OK":
-                traj, traj_t0 = res.trajectory, t
+                traj = _Following(res.trajectory, step, dt)
                 fails = 0
                 m["replans"] += 1
                 tr_replan.append(t)
@@ -457,20 +479,16 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 m["plan_failures"] += 1
                 retry_step = step + retry_every
                 # The old trajectory is kept only while it is still clear of what we know.
-                if traj is not None:
-                    tau = t - traj_t0
-                    rest = _rest_of(traj, tau)
-                    if len(rest) == 0 or maps.blocked(rest):
-                        traj = None
+                if traj is not None and (traj.finished(step) or maps.blocked(traj.rest(step))):
+                    traj = None
                 if fails >= cfg.max_plan_failures and traj is None:
                     outcome, error = "planner_failure", f"{fails} failed replans, last: {status} {res.message}"
                     break
         # 5. track one step
         t0 = time.perf_counter()
         if traj is not None:
-            tau = min(t + dt - traj_t0, traj.duration_s)
-            rp, rv, _ = (np.asarray(x, dtype=float).reshape(3) for x in traj.sample(tau))
-            if tau >= traj.duration_s:
+            rp, rv, _ = traj.state(step + 1)
+            if traj.finished(step + 1):
                 rv = np.zeros(3)
         else:  # no trajectory: stop where we are (hover if airborne)
             rp, rv = state.position_m, np.zeros(3)

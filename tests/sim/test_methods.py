@@ -1,0 +1,67 @@
+"""The methods registry: every registered method drives an empty room on the ground to the goal."""
+
+import numpy as np
+import pytest
+from standins import EchoPredictor, StraightPlanner
+
+from agrnav.errors import BadArgumentError, BadInputFileError
+from agrnav.sim.episode import EpisodeConfig, run_episode
+from agrnav.sim.methods import Method, make_method, method_names, register_method
+from agrnav.world.primitives import GroundPatch
+from agrnav.world.world import World
+
+
+def _empty_room(seed):
+    rng = np.random.default_rng(seed)
+    start = (-8.0, float(rng.uniform(-3, 3)), 0.0)
+    goal = (8.0, float(rng.uniform(-3, 3)), 0.0)
+    floor = (GroundPatch((-10, -10), (0, 10), 9), GroundPatch((0, -10), (10, 10), 11))
+    return World("empty_room", seed, (-10, -10, 0), (10, 10, 5), floor, start, goal,
+                 start_yaw_rad=float(np.arctan2(goal[1] - start[1], goal[0] - start[0])))
+
+
+def test_the_papers_four_methods_are_registered_in_order():
+    assert method_names()[:4] == ["fan", "zhang", "opnet", "agrnav"]
+
+
+@pytest.mark.parametrize("name", method_names())
+def test_every_method_drives_an_empty_room_to_the_goal_on_the_ground(name):
+    # networks are replaced by a deterministic stand-in (the shipped checkpoints are tested elsewhere)
+    method = make_method(name, predictor=EchoPredictor())
+    for seed in range(2):
+        m = run_episode(_empty_room(seed), method, EpisodeConfig(timeout_s=30.0), seed=seed).metrics
+        assert m["outcome"] == "success", (name, seed, m["error"], m["plan_statuses"])
+        assert m["air_time_s"] == 0.0 and m["takeoffs"] == 0, (name, seed)
+        assert m["avg_power_w"] == pytest.approx(197.52)
+
+
+def test_method_structure_is_checked():
+    with pytest.raises(BadArgumentError, match="update_rule"):
+        Method("x", StraightPlanner(), update_rule="mix")
+    with pytest.raises(BadArgumentError, match="predictor"):
+        Method("x", StraightPlanner(), predictor=EchoPredictor())
+    with pytest.raises(BadArgumentError, match="planner"):
+        Method("x", object())
+    with pytest.raises(BadArgumentError, match="method"):
+        make_method("teleport")
+
+
+def test_missing_checkpoint_names_the_folder(tmp_path):
+    with pytest.raises(BadInputFileError, match=str(tmp_path / "sconet")):
+        make_method("agrnav", checkpoints_dir=tmp_path)
+
+
+def test_registering_a_method_is_one_function():
+    @register_method("straight_for_test")
+    def _straight(checkpoints_dir=None, predictor=None, planner_config=None):
+        return Method("straight_for_test", planner=StraightPlanner())
+
+    try:
+        assert "straight_for_test" in method_names()
+        assert isinstance(make_method("straight_for_test").planner, StraightPlanner)
+        with pytest.raises(ValueError, match="twice"):
+            register_method("straight_for_test")(_straight)
+    finally:
+        from agrnav.sim import methods
+
+        methods._REGISTRY.pop("straight_for_test")
