@@ -78,7 +78,7 @@ class SearchConfig:
     heuristic_weight: float = _f(2.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
     pos_bin_m: float = _f(0.1, "closed-set bin of position")
     vel_bin_mps: float = _f(1.0, "closed-set bin of velocity")
-    check_step_m: float = _f(0.05, "spacing of collision checks along a primitive (at max speed)")
+    check_step_m: float = _f(0.1, "spacing of collision checks on a primitive (one voxel: the inflation covers gaps)")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
                                 "air time is charged this many times the ground time (fly / ground power)")
@@ -153,8 +153,10 @@ def time_effort_heuristic(p0, v0, p1, v1, rho):
         c2 = 2.0 * r * math.cos(phi)
         c1 = 2.0 * r * math.cos(phi - 4.0 * math.pi / 3.0)
         c0 = 2.0 * r * math.cos(phi - 2.0 * math.pi / 3.0)
-    # Upper bound on the roots (Cauchy's bound of the monic quartic).
-    hi = 1.0 + max(4.0 * abs(c) / rho, max(24.0 * abs(b) / rho, 36.0 * a / rho))
+    # Upper bound on the positive roots: where each of 4cT^2, 24|b|T, 36a is below rho T^4 / 3,
+    # Q(T) > 0. Tight, so the Newton iterations from it are few (Cauchy's bound is ~100x looser).
+    hi = 1e-9 + max(math.sqrt(12.0 * abs(c) / rho), max((72.0 * abs(b) / rho) ** (1.0 / 3.0),
+                                                          (108.0 * a / rho) ** 0.25))
     best = np.inf
     best_t = 0.0
     lo_t = 0.0
@@ -531,7 +533,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                         u = ux if k == 0 else (uy if k == 1 else uz)
                         reach += abs(v0[k]) * tau + 0.5 * abs(u) * tau * tau
                     nsamp = min(n_check, max(2, int(math.ceil(reach / check_step))))
-                    for s in range(1, nsamp + 1):
+                    for s in range(nsamp, 0, -1):  # far end first: it collides most often
                         t = tau * s / nsamp
                         x = p0[0] + v0[0] * t + 0.5 * ux * t * t
                         y = p0[1] + v0[1] * t + 0.5 * uy * t * t
@@ -621,7 +623,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                     for k in range(2):
                         reach += abs(v0[k]) * tl + 0.5 * abs(nu_tmp(ux, uy, k)) * tl * tl
                     ns = min(n_check * int(land_mult[il]), max(2, int(math.ceil(reach / check_step))))
-                    for s in range(1, ns + 1):
+                    for s in range(ns, 0, -1):
                         t = tl * s / ns
                         x = p0[0] + v0[0] * t + 0.5 * ux * t * t
                         y = p0[1] + v0[1] * t + 0.5 * uy * t * t
