@@ -126,7 +126,7 @@ def test_local_refresh_leaves_far_changes_pending():
 
 
 def test_a_robot_that_stops_moving_ends_as_a_stalled_timeout():
-    m = run_episode(_world(), Method("s", StraightPlanner(0.02)), EpisodeConfig(timeout_s=60.0, stall_time_s=5.0,
-                                                                                  stall_dist_m=0.5)).metrics
+    cfg = EpisodeConfig(timeout_s=60.0, stall_time_s=2.0, stall_dist_m=0.5)
+    m = run_episode(_world(), Method("s", StraightPlanner(0.02)), cfg).metrics
     assert m["outcome"] == "timeout" and m["error"].startswith("stalled")
-    assert m["time_s"] == pytest.approx(5.0)
+    assert m["time_s"] == pytest.approx(2.0)

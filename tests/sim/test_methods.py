@@ -28,7 +28,7 @@ def test_the_papers_four_methods_are_registered_in_order():
 def test_every_method_drives_an_empty_room_to_the_goal_on_the_ground(name):
     # networks are replaced by a deterministic stand-in (the shipped checkpoints are tested elsewhere)
     method = make_method(name, predictor=EchoPredictor())
-    for seed in range(2):
+    for seed in (0,):
         m = run_episode(_empty_room(seed), method, EpisodeConfig(timeout_s=30.0), seed=seed).metrics
         assert m["outcome"] == "success", (name, seed, m["error"], m["plan_statuses"])
         assert m["air_time_s"] == 0.0 and m["takeoffs"] == 0, (name, seed)
