@@ -291,9 +291,10 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
     try:
         opt.optimize(x0)
         code = int(opt.last_optimize_result())
-    except (nlopt.RoundoffLimited, RuntimeError, ValueError):
-        # LBFGS gives up on round-off near a minimum: the best point evaluated is still good.
-        code = -4
+    except Exception:  # noqa: BLE001 - any NLopt failure (round-off, "generic failure") keeps the best point
+        # LBFGS gives up on round-off or a line-search failure near a minimum; the best point
+        # evaluated so far is still an improvement (or x0), so the back end goes on with it.
+        code = -1
     best_x = x0 if best[1] is None else best[1]
     q[idx] = np.asarray(best_x).reshape(-1, 3)
     q[ground, 2] = 0.0
