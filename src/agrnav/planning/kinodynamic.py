@@ -76,8 +76,8 @@ class SearchConfig:
     goal_tolerance_m: float = _f(0.2, "a node this close to the goal, slower than tolerance/tau, ends the search")
     shot_radius_m: float = _f(3.0, "try the one-shot polynomial from nodes within this distance of the goal")
     heuristic_weight: float = _f(2.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
-    pos_bin_m: float = _f(0.1, "closed-set bin of position")
-    vel_bin_mps: float = _f(1.0, "closed-set bin of velocity")
+    pos_bin_m: float = _f(0.2, "closed-set bin of position")
+    vel_bin_mps: float = _f(1.25, "closed-set bin of velocity")
     check_step_m: float = _f(0.1, "spacing of collision checks on a primitive (one voxel: the inflation covers gaps)")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
