@@ -95,3 +95,16 @@ class EchoPredictor:
     def predict(self, x):
         self.calls += 1
         return x.copy(), np.where(x, self.cls, 0).astype(np.uint8)
+
+
+class CarefulStraightPlanner(StraightPlanner):
+    """Straight at the goal, but NO_PATH when the segment crosses the planner's inflated map."""
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        res = super().plan(start, goal_m, pmap, time_budget_s)
+        tr = res.trajectory
+        pts = tr.sample(np.linspace(0.0, tr.duration_s, 200))[0]
+        if not np.all(pmap.is_free(pts)):
+            return SimpleNamespace(status=SimpleNamespace(name="NO_PATH"), trajectory=None, message="blocked",
+                                   timings_s={})
+        return res

@@ -130,3 +130,17 @@ def test_a_robot_that_stops_moving_ends_as_a_stalled_timeout():
     m = run_episode(_world(), Method("s", StraightPlanner(0.02)), cfg).metrics
     assert m["outcome"] == "timeout" and m["error"].startswith("stalled")
     assert m["time_s"] == pytest.approx(2.0)
+
+
+def test_a_newly_seen_obstacle_on_the_trajectory_stops_the_robot_before_it():
+    from standins import CarefulStraightPlanner
+
+    # a tall box 9 m ahead: invisible from the start (the camera sees 5 m), seen on the way
+    box = Box((1.0, -1.0, 0.0), (1.6, 1.0, 2.5), 13)
+    m = run_episode(_world([box]), Method("c", CarefulStraightPlanner(2.0, horizon_m=20.0)), FAST,
+                    record_trace=True)
+    assert m.metrics["outcome"] == "planner_failure"
+    assert m.metrics["blocked_replans"] >= 1 and m.metrics["replans"] >= 1
+    x_end = m.trace["p_m"][-1, 0]
+    # it stopped once the box came into the camera's 5 m range (face at x = 1.0), well before touching it
+    assert 1.0 - 5.0 - 0.5 < x_end < 1.0 - 4.0
