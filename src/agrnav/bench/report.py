@@ -32,7 +32,16 @@ PAPER_TABLE1: dict[tuple[str, str], dict[str, float]] = {
 
 #: Every outcome a trial row can carry (episode outcomes plus the runner's own).
 OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash", "error", "trial_timeout")
+#: The paper's order of rows; other names follow alphabetically.
+ENV_ORDER = ("square_room", "corridor")
+METHOD_ORDER = ("fan", "zhang", "opnet", "agrnav")
 _MEANS = ("time_s", "path_length_m", "avg_power_w", "energy_j", "air_time_share")
+
+
+def _order(env: str, method: str) -> tuple:
+    e = ENV_ORDER.index(env) if env in ENV_ORDER else len(ENV_ORDER)
+    m = METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
+    return (e, env, m, method)
 
 
 def _ci(lo: float, hi: float) -> list[float | None]:
@@ -49,7 +58,7 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
     for r in rows:
         groups.setdefault((r["env"], r["method"]), []).append(r)
     out: dict = {"confidence": confidence, "rows": []}
-    for (env, method), rs in sorted(groups.items()):
+    for (env, method), rs in sorted(groups.items(), key=lambda kv: _order(*kv[0])):
         n = len(rs)
         counts = {o: sum(1 for r in rs if r.get("outcome") == o) for o in OUTCOMES}
         ok = [r for r in rs if r.get("outcome") == "success"]

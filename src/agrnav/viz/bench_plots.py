@@ -127,7 +127,10 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
     figs.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
     traces = _load_traces(out)
-    envs = sorted({r["env"] for r in rows})
+    from agrnav.bench.report import ENV_ORDER
+
+    present = {r["env"] for r in rows}
+    envs = [e for e in ENV_ORDER if e in present] + sorted(present - set(ENV_ORDER))
     methods = [m for m in METHOD_COLOURS if any(r["method"] == m for r in rows)]
     methods += sorted({r["method"] for r in rows} - set(methods))
 
