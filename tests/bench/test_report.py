@@ -50,3 +50,9 @@ def test_no_success_gives_na_not_a_crash(tmp_path):
     assert s["rows"][0]["time_s"] is None and s["rows"][0]["success_pct"] == 0.0
     _, pm = write_summary(rows, tmp_path)
     assert "n/a" in pm.read_text()
+
+
+def test_rows_follow_the_papers_order():
+    rows = [_row(e, m, 0, "success") for e in ("corridor", "square_room") for m in ("agrnav", "zhang", "fan", "opnet")]
+    order = [(e["env"], e["method"]) for e in summarize(rows)["rows"]]
+    assert order == [(e, m) for e in ("square_room", "corridor") for m in ("fan", "zhang", "opnet", "agrnav")]
