@@ -103,15 +103,34 @@ def _cmd_ssc_speed(args) -> int:
     models = args.compare or [args.model]
     results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=args.dtype,
                             batch=args.batch, warmup=args.warmup, iters=args.iters)
-    print(speed.format_table(results))
+    print(format_speed_table(results))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(results, indent=2))
     return 0
 
 
-def _cmd_ssc_export(args) -> int:
-    from agrnav.training.export import export_onnx
+def format_speed_table(results: dict[str, dict]) -> str:
+    """One row per model: latency (median, p90), FPS, parameters, GMACs, peak memory, ratio to the first."""
+    first = next(iter(results.values()))
+    head = (f"grid {first['grid']} batch {first['batch']} device {first['device']} dtype {first['dtype']} "
+            f"threads {first['threads']}")
+    lines = [head, f"{'model':<16}{'median ms':>11}{'p90 ms':>10}{'FPS':>9}{'params':>11}{'GMACs':>8}"
+             f"{'peak MiB':>10}{'ratio':>7}"]
+    for name, r in results.items():
+        lines.append(f"{name:<16}{r['median_ms']:>11.2f}{r['p90_ms']:>10.2f}{r['fps']:>9.2f}{r['params']:>11,}"
+                     f"{r['macs'] / 1e9:>8.2f}{r['peak_mem_bytes'] / 2**20:>10.1f}{r['ratio']:>7.3f}")
+    return "\n".join(lines)
 
-    out = export_onnx(args.checkpoint, grid=tuple(args.grid), out_path=args.out, opset=args.opset)
-    print(f"wrote {out}")
+
+def _cmd_ssc_export(args) -> int:
+    from agrnav.perception import load_checkpoint
+    from agrnav.training.export import export_onnx, onnx_max_abs_diff
+
+    grid = tuple(args.grid) if args.grid else None
+    out = export_onnx(args.checkpoint, grid, args.out, opset=args.opset)
+    model, _ = load_checkpoint(args.checkpoint)
+    print(f"wrote {out}; max |onnxruntime - torch| logit difference: {onnx_max_abs_diff(out, model):.2e}")
     return 0
 
 
@@ -215,12 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=_positive_int, default=1)
     p.add_argument("--warmup", type=_positive_int, default=3)
     p.add_argument("--iters", type=_positive_int, default=10)
+    p.add_argument("--json", help="also write the figures as JSON to this file")
     p.set_defaults(func=_cmd_ssc_speed)
 
     p = ssc_sub.add_parser("export", help="export a checkpoint to ONNX (for TensorRT on a Jetson)")
     p.add_argument("--checkpoint", required=True, help="checkpoint folder")
     p.add_argument("--format", default="onnx", choices=["onnx"])
-    p.add_argument("--grid", type=_positive_int, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    p.add_argument("--grid", type=_positive_int, nargs=3, metavar=("X", "Y", "Z"),
+                   help="input grid (default: the checkpoint's grid)")
     p.add_argument("--out", required=True, help="output .onnx path")
     p.add_argument("--opset", type=_positive_int, default=17)
     p.set_defaults(func=_cmd_ssc_export)
