@@ -56,3 +56,11 @@ def test_rows_follow_the_papers_order():
     rows = [_row(e, m, 0, "success") for e in ("corridor", "square_room") for m in ("agrnav", "zhang", "fan", "opnet")]
     order = [(e["env"], e["method"]) for e in summarize(rows)["rows"]]
     assert order == [(e, m) for e in ("square_room", "corridor") for m in ("fan", "zhang", "opnet", "agrnav")]
+
+
+def test_mean_intervals_stay_in_the_metrics_range():
+    rows = [_row("corridor", "zhang", 0, "success", 10.0, air=0.2),
+            _row("corridor", "zhang", 1, "success", 10.0, air=9.8)]
+    e = summarize(rows)["rows"][0]
+    assert e["air_time_share_ci"][0] == 0.0 and e["air_time_share_ci"][1] == 1.0
+    assert e["air_time_share"] == pytest.approx(0.5)

@@ -6,7 +6,8 @@ the air, and the counts of collisions and planner failures, each with a 95 % int
 proportions, Student's t for means; agrnav.bench.stats), and print the paper's numbers beside
 ours, labelled as the paper's. Time, length, power, energy and air-time share are averaged over
 the successful trials only, as a failed trip has no arrival time; the success rate counts every
-trial, including trials that crashed or raised (a method that crashes has failed).
+trial, including trials that crashed or raised (a method that crashes has failed). Mean intervals
+are clipped to the metric's range (>= 0; air-time share <= 1).
 """
 
 from __future__ import annotations
@@ -78,6 +79,10 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
             else:
                 vals = [r[key] for r in ok if r.get(key) is not None]
             m, mlo, mhi = mean_interval(vals, confidence)
+            # every metric here is >= 0 and a share <= 1: the t interval is clipped to that range
+            mlo = max(mlo, 0.0) if not math.isnan(mlo) else mlo
+            if key == "air_time_share" and not math.isnan(mhi):
+                mhi = min(mhi, 1.0)
             entry[key] = _num(m)
             entry[key + "_ci"] = _ci(mlo, mhi)
         entry["paper"] = PAPER_TABLE1.get((env, method))
