@@ -189,12 +189,17 @@ def test_loss_decreases_over_steps_on_one_batch(tiny_data):
     accelerate_conv3d_for_cpu(model)
     opt = torch.optim.Adam(model.parameters(), lr=1e-2)
     history = []
-    for _ in range(12):
-        loss = losses.ssc_cross_entropy(model(x), y, w)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        history.append(float(loss))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as the tiny preset: on a busy 2-core machine 2 OpenMP threads run 3-8x slower
+    try:
+        for _ in range(12):
+            loss = losses.ssc_cross_entropy(model(x), y, w)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            history.append(loss.item())
+    finally:
+        torch.set_num_threads(threads)
     assert history[-1] < 0.6 * history[0], history
 
 
