@@ -1,3 +1,5 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from standins import EchoPredictor, FailingPlanner, HopPlanner, RaisingPlanner, StraightPlanner
@@ -144,3 +146,31 @@ def test_a_newly_seen_obstacle_on_the_trajectory_stops_the_robot_before_it():
     x_end = m.trace["p_m"][-1, 0]
     # it stopped once the box came into the camera's 5 m range (face at x = 1.0), well before touching it
     assert 1.0 - 5.0 - 0.5 < x_end < 1.0 - 4.0
+
+
+@pytest.mark.parametrize("rule", ["query", "merge"])
+def test_observed_free_space_beats_any_prediction(rule):
+    from agrnav.mapping.occupancy import OccupancyMap
+    from agrnav.sim.episode import _PredictionState, map_grid
+    from agrnav.sim.perception_step import window_grid
+    from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
+
+    w = _world([Box((2.0, -1, 0), (3.0, 1, 1.0), 1)])
+    cfg = EpisodeConfig()
+    grid = map_grid(w, cfg)
+    omap = OccupancyMap(grid, occupancy_config(cfg))
+    cam = DepthCamera(CameraConfig(stride_px=8))
+    for yaw in (0.0, np.pi):  # free space seen looking +x, then a frame looking the other way
+        cap = cam.capture(w, CameraPose((-1.0, 0.0, 0.3), yaw, 0.0))
+        omap.integrate(cap.points_m, cap.origin_m, cap.classes)
+    win = window_grid(grid, (-1.0, 0.0), 0.2, (64, 64, 16), -0.2)
+    everything = np.ones(win.shape, bool)
+    for wins in (True, False):
+        ps = _PredictionState(grid, rule, 0.5, observed_free_wins=wins)
+        ps.apply(SimpleNamespace(window=win, occupied=everything, classes=np.full(win.shape, 9, np.uint8)),
+                 omap, np.array([-1.0, 0.0, 0.0]))
+        occ = ps.combined(omap)
+        free = omap.free_observed()
+        assert free.any() and occ.any()
+        assert (not (occ & free).any()) == wins
+        assert (occ >= omap.occupied()).all()  # observed obstacles stay

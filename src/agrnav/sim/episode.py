@@ -101,6 +101,9 @@ class EpisodeConfig:
     max_plan_failures: int = field(default=5, metadata={
         "help": "consecutive failed replans with no usable trajectory before 'planner_failure'"})
     plan_retry_s: float = field(default=0.2, metadata={"help": "retry period after a failed replan, sim s"})
+    observed_free_wins: bool = field(default=True, metadata={
+        "help": "a voxel the map holds as observed free is never blocked by a prediction, however old the "
+                "observation (the world is static); False = only observations after the prediction win"})
     unknown_is_occupied: bool = field(default=False, metadata={
         "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
     occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={
@@ -236,11 +239,12 @@ class _PlanningMaps:
 class _PredictionState:
     """The method's prediction layer, written by its update rule (agrnav.mapping.prediction_update)."""
 
-    def __init__(self, grid, rule: str, robot_radius_m: float) -> None:
+    def __init__(self, grid, rule: str, robot_radius_m: float, observed_free_wins: bool = True) -> None:
         from agrnav.mapping.prediction_update import PredictionLayer, PredictionUpdateConfig
 
         self.layer = PredictionLayer(grid)
         self.rule = rule
+        self.observed_free_wins = observed_free_wins
         self.cfg = PredictionUpdateConfig(robot_radius_m=robot_radius_m)
 
     def apply(self, wp, omap, robot_p) -> None:
@@ -253,7 +257,12 @@ class _PredictionState:
     def combined(self, omap) -> np.ndarray:
         from agrnav.mapping.prediction_update import combined_occupancy
 
-        return combined_occupancy(omap, self.layer)
+        occ = combined_occupancy(omap, self.layer)
+        if self.observed_free_wins:
+            # A network fed only occupied voxels guesses obstacles in space the robot has seen empty;
+            # in a static, noise-free world that observation is the truth, whenever it was made.
+            occ &= ~omap.free_observed()
+        return occ
 
     def ground_class(self, omap) -> np.ndarray:
         from agrnav.mapping.prediction_update import combined_ground_class
@@ -353,7 +362,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     # No prediction within the search's inflation (+ one voxel) of the robot: the robot stands there
     # collision-free, and a predicted voxel that close would put its own start inside the inflated
     # map and freeze it (START_OCCUPIED) on a guess the robot's presence already contradicts.
-    prediction = (_PredictionState(grid, method.update_rule, cfg.inflation_m + grid.voxel_m)
+    prediction = (_PredictionState(grid, method.update_rule, cfg.inflation_m + grid.voxel_m, cfg.observed_free_wins)
                   if method.predictor is not None else None)
 
     goal = np.asarray(world.goal_m, dtype=float)
