@@ -29,14 +29,14 @@ def main() -> None:
     ap.add_argument("--envs", default="square_room,corridor")
     ap.add_argument("--checkpoints", default=None, help="folder with sconet/ and opnet/ (default: shipped)")
     args = ap.parse_args()
-    limit_threads(1)
     cfg = EpisodeConfig()
     total_median = 0.0
     for env in args.envs.split(","):
         for name in args.methods.split(","):
             # warm-up: compile numba kernels and load torch once, outside the measurement
-            run_episode(make_world(env, 999_999), make_method(name, checkpoints_dir=args.checkpoints),
-                        EpisodeConfig(timeout_s=2.0))
+            warm = make_method(name, checkpoints_dir=args.checkpoints)
+            limit_threads(1)  # as in the benchmark's workers (torch is loaded by now, if the method uses it)
+            run_episode(make_world(env, 999_999), warm, EpisodeConfig(timeout_s=2.0))
             walls, stages, sims, outcomes = [], [], [], []
             for seed in range(args.episodes):
                 world = make_world(env, seed)

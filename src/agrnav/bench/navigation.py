@@ -440,7 +440,7 @@ def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav"
          episode: EpisodeConfig | None = None, checkpoints_dir: str | None = None) -> dict:
     """One episode of `method` in `env` (world seed `seed`): a figure and a short summary dict."""
     from agrnav.sim.episode import run_episode
-    from agrnav.sim.methods import make_method
+    from agrnav.sim.methods import limit_threads, make_method
     from agrnav.viz.bench_plots import plot_episode
     from agrnav.world.generators import make_world
 
@@ -448,7 +448,12 @@ def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav"
     t0 = time.perf_counter()
     world = make_world(env, int(seed))
     m = make_method(method, checkpoints_dir=checkpoints_dir)
-    result = run_episode(world, m, episode or EpisodeConfig(), seed=int(seed), record_trace=True)
+    prev = limit_threads(1)  # one thread, as the benchmark's workers: faster on this 2-core machine, same numbers
+    try:
+        result = run_episode(world, m, episode or EpisodeConfig(), seed=int(seed), record_trace=True)
+    finally:
+        if prev is not None:
+            limit_threads(prev)
     fig = plot_episode(world, result.trace, out / "demo.png", title=f"{method} in {env} (seed {seed})")
     keys = ("outcome", "time_s", "path_length_m", "energy_j", "avg_power_w", "air_time_s", "ground_time_s",
             "takeoffs", "replans")
