@@ -50,7 +50,7 @@ def _score(name: str, frames) -> dict:
 # Floors (IoU, mIoU) for these 8 frames, about 15-25 % below what was measured when shipped.
 FLOORS = {
     "sconet": (0.40, 0.025),  # measured IoU 0.480, mIoU 0.0331 (precision 0.827, recall 0.534)
-    "opnet": (0.30, None),
+    "opnet": (0.43, None),  # measured IoU 0.514 (precision 0.840, recall 0.570); occupancy only, no mIoU
     "lmscnet_ss": (0.30, 0.05),
 }
 
