@@ -188,8 +188,9 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
                 ci = e[key + "_ci"]
                 xs.append(x)
                 ys.append(y)
-                lo.append(y - ci[0] * scale if ci[0] is not None else 0.0)
-                hi.append(ci[1] * scale - y if ci[1] is not None else 0.0)
+                # max(0, .): a zero-width interval may sit a rounding error on the wrong side of the mean
+                lo.append(max(0.0, y - ci[0] * scale) if ci[0] is not None else 0.0)
+                hi.append(max(0.0, ci[1] * scale - y) if ci[1] is not None else 0.0)
                 paper = PAPER_TABLE1.get((env, m))
                 if paper_key and paper:
                     px.append(x)
