@@ -30,6 +30,7 @@ def test_summary_counts_means_and_paper_numbers():
     assert ag["air_time_share"] == pytest.approx(0.1)
     assert ag["time_s_ci"] == [pytest.approx(9.0), pytest.approx(9.0)]  # zero spread
     assert ag["paper"] == PAPER_TABLE1[("square_room", "agrnav")]
+    assert s["power_change_vs_zhang"] == []  # no zhang rows here
     ch = s["power_change_vs_fan"][0]
     assert ch["ours_pct"] == pytest.approx(100 * (450 / 901 - 1))
     assert ch["paper_pct"] == pytest.approx(100 * (434.55 / 919.07 - 1))

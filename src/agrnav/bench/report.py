@@ -87,24 +87,26 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
             entry[key + "_ci"] = _ci(mlo, mhi)
         entry["paper"] = PAPER_TABLE1.get((env, method))
         out["rows"].append(entry)
-    out["power_change_vs_fan"] = _power_change(out["rows"])
+    out["power_change_vs_fan"] = _power_change(out["rows"], "fan")
+    # zhang is the same planner without prediction: the cleanest view of what prediction changes
+    out["power_change_vs_zhang"] = _power_change(out["rows"], "zhang")
     return out
 
 
-def _power_change(entries: list[dict]) -> list[dict]:
-    """Relative change of average power of each method against `fan` per env, ours and the paper's."""
+def _power_change(entries: list[dict], reference: str = "fan") -> list[dict]:
+    """Relative change of average power of each method against `reference` per env, ours and the paper's."""
     res = []
     by = {(e["env"], e["method"]): e for e in entries}
     for (env, method), e in by.items():
-        fan = by.get((env, "fan"))
-        if method == "fan" or fan is None:
+        ref = by.get((env, reference))
+        if method == reference or ref is None:
             continue
         ours = None
-        if e["avg_power_w"] is not None and fan["avg_power_w"]:
-            ours = 100.0 * (e["avg_power_w"] / fan["avg_power_w"] - 1.0)
-        p, pf = PAPER_TABLE1.get((env, method)), PAPER_TABLE1.get((env, "fan"))
+        if e["avg_power_w"] is not None and ref["avg_power_w"]:
+            ours = 100.0 * (e["avg_power_w"] / ref["avg_power_w"] - 1.0)
+        p, pf = PAPER_TABLE1.get((env, method)), PAPER_TABLE1.get((env, reference))
         paper = 100.0 * (p["avg_power_w"] / pf["avg_power_w"] - 1.0) if p and pf else None
-        res.append({"env": env, "method": method, "ours_pct": ours, "paper_pct": paper})
+        res.append({"env": env, "method": method, "reference": reference, "ours_pct": ours, "paper_pct": paper})
     return res
 
 
@@ -143,12 +145,15 @@ def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
         if p:
             lines.append(f"| {e['env']} | {e['method']} | {p['success_pct']:.1f} | {p['time_s']:.2f} "
                          f"| {p['path_length_m']:.2f} | {p['avg_power_w']:.2f} |")
-    if summary["power_change_vs_fan"]:
-        lines += ["", "Average power against `fan` in the same environment (negative = saves energy):", "",
-                  "| env | method | ours % | paper % |", "|---|---|---|---|"]
-        for c in summary["power_change_vs_fan"]:
-            lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
-                         f"| {_fmt(c['paper_pct'], None, 1)} |")
+    for ref, why in (("fan", "the paper's comparison"), ("zhang", "the same planner without prediction")):
+        changes = summary.get(f"power_change_vs_{ref}") or []
+        if changes:
+            lines += ["", f"Average power against `{ref}` ({why}) in the same environment, over successful "
+                          "trials (negative = saves energy):", "",
+                      "| env | method | ours % | paper % |", "|---|---|---|---|"]
+            for c in changes:
+                lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
+                             f"| {_fmt(c['paper_pct'], None, 1)} |")
     return "\n".join(lines) + "\n"
 
 
