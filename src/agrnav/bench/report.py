@@ -122,11 +122,14 @@ def _fmt(v, ci=None, digits: int = 2, scale: float = 1.0) -> str:
 def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
     """The summary as a Markdown page: our table, then the paper's Table 1 for the same cells."""
     pct = int(round(100 * summary["confidence"]))
-    lines = [f"# {title}", "",
-             f"Ours: mean [{pct} % CI]; success by Wilson interval, means by Student's t over successful trials.", "",
-             "| env | method | trials | success % | time s | length m | avg power W | energy kJ | air time % "
-             "| collisions % | planner failures % | other failures |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [f"# {title}", ""]
+    if summary.get("out_dir"):
+        lines += [f"Run folder `{summary['out_dir']}`: seed {summary.get('seed')}, {summary.get('trials')} trials per "
+                  f"world and method (world seed = seed + trial).", ""]
+    lines += [f"Ours: mean [{pct} % CI]; success by Wilson interval, means by Student's t over successful trials.", "",
+              "| env | method | trials | success % | time s | length m | avg power W | energy kJ | air time % "
+              "| collisions % | planner failures % | other failures |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in summary["rows"]:
         o = e["outcomes"]
         other = ", ".join(f"{k} {o[k]}" for k in ("timeout", "crash", "error", "trial_timeout") if o[k]) or "-"
