@@ -65,3 +65,93 @@ def test_fan_zero_budget_and_bad_config(wall_map):
     assert FanPlanner().plan(State([-8, 0, 0]), [-7, 0, 0], wall_map, time_budget_s=0).status == PlanStatus.TIMEOUT
     bad = FanPlanner(FanConfig(max_vel_mps=0.0)).plan(State([-8, 0, 0]), [-7, 0, 0], wall_map)
     assert bad.status == PlanStatus.BAD_INPUT
+
+
+# ----- regressions of the closed-loop benchmark (corridor: A* sealed; room: plans that never moved) -----
+
+CORRIDOR = GridSpec((-1.5, -5.0, 0.0), 0.1, (30, 100, 30))
+
+
+@pytest.fixture(scope="module")
+def corridor_map():
+    """3 m corridor (walls 0.2 m), a 1 m high barrier across it, then a tall block leaving a 0.9 m gap."""
+    occ = np.zeros(CORRIDOR.shape, dtype=bool)
+    occ[:2] = True
+    occ[-2:] = True
+    occ[:, 30:35, :10] = True  # y -2.0 .. -1.5, z 0 .. 1 m, wall to wall: fly over it
+    occ[11:, 60:66, :] = True  # y 1.0 .. 1.6, x -0.4 .. wall, full height: pass on the -x side
+    return PlanningMap.from_occupancy(CORRIDOR, occ, 0.4)
+
+
+def test_astar_crosses_the_corridor_over_the_low_row_and_through_the_gap(corridor_map):
+    # With a margin on top of the inflation and 0.2 m pooling the gap (0.1 m free after the 0.4 m
+    # inflation) was sealed: every corridor trial failed with "goal not connected".
+    start, goal = np.array([0.0, -4.0, 0.0]), np.array([0.0, 4.0, 0.0])
+    path = FanPlanner().global_path(start, goal, corridor_map)
+    assert path.shape[0] > 2
+    assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
+    assert corridor_map.is_free(path[1:-1]).all()
+    # neighbouring cells (a ground point sits at z = 0, its cell centre at 0.05 m)
+    assert np.linalg.norm(np.diff(path[1:-1], axis=0), axis=1).max() <= np.sqrt(0.02 + 0.15 ** 2) + 1e-9
+    over = (path[:, 1] > -2.0) & (path[:, 1] < -1.5)  # over the barrier: above its top + the inflation
+    assert over.any() and path[over, 2].min() > 1.0 + 0.4 - 0.1
+    gap = (path[:, 1] > 1.0) & (path[:, 1] < 1.6)  # beside the block: in the gap
+    assert gap.any() and np.all(path[gap, 0] < -0.7)
+    assert np.all(path[path[:, 1] > 2.5, 2] == 0.0)  # lands again after the block
+
+
+def test_fan_plan_crosses_the_crafted_corridor_collision_free(corridor_map):
+    start, goal = np.array([0.0, -4.0, 0.0]), np.array([0.0, 4.0, 0.0])
+    p = start
+    for _ in range(6):  # receding horizon: each plan stops after horizon_m
+        res = FanPlanner().plan(State(p), goal, corridor_map, time_budget_s=60.0)
+        assert res.status == PlanStatus.OK, res.message
+        tr = res.trajectory
+        pts = tr.sample(np.linspace(0.0, tr.duration_s, 1000))[0]
+        assert corridor_map.is_free(pts).all()
+        p_end = pts[-1]
+        assert np.linalg.norm(p_end - goal) < np.linalg.norm(p - goal) - 0.5, res.message  # progress each plan
+        p = p_end.copy()
+        if np.linalg.norm(p - goal) <= 0.3:
+            break
+    assert np.linalg.norm(p - goal) <= 0.3
+
+
+def test_rollout_from_rest_offers_no_standing_still():
+    free = PlanningMap.from_occupancy(ROOM, np.zeros(ROOM.shape, dtype=bool), 0.1)
+    p = np.array([0.0, 0.0, 0.0])
+    cands = FanPlanner()._rollout(p, np.zeros(3), True, free)
+    # ground: az = 0 or a (a/2 ends below the take-off height and is dropped); all but u = 0
+    assert len(cands) == 5 * 5 * 2 - 1
+    assert all(np.linalg.norm(c[1] - p) > 1e-9 or np.linalg.norm(c[2]) > 1e-9 for c in cands)
+    moving = FanPlanner()._rollout(p, np.array([1.0, 0.0, 0.0]), True, free)
+    assert len(moving) == 5 * 5 * 2  # coasting on is a motion
+
+
+@pytest.mark.parametrize("x0", [-6.0, -5.8, -6.5])
+def test_fan_plan_from_rest_at_a_wall_face_makes_progress(wall_map, x0):
+    # Before: "step limit" plans of 24 s that ended where they started (standing still won the
+    # score at the wall face, the target lay hidden past the wall), or NO_PATH from the sealed A*.
+    goal = np.array([-3.5, 0.0, 0.0])
+    res = FanPlanner().plan(State([x0, 0, 0]), goal, wall_map, time_budget_s=60.0)
+    assert res.status == PlanStatus.OK, res.message
+    tr = res.trajectory
+    t = np.linspace(0.0, tr.duration_s, 2000)
+    p, v, a = tr.sample(t)
+    assert wall_map.is_free(p).all()
+    assert np.abs(v).max() <= 2.5 + 1e-6 and np.abs(a).max() <= 2.0 + 1e-6
+    assert np.linalg.norm(p[-1] - goal) <= 0.3, res.message
+    assert p[:, 2].max() > 1.0  # over the wall
+
+
+def test_local_target_with_the_map_is_in_sight(wall_map):
+    fp = FanPlanner()
+    p = np.array([-6.0, 0.0, 0.0])
+    path = fp.global_path(p, np.array([-3.5, 0.0, 0.0]), wall_map)
+    blind = fp.local_target(path, p, 5.0)
+    seen = fp.local_target(path, p, 5.0, wall_map)
+    line = lambda q: p + np.linspace(0, 1, 200)[:, None] * (q - p)  # noqa: E731
+    assert not wall_map.is_free(line(blind)).all()  # the plain target lies behind the wall
+    assert wall_map.is_free(line(seen)).all()
+    assert np.min(np.linalg.norm(path - seen, axis=1)) < 0.1 + 1e-9  # still on the path
+    assert np.linalg.norm(seen - p) > 0.3  # and ahead of the robot

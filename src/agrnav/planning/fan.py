@@ -8,18 +8,25 @@ closest to a local target about 5 m ahead along the A* path, minus a clearance b
 directly. There is no trajectory optimisation: the executed trajectory is the chain of primitives
 (piecewise constant acceleration, C1), returned as a `Trajectory` of pieces.
 
-Choices made here (the paper leaves them open): A* runs on the map max-pooled by `astar_pool`
-(0.2 m cells on the 0.1 m room) with 26-connectivity minus the two pure vertical moves (a
-driving robot cannot follow a vertical climb), `astar_margin_cells` away from obstacles; a move
-into a cell whose bottom is above the ground layer costs `aerial_cost` times its length plus
-`height_cost` per metre of height; the primitives are the 125 accelerations {-a, -a/2, 0, a/2, a}^3
-held `step_s` (0.4 s), rejected when
-they collide with the inflated map or break the velocity limit; on the ground az = 0 or take-off,
-and an airborne primitive reaching z < 0.1 m lands with the same vertical cubic as the hybrid A*.
-Score = |p_end - target| - clearance_weight * min(ESDF along it, clearance_cap_m)
-+ path_weight * (distance of p_end from the A* path) + near the goal a speed term that makes it brake;
-within `brake_radius_m` of the goal the minimum-effort cubic to the goal at rest (the same one-shot
-as the hybrid A*) ends the plan once it is feasible and collision free.
+Choices made here (the paper leaves them open): A* runs on the planning map's own cells
+(`astar_pool` = 1; a coarser max-pooled grid closes every passage one or two free voxels wide)
+with full 26-connectivity, pure vertical moves included (the vehicle takes off and climbs in
+place), and with no margin beyond the map's inflation (`astar_margin_cells` = 0: the inflation is
+already the body radius plus a voxel; a margin on top sealed the 3 m corridor, whose 0.9 m gaps
+keep 0.1 m of free space after inflation). A move into a cell whose bottom is above the ground
+layer costs `aerial_cost` times its length plus `height_cost` per metre of height (Euclidean
+heuristic, admissible since every move costs at least its length). The primitives are the 125
+accelerations {-a, -a/2, 0, a/2, a}^3 held `step_s` (0.4 s), rejected when they collide with the
+inflated map (samples at most half a voxel apart) or break the velocity limit; standing still at
+rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on the
+ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
+vertical cubic as the hybrid A*. The local target is the farthest point within `local_target_m`
+along the A* path that the robot sees along a free straight line (a target hidden past a wall or
+a corner rewards driving into the obstacle). Score = |p_end - target| - clearance_weight *
+min(ESDF along it, clearance_cap_m) + path_weight * (distance of p_end from the A* path) + near
+the goal a speed term that makes it brake; within `brake_radius_m` of the goal the minimum-effort
+cubic to the goal at rest (the same one-shot as the hybrid A*) ends the plan once it is feasible
+and collision free.
 """
 
 from __future__ import annotations
@@ -47,8 +54,8 @@ def _f(default, help_: str):
 class FanConfig:
     max_vel_mps: float = _f(2.5, "velocity limit per axis")
     max_acc_mps2: float = _f(2.0, "acceleration limit per axis")
-    astar_pool: int = _f(2, "A* runs on the map max-pooled by this factor")
-    astar_margin_cells: int = _f(2, "A* keeps this many pooled cells away from obstacles")
+    astar_pool: int = _f(1, "A* runs on the map max-pooled by this factor (1: the map's own cells)")
+    astar_margin_cells: int = _f(0, "A* keeps this many (pooled) cells away from the inflated map")
     aerial_cost: float = _f(5.0, "length multiplier of A* moves into cells above the ground layer")
     height_cost: float = _f(1.0, "extra A* cost per metre of height of the cell entered")
     local_target_m: float = _f(5.0, "the local target lies this far ahead along the A* path")
@@ -74,7 +81,7 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
     g = np.full(n, np.inf)
     parent = np.full(n, -1, dtype=np.int64)
     closed = np.zeros(n, dtype=np.bool_)
-    cap = 27 * max_expansions + 2
+    cap = 1024
     hf = np.empty(cap)
     hid = np.empty(cap, dtype=np.int64)
     s = (start[0] * ny + start[1]) * nz + start[2]
@@ -114,8 +121,8 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
         for di in range(-1, 2):
             for dj in range(-1, 2):
                 for dk in range(-1, 2):
-                    if di == 0 and dj == 0:
-                        continue  # no pure vertical moves: a driving robot cannot follow a vertical climb
+                    if di == 0 and dj == 0 and dk == 0:
+                        continue
                     a = ci + di
                     b = cj + dj
                     c = ck + dk
@@ -134,18 +141,25 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
                         g[nb] = ng
                         parent[nb] = cur
                         h = math.sqrt((a - goal[0]) ** 2 + (b - goal[1]) ** 2 + (c - goal[2]) ** 2) * cell_m
-                        if size < cap:
-                            j = size
-                            hf[j] = ng + h
-                            hid[j] = nb
-                            size += 1
-                            while j > 0:
-                                par = (j - 1) >> 1
-                                if hf[par] <= hf[j]:
-                                    break
-                                hf[par], hf[j] = hf[j], hf[par]
-                                hid[par], hid[j] = hid[j], hid[par]
-                                j = par
+                        if size == cap:  # lazy deletion: the heap may hold stale entries; grow it
+                            cap *= 2
+                            hf2 = np.empty(cap)
+                            hid2 = np.empty(cap, dtype=np.int64)
+                            hf2[:size] = hf[:size]
+                            hid2[:size] = hid[:size]
+                            hf = hf2
+                            hid = hid2
+                        j = size
+                        hf[j] = ng + h
+                        hid[j] = nb
+                        size += 1
+                        while j > 0:
+                            par = (j - 1) >> 1
+                            if hf[par] <= hf[j]:
+                                break
+                            hf[par], hf[j] = hf[j], hf[par]
+                            hid[par], hid[j] = hid[j], hid[par]
+                            j = par
     if not closed[t]:
         return np.empty((0, 3), dtype=np.int64)
     count = 1
@@ -218,16 +232,38 @@ class FanPlanner:
         return pts
 
     @staticmethod
-    def local_target(path: np.ndarray, p: np.ndarray, ahead_m: float) -> np.ndarray:
-        """The point ahead_m of path length beyond the path point nearest to p (the end if shorter)."""
+    def local_target(path: np.ndarray, p: np.ndarray, ahead_m: float, pmap: PlanningMap | None = None,
+                     sample_m: float = 0.025) -> np.ndarray:
+        """The point ahead_m of path length beyond the path point nearest to p (the end if shorter).
+
+        With `pmap`, the target is pulled back along the path to the farthest point within ahead_m
+        that p sees along a free straight segment (the path point nearest p when none does). A
+        target hidden behind an obstacle (past a low wall the path climbs over, around a corner)
+        makes the distance-to-target score reward driving into the obstacle instead of following
+        the path up or around it, and the greedy choice stalls at its face.
+        """
         i = int(np.argmin(np.linalg.norm(path - p, axis=1)))
         seg = np.linalg.norm(np.diff(path[i:], axis=0), axis=1)
         acc = np.concatenate([[0.0], np.cumsum(seg)])
-        if acc[-1] <= ahead_m:
+        if pmap is None:
+            if acc[-1] <= ahead_m:
+                return path[-1].copy()
+            j = int(np.searchsorted(acc, ahead_m))
+            w = (ahead_m - acc[j - 1]) / max(seg[j - 1], 1e-12)
+            return path[i + j - 1] + w * (path[i + j] - path[i + j - 1])
+        # candidate targets every sample_m of path length up to ahead_m, farthest first
+        s = np.arange(0.0, min(ahead_m, acc[-1]) + 1e-9, sample_m)[::-1]
+        j = np.clip(np.searchsorted(acc, s, side="right") - 1, 0, max(len(seg) - 1, 0))
+        if len(seg) == 0:
             return path[-1].copy()
-        j = int(np.searchsorted(acc, ahead_m))
-        w = (ahead_m - acc[j - 1]) / max(seg[j - 1], 1e-12)
-        return path[i + j - 1] + w * (path[i + j] - path[i + j - 1])
+        w = np.clip((s - acc[j]) / np.maximum(seg[j], 1e-12), 0.0, 1.0)
+        cand = path[i + j] + w[:, None] * (path[i + j + 1] - path[i + j])
+        for q in cand:
+            n = max(2, int(np.ceil(np.linalg.norm(q - p) / sample_m)) + 1)
+            line = p + np.linspace(0.0, 1.0, n)[:, None] * (q - p)
+            if pmap.is_free(line).all():
+                return q.copy()
+        return path[i].copy()
 
     def _rollout(self, p, v, on_ground, pmap):
         """Candidate primitives from (p, v): list of (Edge, end p, end v, samples [S,3], ground_end)."""
@@ -236,10 +272,17 @@ class FanPlanner:
         u = self._controls
         if on_ground:
             u = u[u[:, 2] >= 0.0]
-        s = np.linspace(0.0, tau, 9)[1:]
+        # collision samples at most half a voxel apart at the speed limit (between coarser samples a
+        # primitive cut the corner of an inflated obstacle)
+        n_s = max(8, int(math.ceil(tau * math.sqrt(3.0) * cfg.max_vel_mps / (0.5 * pmap.grid.voxel_m))))
+        s = np.linspace(0.0, tau, n_s + 1)[1:]
         pe = p + v * tau + 0.5 * u * tau * tau
         ve = v + u * tau
         ok = np.all(np.abs(ve) <= cfg.max_vel_mps + 1e-9, axis=1)
+        # Standing still from rest is no motion primitive: it would win whenever every move costs a
+        # little clearance or path deviation before it gains distance, and being deterministic the
+        # greedy chain would then repeat it to the step limit (a plan that ends where it started).
+        ok &= ~(np.all(ve == 0.0, axis=1) & np.all(pe == p, axis=1))
         out = []
         for k in np.flatnonzero(ok):
             uk = u[k]
@@ -350,7 +393,7 @@ class FanPlanner:
                     return done(PlanStatus.TIMEOUT, msg=f"time budget {budget:.4f} s exhausted", snapped=snapped)
                 status_msg = "time budget: partial plan"
                 break
-            target = self.local_target(path, p, cfg.local_target_m)
+            target = self.local_target(path, p, cfg.local_target_m, pmap)
             cands = self._rollout(p, v, on_ground, pmap)
             if not cands:
                 if not edges:
