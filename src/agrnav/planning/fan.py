@@ -251,19 +251,18 @@ class FanPlanner:
             j = int(np.searchsorted(acc, ahead_m))
             w = (ahead_m - acc[j - 1]) / max(seg[j - 1], 1e-12)
             return path[i + j - 1] + w * (path[i + j] - path[i + j - 1])
-        # candidate targets every sample_m of path length up to ahead_m, farthest first
-        s = np.arange(0.0, min(ahead_m, acc[-1]) + 1e-9, sample_m)[::-1]
-        j = np.clip(np.searchsorted(acc, s, side="right") - 1, 0, max(len(seg) - 1, 0))
         if len(seg) == 0:
             return path[-1].copy()
+        # candidate targets every 2 sample_m of path length up to ahead_m, farthest first; each
+        # sight line sampled at most sample_m apart, all tested in one call
+        s = np.arange(0.0, min(ahead_m, acc[-1]) + 1e-9, 2.0 * sample_m)[::-1]
+        j = np.clip(np.searchsorted(acc, s, side="right") - 1, 0, len(seg) - 1)
         w = np.clip((s - acc[j]) / np.maximum(seg[j], 1e-12), 0.0, 1.0)
         cand = path[i + j] + w[:, None] * (path[i + j + 1] - path[i + j])
-        for q in cand:
-            n = max(2, int(np.ceil(np.linalg.norm(q - p) / sample_m)) + 1)
-            line = p + np.linspace(0.0, 1.0, n)[:, None] * (q - p)
-            if pmap.is_free(line).all():
-                return q.copy()
-        return path[i].copy()
+        n = max(2, int(np.ceil(np.linalg.norm(cand - p, axis=1).max() / sample_m)) + 1)
+        lines = p + np.linspace(0.0, 1.0, n)[None, :, None] * (cand - p)[:, None, :]
+        seen = pmap.is_free(lines.reshape(-1, 3)).reshape(len(cand), n).all(axis=1)
+        return cand[int(np.argmax(seen))].copy() if seen.any() else path[i].copy()
 
     def _rollout(self, p, v, on_ground, pmap):
         """Candidate primitives from (p, v): list of (Edge, end p, end v, samples [S,3], ground_end)."""
