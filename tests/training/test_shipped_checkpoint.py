@@ -49,7 +49,7 @@ def _score(name: str, frames) -> dict:
 
 # Floors (IoU, mIoU) for these 8 frames, about 15-25 % below what was measured when shipped.
 FLOORS = {
-    "sconet": (0.40, 0.025),  # measured IoU 0.480, mIoU 0.0331 (precision 0.827, recall 0.534)
+    "sconet": (0.40, 0.025),  # measured IoU 0.489, mIoU 0.0333 (precision 0.832, recall 0.542)
     "opnet": (0.43, None),  # measured IoU 0.514 (precision 0.840, recall 0.570); occupancy only, no mIoU
     "lmscnet_ss": (0.40, 0.027),  # measured IoU 0.490, mIoU 0.0362 (precision 0.838, recall 0.540)
 }

@@ -11,15 +11,15 @@ grid_shape:
 voxel_m: 0.2
 extra:
   train:
-    epoch: 8
-    global_step: 263
+    epoch: 14
+    global_step: 539
     select_best_by: miou
-    value: 0.033787384410848796
+    value: 0.036529787429616004
     metrics:
-      val_iou: 0.4909354675390427
-      val_precision: 0.8383294262390477
-      val_recall: 0.5422760905101953
-      val_miou: 0.033787384410848796
+      val_iou: 0.51427297488538
+      val_precision: 0.8389759483862806
+      val_recall: 0.5705927901574465
+      val_miou: 0.036529787429616004
   train_config:
     model: sconet
     model_kwargs: {}
@@ -51,4 +51,4 @@ extra:
     max_valid_frames: 64
     max_time_s: 1080.0
     progress: false
-    resume: true
+    resume: false

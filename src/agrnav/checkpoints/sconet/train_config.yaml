@@ -28,4 +28,4 @@ max_steps_per_epoch: 40
 max_valid_frames: 64
 max_time_s: 1080.0
 progress: false
-resume: true
+resume: false
