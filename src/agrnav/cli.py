@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -93,7 +94,8 @@ def _cmd_ssc_train(args) -> int:
 
     cfg = load_train_config(args.config, overrides=args.override or [], resume=args.resume)
     out = train(cfg)
-    print(f"training finished; checkpoints in {out}")
+    if int(os.environ.get("RANK", "0")) == 0:  # under torchrun, one line, not one per rank
+        print(f"training finished; checkpoints in {out}")
     return 0
 
 
