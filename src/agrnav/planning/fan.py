@@ -42,6 +42,7 @@ from scipy import ndimage
 from agrnav.mapping.esdf import trilinear
 from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs, time_effort_heuristic
 from agrnav.planning.map_view import PlanningMap
+from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
 from agrnav.planning.state import State
 
@@ -92,23 +93,7 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
     size = 1
     expansions = 0
     while size > 0 and expansions < max_expansions:
-        cur = hid[0]
-        size -= 1
-        hf[0] = hf[size]
-        hid[0] = hid[size]
-        i = 0
-        while True:
-            lft = 2 * i + 1
-            if lft >= size:
-                break
-            m = lft
-            if lft + 1 < size and hf[lft + 1] < hf[lft]:
-                m = lft + 1
-            if hf[i] <= hf[m]:
-                break
-            hf[m], hf[i] = hf[i], hf[m]
-            hid[m], hid[i] = hid[i], hid[m]
-            i = m
+        cur, size = heap_pop(hf, hid, size)
         if closed[cur]:
             continue
         closed[cur] = True
@@ -149,17 +134,7 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
                             hid2[:size] = hid[:size]
                             hf = hf2
                             hid = hid2
-                        j = size
-                        hf[j] = ng + h
-                        hid[j] = nb
-                        size += 1
-                        while j > 0:
-                            par = (j - 1) >> 1
-                            if hf[par] <= hf[j]:
-                                break
-                            hf[par], hf[j] = hf[j], hf[par]
-                            hid[par], hid[j] = hid[j], hid[par]
-                            j = par
+                        size = heap_push(hf, hid, size, ng + h, nb)
     if not closed[t]:
         return np.empty((0, 3), dtype=np.int64)
     count = 1

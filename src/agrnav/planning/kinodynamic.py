@@ -55,6 +55,7 @@ import numpy as np
 from scipy import ndimage
 
 from agrnav.errors import BadArgumentError
+from agrnav.planning.minheap import heap_pop, heap_push
 
 #: Table 2 of the paper (W).
 FLY_POWER_W = 987.61
@@ -297,43 +298,6 @@ def nu_tmp(ux, uy, k):
 
 
 @numba.njit(cache=True)
-def _heap_push(hf, hid, size, f, nid):
-    i = size
-    hf[i] = f
-    hid[i] = nid
-    while i > 0:
-        par = (i - 1) >> 1
-        if hf[par] <= hf[i]:
-            break
-        hf[par], hf[i] = hf[i], hf[par]
-        hid[par], hid[i] = hid[i], hid[par]
-        i = par
-    return size + 1
-
-
-@numba.njit(cache=True)
-def _heap_pop(hf, hid, size):
-    nid = hid[0]
-    size -= 1
-    hf[0] = hf[size]
-    hid[0] = hid[size]
-    i = 0
-    while True:
-        lft = 2 * i + 1
-        if lft >= size:
-            break
-        m = lft
-        if lft + 1 < size and hf[lft + 1] < hf[lft]:
-            m = lft + 1
-        if hf[i] <= hf[m]:
-            break
-        hf[m], hf[i] = hf[i], hf[m]
-        hid[m], hid[i] = hid[i], hid[m]
-        i = m
-    return nid, size
-
-
-@numba.njit(cache=True)
 def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground_z, kmax, vmin_curv, cap, use_cap):
     """(ok, airborne fraction) of the one-shot cubic: collision, floor, velocity, acceleration, curvature."""
     # Acceleration is linear in time: its extremes are at the ends.
@@ -415,7 +379,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
             counters[1] = count
             counters[4] = 3
             return
-        cur, size = _heap_pop(hf, hid, size)
+        cur, size = heap_pop(hf, hid, size)
         if nkind[cur] == 2:
             counters[3] = cur
             counters[4] = 1
@@ -486,7 +450,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                 ndur[n] = best_t
                 nkind[n] = 2
                 nground[n] = goal_p[2] < ground_z
-                size = _heap_push(hf, hid, size, nf[n], n)
+                size = heap_push(hf, hid, size, nf[n], n)
         if dstart >= horizon:
             counters[3] = cur
             counters[4] = 2
@@ -580,7 +544,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                     ndur[n] = tau
                     nkind[n] = 0
                     nground[n] = child_ground
-                    size = _heap_push(hf, hid, size, f, n)
+                    size = heap_push(hf, hid, size, f, n)
                 # ----- landing primitives (air only): vertical cubic to (z, vz) = (0, 0) -----
                 if on_ground:
                     continue
@@ -658,7 +622,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                     ndur[n] = tl
                     nkind[n] = 1
                     nground[n] = True
-                    size = _heap_push(hf, hid, size, f, n)
+                    size = heap_push(hf, hid, size, f, n)
     counters[0] = size
     counters[1] = count
 
