@@ -67,6 +67,7 @@ class PlannerConfig:
     goal_snap_radius_m: float = _f(1.0, "how far a goal may be moved")
     time_budget_s: float = _f(0.1, "budget of one plan() call (search + optimisation)")
     ground_z_m: float = _f(GROUND_Z_M, "mode rule: z below this is on the ground")
+    ground_climb_mps: float = _f(0.1, "a start below ground_z_m climbing slower than this is put on the ground")
 
 
 class Trajectory:
@@ -247,7 +248,10 @@ class Planner:
         p0 = np.array(start.p_m)
         v0 = np.clip(start.v_mps, -cfg.search.max_vel_mps, cfg.search.max_vel_mps)  # BAD_INPUTS 22: clamp
         a0 = np.clip(start.a_mps2, -cfg.search.max_acc_mps2, cfg.search.max_acc_mps2)
-        on_ground = p0[2] < cfg.ground_z_m and abs(v0[2]) < 1e-3
+        # A state below the mode threshold that is not climbing is on the ground: the B-spline's
+        # touch-down leaves a small vz, and taking that as airborne would force a new take-off
+        # (an airborne start's primitives must end above ground_z_m).
+        on_ground = p0[2] < cfg.ground_z_m and v0[2] < cfg.ground_climb_mps
         if on_ground:
             p0[2], v0[2], a0[2] = 0.0, 0.0, 0.0
         grid = pmap.grid

@@ -1,0 +1,75 @@
+"""Touch-down and landing behaviour of the kinodynamic planner in the receding-horizon loop.
+
+A state just below the mode threshold (z < 0.1 m) that is still sinking (the B-spline's
+touch-down tail) must be replanned as a ground start; taken as airborne, the search's rule that
+an airborne primitive ends above 0.1 m forces a new take-off after every landing.
+"""
+
+import numpy as np
+import pytest
+
+from agrnav.grid import GridSpec
+from agrnav.planning import PlanningMap
+from agrnav.planning.demo import receding_horizon
+from agrnav.planning.planner import PlanStatus
+from agrnav.planning.state import State
+from agrnav.sim.methods import make_method
+
+INFLATION_M = 0.4  # the simulator's default (body radius + one voxel)
+
+
+def _room(wall: bool) -> PlanningMap:
+    g = GridSpec.from_bounds((-10.0, -10.0, 0.0), (10.0, 10.0, 3.0), 0.1)
+    occ = np.zeros(g.shape, dtype=bool)
+    if wall:
+        i = np.nonzero(np.abs(g.axis_centers_m(0) + 2.0) < 0.1)[0]
+        k = np.nonzero(g.axis_centers_m(2) < 1.0)[0]
+        occ[i[:, None, None], np.arange(g.shape[1])[None, :, None], k[None, None, :]] = True
+    return PlanningMap.from_occupancy(g, occ, INFLATION_M)
+
+
+@pytest.fixture(scope="module")
+def open_room():
+    return _room(False)
+
+
+@pytest.fixture(scope="module")
+def wall_room():
+    return _room(True)
+
+
+@pytest.mark.parametrize("vz", [-0.3, -0.05, -0.002])
+def test_sinking_state_below_the_mode_threshold_is_replanned_on_the_ground(open_room, vz):
+    planner = make_method("zhang").planner
+    res = planner.plan(State(np.array([-8.0, 0.0, 0.05]), np.array([1.0, 0.0, vz])), np.array([-4.0, 0.0, 0.0]),
+                       open_room)
+    assert res.status == PlanStatus.OK
+    traj = res.trajectory
+    p = traj.sample(np.linspace(0.0, traj.duration_s, 400))[0]
+    # On the old rule (|vz| < 1e-3 for ground) this re-took off (z up to 0.19 m) or hovered at 5 cm.
+    assert np.all(np.abs(p[:, 2]) <= 1e-9)
+
+
+def test_climbing_state_below_the_mode_threshold_stays_airborne(open_room):
+    planner = make_method("zhang").planner
+    res = planner.plan(State(np.array([-8.0, 0.0, 0.05]), np.array([1.0, 0.0, 0.8])), np.array([-4.0, 0.0, 0.0]),
+                       open_room)
+    assert res.status == PlanStatus.OK
+    p = res.trajectory.sample(np.linspace(0.0, res.trajectory.duration_s, 400))[0]
+    assert p[:, 2].max() >= 0.1  # a take-off in progress is not snapped to the floor
+
+
+def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_room):
+    planner = make_method("zhang").planner
+    run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
+    assert run["reached"]
+    p = run["p_m"]
+    air = p[:, 2] >= 0.1
+    changes = np.diff(air.astype(int))
+    assert (changes == 1).sum() == 1 and (changes == -1).sum() == 1
+    first_air = int(np.argmax(air))
+    last_air = len(air) - 1 - int(np.argmax(air[::-1]))
+    assert p[first_air, 0] < -2.5 and p[last_air, 0] > -1.5  # the flight spans the (inflated) wall
+    # Down before the goal, and it stays down: the last samples are on the floor.
+    assert p[last_air, 0] < 8.0 - 1.0
+    assert np.all(np.abs(p[-5:, 2]) <= 0.01)
