@@ -3,29 +3,11 @@ formula against circles, the optimiser lowering the cost and clearing obstacles,
 
 import numpy as np
 import pytest
+from crafted_maps import ROOM, empty_room
 
-from agrnav.grid import GridSpec
 from agrnav.mapping.esdf import EsdfMap
 from agrnav.planning.bspline import UniformBspline, fit_bspline
 from agrnav.planning.optimizer import OptimizerConfig, cost_terms, menger_curvature, optimize, stretch_knots
-
-ROOM = GridSpec((-10.0, -10.0, 0.0), 0.1, (200, 200, 50))
-
-
-def empty_room():
-    return np.zeros(ROOM.shape, dtype=bool)
-
-
-def wall_room(height_m=1.0, x_m=-4.0, thick_m=0.4, gap_y=None):
-    """A wall across the whole room at x = x_m; optional door (y0, y1) through it."""
-    occ = empty_room()
-    i0 = int(round((x_m - thick_m / 2 + 10) / 0.1))
-    i1 = int(round((x_m + thick_m / 2 + 10) / 0.1))
-    occ[i0:i1, :, : int(round(height_m / 0.1))] = True
-    if gap_y is not None:
-        j0, j1 = (int(round((y + 10) / 0.1)) for y in gap_y)
-        occ[i0:i1, j0:j1, :] = False
-    return occ
 
 TERMS = ["smooth", "collision", "feasibility", "endpoint", "curvature"]
 
