@@ -35,6 +35,19 @@ scaled: it shapes smoothness, not energy). The parents charge instead only the f
 f = g + h + (10 z + 10) when it is airborne (FACTS.md section 4), so a long flight costs no more
 than a short one; `parent_frontier_penalty=True` reproduces that for comparison.
 
+The base heuristic charges every second at the ground rate, so on its own it does not see that a
+robot in the air must still come down, nor that one on the ground behind a wall must fly over it:
+the search then ends its horizon in the air and stays there (measured: 9 m of flight past a 1 m
+wall). So the heuristic adds, at the air surcharge (ratio - 1) rho per second, a lower bound on the
+air time still ahead (`air_time_heuristic`): `crossing_heights` gives for every column the least
+height the robot must fly over on its way to the goal's column (a minimax Dijkstra over the 2D
+grid of each column's lowest free height: 0 on the goal's drivable component); an airborne node
+adds the bang-bang time up to that height and back to rest on the floor (`air_time_ahead`), a
+ground node that must fly adds max(tau, 4 sqrt(h / a)) (up to h and down). Both ignore the
+velocity limit and the horizontal motion, so they stay lower bounds (admissible; tested). The
+surcharge is added unweighted (f = g + w h + h_air): weighting it would make the search pay the
+unavoidable flight early, i.e. take off at once.
+
 Ground edges also respect the car-like curvature limit |v x a| / |v|^3 <= k_max (checked at the
 sampled points where |v| > `curvature_min_speed_mps`) and an optional per-cell ground speed cap
 (semantic speed compensation, see speed_compensation.py).
@@ -52,7 +65,6 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from scipy import ndimage
 
 from agrnav.errors import BadArgumentError
 from agrnav.planning.minheap import heap_pop, heap_push
@@ -84,6 +96,8 @@ class SearchConfig:
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
                                 "air time is charged this many times the ground time (fly / ground power)")
     parent_frontier_penalty: bool = _f(False, "parent's cost: 10 z + 10 on the frontier node only, no accumulation")
+    air_time_heuristic: bool = _f(True, "the heuristic adds the least air time still ahead (over the lowest barrier to "
+                                        "the goal, then down), at the air surcharge; False: one take-off edge only")
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
@@ -218,6 +232,72 @@ def min_effort(p0, v0, p1, v1, t):
 
 
 @numba.njit(cache=True)
+def min_time_to_rest(x, v, amax):
+    """Least time to bring a 1-D double integrator from (x, v) to (0, 0) with |x''| <= amax
+    (bang-bang with one switch; no velocity limit, so a lower bound under one)."""
+    s = x + v * abs(v) / (2.0 * amax)  # > 0: above the switching curve, decelerate (u = -a) first
+    if s > 0.0:
+        return (v + 2.0 * math.sqrt(0.5 * v * v + amax * x)) / amax
+    if s < 0.0:
+        return (-v + 2.0 * math.sqrt(0.5 * v * v - amax * x)) / amax
+    return abs(v) / amax
+
+
+@numba.njit(cache=True)
+def air_time_ahead(z, vz, cross_m, amax):
+    """A lower bound on the air time still ahead of a robot at height z, vertical speed vz, that
+    must pass over a barrier of height cross_m and then come to rest on the floor: straight down
+    when already above it, else up to cross_m (at rest at the peak) and down from there."""
+    if z >= cross_m:
+        return min_time_to_rest(z, vz, amax)
+    return min_time_to_rest(z - cross_m, vz, amax) + 2.0 * math.sqrt(cross_m / amax)
+
+
+@numba.njit(cache=True)
+def crossing_heights(occ, k0, voxel, gi, gj):
+    """float [X, Y]: for every column, the least height (m) the robot must fly over on its way to the
+    goal's column (gi, gj): the minimax over 8-connected paths of each column's lowest free height
+    (0 where the floor voxel k0 is free; inf where the column is blocked to the top). 0 on the goal's
+    drivable component, inf where no path exists. Dijkstra with max in place of +."""
+    nx, ny, nz = occ.shape
+    need = np.empty((nx, ny))
+    for i in range(nx):
+        for j in range(ny):
+            if not occ[i, j, k0]:
+                need[i, j] = 0.0
+                continue
+            need[i, j] = np.inf
+            for k in range(k0 + 1, nz):
+                if not occ[i, j, k]:
+                    need[i, j] = (k - k0) * voxel
+                    break
+    out = np.full((nx, ny), np.inf)
+    cap = 8 * nx * ny + 1
+    hf = np.empty(cap)
+    hid = np.empty(cap, dtype=np.int64)
+    out[gi, gj] = need[gi, gj]
+    size = heap_push(hf, hid, 0, out[gi, gj], gi * ny + gj)
+    while size > 0:
+        f = hf[0]
+        c, size = heap_pop(hf, hid, size)
+        i = c // ny
+        j = c - i * ny
+        if f > out[i, j]:
+            continue  # stale entry
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                a = i + di
+                b = j + dj
+                if (di == 0 and dj == 0) or a < 0 or b < 0 or a >= nx or b >= ny:
+                    continue
+                v = max(f, need[a, b])
+                if v < out[a, b] and size < cap:
+                    out[a, b] = v
+                    size = heap_push(hf, hid, size, v, a * ny + b)
+    return out
+
+
+@numba.njit(cache=True)
 def cubic_coeffs(p0, v0, p1, v1, t):
     """[3, 4] per-axis coefficients c0 + c1 s + c2 s^2 + c3 s^3 of the min-effort trajectory of duration t."""
     c = np.empty((3, 4))
@@ -261,10 +341,25 @@ def _speed_cap(cap, origin, inv_vox, x, y):
 
 
 @numba.njit(cache=True, inline="always")
-def _label_at(label, origin, inv_vox, x, y):
-    i = min(max(int((x - origin[0]) * inv_vox), 0), label.shape[0] - 1)
-    j = min(max(int((y - origin[1]) * inv_vox), 0), label.shape[1] - 1)
-    return label[i, j]
+def _cross_at(cross, origin, inv_vox, x, y):
+    i = min(max(int((x - origin[0]) * inv_vox), 0), cross.shape[0] - 1)
+    j = min(max(int((y - origin[1]) * inv_vox), 0), cross.shape[1] - 1)
+    return cross[i, j]
+
+
+@numba.njit(cache=True, inline="always")
+def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y, z, vz, on_ground):
+    """Heuristic surcharge for the air time a node still needs (module doc); inf: cannot reach the goal."""
+    if surcharge <= 0.0:
+        return 0.0
+    c = _cross_at(cross, origin, inv_vox, x, y)
+    if c == np.inf:
+        return np.inf
+    if on_ground:
+        if c <= 0.0:
+            return 0.0
+        return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term else tau)
+    return surcharge * air_time_ahead(z, vz, c, amax) if air_term else 0.0
 
 
 @numba.njit(cache=True)
@@ -332,7 +427,7 @@ def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground
 
 
 @numba.njit(cache=True)
-def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_pen,
+def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                   start_p, goal_p, params, iparams,
                   npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
                   hf, hid, counters, tkeys, tg, tclosed, shot_best, n_iter):
@@ -340,8 +435,8 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
     best goal node, expansions at the first shot].
 
     params = [vmax, amax, tau, rho, horizon, goal_tol, shot_radius, w_heur, pos_bin, vel_bin,
-              ground_z, air_ratio, kmax, vmin_curv]; iparams = [frontier_penalty, allow_flight,
-              n_check, max_nodes].
+              ground_z, air_ratio, kmax, vmin_curv, check_step, patience, air_term];
+    iparams = [frontier_penalty, allow_flight, n_check, max_nodes].
     """
     vmax = params[0]
     amax = params[1]
@@ -359,6 +454,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
     vmin_curv = params[13]
     check_step = params[14]
     patience = params[15]
+    air_term = params[16] != 0.0
     frontier = iparams[0] != 0
     allow_flight = iparams[1] != 0
     n_check = iparams[2]
@@ -525,10 +621,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                     tkeys[slot] = key
                     tg[slot] = g
                     h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
-                    if child_ground and goal_label >= 0 \
-                            and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
-                        h += takeoff_pen
-                    f = g + w_heur * h
+                    # The air-time surcharge is a cost every path still has to pay: added unweighted,
+                    # or the weighted search would rather pay it early (take off at once).
+                    h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax,
+                                            p_end[0], p_end[1], p_end[2], v_end[2], child_ground)
+                    if h_air == np.inf:
+                        continue
+                    f = g + w_heur * h + h_air
                     if frontier and not child_ground:
                         f += 10.0 * p_end[2] + 10.0
                     n = count
@@ -606,9 +705,11 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, label, goal_label, takeoff_p
                     tkeys[slot] = key
                     tg[slot] = g
                     h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
-                    if goal_label >= 0 and _label_at(label, origin, inv_vox, p_end[0], p_end[1]) != goal_label:
-                        h += takeoff_pen
-                    f = g + w_heur * h
+                    h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax,
+                                            p_end[0], p_end[1], 0.0, 0.0, True)
+                    if h_air == np.inf:
+                        continue
+                    f = g + w_heur * h + h_air
                     n = count
                     count += 1
                     npos[n, :] = p_end
@@ -723,18 +824,16 @@ def _check_config(cfg: SearchConfig) -> None:
         raise BadArgumentError(f"SearchConfig.max_nodes: expected >= 1, found {cfg.max_nodes}")
 
 
-def _ground_components(occ, origin, voxel_m, goal_p, cfg):
-    """(label int32 [X,Y], goal's label or -1): 8-connected components of the drivable ground layer."""
+def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
+    """(cross float [X,Y] m, surcharge): crossing_heights towards the goal's column, and the air
+    surcharge per second of the heuristic (0: no air-time term, e.g. a goal in the air)."""
     k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
-    if not (0 <= k0 < occ.shape[2]) or goal_p[2] >= cfg.ground_z_m or not cfg.allow_flight:
-        return np.zeros((1, 1), dtype=np.int32), -1
-    free = ~occ[:, :, k0]
-    label, _n = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
     gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
     gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
-    if not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1]) or label[gi, gj] == 0:
-        return np.zeros((1, 1), dtype=np.int32), -1
-    return label.astype(np.int32), int(label[gi, gj])
+    if (cfg.parent_frontier_penalty or not cfg.allow_flight or goal_p[2] >= cfg.ground_z_m
+            or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
+        return np.zeros((1, 1)), 0.0
+    return crossing_heights(occ, k0, float(voxel_m), gi, gj), (cfg.air_power_ratio - 1.0) * cfg.rho
 
 
 def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,
@@ -796,17 +895,14 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     params = np.array([cfg.max_vel_mps, cfg.max_acc_mps2, cfg.tau_s, cfg.rho, horizon, cfg.goal_tolerance_m,
                        cfg.shot_radius_m, cfg.heuristic_weight, cfg.pos_bin_m, cfg.vel_bin_mps, cfg.ground_z_m,
                        cfg.air_power_ratio, cfg.max_curvature_1pm, cfg.curvature_min_speed_mps,
-                       cfg.check_step_m, cfg.shot_patience])
+                       cfg.check_step_m, cfg.shot_patience, float(cfg.air_time_heuristic)])
     iparams = np.array([int(cfg.parent_frontier_penalty), int(cfg.allow_flight), n_check, cfg.max_nodes],
                        dtype=np.int64)
-    label, goal_label = _ground_components(occ, origin, float(voxel_m), gp, cfg)
-    # A ground node cut off from the goal's ground component must still take off: one take-off
-    # edge (tau) charged at the air rate instead of the ground rate the base heuristic assumes.
-    takeoff_pen = 0.0 if cfg.parent_frontier_penalty else (cfg.air_power_ratio - 1.0) * cfg.rho * cfg.tau_s
+    cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
     status = SearchStatus.RUNNING
     while True:
-        _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, label, goal_label,
-                      takeoff_pen, sp, gp, params, iparams,
+        _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, cross, surcharge,
+                      sp, gp, params, iparams,
                       npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, tkeys, tg, tclosed,
                       shot_best, cfg.chunk_expansions)
         if counters[4] != 0:
