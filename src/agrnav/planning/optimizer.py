@@ -52,6 +52,10 @@ def _f(default, help_: str):
     return field(default=default, metadata={"help": help_})
 
 
+#: Time kept back from NLopt's share of the budget for the final cost and the knot stretching.
+POST_RESERVE_S = 0.0008
+
+
 @dataclass(frozen=True)
 class OptimizerConfig:
     lambda_smooth: float = _f(10.0, "weight of the control-polygon jerk")
@@ -65,7 +69,8 @@ class OptimizerConfig:
     max_acc_mps2: float = _f(2.0, "acceleration limit per axis")
     ground_z_bound_m: float = _f(0.01, "control points with |z| <= this in the fit are ground points and keep it")
     max_evaluations: int = _f(300, "NLopt evaluation budget")
-    time_budget_s: float = _f(0.005, "NLopt time budget (0 = none)")
+    time_budget_s: float = _f(0.005, "time budget of the whole optimisation, set-up and knot stretching included "
+                                     "(0 = none)")
     max_stretch_ratio: float = _f(1.1, "largest knot-span stretch per iteration")
     max_stretch_iterations: int = _f(3, "stretches of at most max_stretch_ratio before the exact one")
 
@@ -220,6 +225,29 @@ def stretch_knots(spline: UniformBspline, vmax_seg: np.ndarray, amax: float,
     return spline, iters
 
 
+@numba.njit(cache=True)
+def _weighted_cost(x, idx, q, dt, dist, origin, voxel, vmax_seg, amax, d0, kmax, ground, end_target, use_end,
+                   weights, grads, grad_out):
+    """NLopt's objective in one compiled call: put the free variables x into q[idx], evaluate every
+    term, return the weighted cost and write its gradient over the free points into grad_out."""
+    m = idx.size
+    for r in range(m):
+        for k in range(3):
+            q[idx[r], k] = x[3 * r + k]
+    c = cost_terms(q, dt, dist, origin, voxel, vmax_seg, amax, d0, kmax, ground, end_target, use_end, grads)
+    total = 0.0
+    for t in range(5):
+        total += weights[t] * c[t]
+    if grad_out.size > 0:
+        for r in range(m):
+            for k in range(3):
+                g = 0.0
+                for t in range(5):
+                    g += weights[t] * grads[t, idx[r], k]
+                grad_out[3 * r + k] = g
+    return total
+
+
 def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: float,
              cfg: OptimizerConfig = OptimizerConfig(), fix_end: bool = True, end_target_m=None,
              vmax_seg: np.ndarray | None = None, z_max_m: float = math.inf) -> OptimizeResult:
@@ -263,12 +291,13 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
         final, iters = stretch_knots(final, vm, cfg.max_acc_mps2, cfg.max_stretch_ratio, cfg.max_stretch_iterations)
         return OptimizeResult(final, ground, cost_before, cost_before, 0, 0, iters, time.perf_counter() - t0)
 
+    vox = float(voxel_m)
+    use_end = not fix_end
+
     def fun(x, grad):
         counter[0] += 1
-        q[idx] = x.reshape(-1, 3)
-        c, g = total(q)
-        if grad.size > 0:
-            grad[:] = g[idx].reshape(-1)
+        c = _weighted_cost(x, idx, q, dt, dist, origin, vox, vm, cfg.max_acc_mps2, cfg.clearance_m,
+                           cfg.max_curvature_1pm, ground, end_t, use_end, weights, grads, grad)
         if c < best[0]:
             best[0], best[1] = c, x.copy()
         return c
@@ -285,7 +314,10 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
     opt.set_upper_bounds(hi.reshape(-1))
     opt.set_maxeval(int(cfg.max_evaluations))
     if cfg.time_budget_s > 0:
-        opt.set_maxtime(float(cfg.time_budget_s))
+        # The budget covers the whole call: NLopt gets what the set-up left, less the time the final
+        # cost and the knot stretching take after it (measured ~0.5-1 ms here).
+        left = cfg.time_budget_s - (time.perf_counter() - t0) - POST_RESERVE_S
+        opt.set_maxtime(max(left, 0.1 * cfg.time_budget_s))
     opt.set_ftol_rel(1e-6)
     x0 = np.clip(q[idx].reshape(-1), lo.reshape(-1), hi.reshape(-1))
     try:
