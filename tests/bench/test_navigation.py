@@ -148,6 +148,23 @@ def test_trial_specs_are_trial_major_and_share_worlds():
     assert {s.world_seed for s in specs if s.trial == 1} == {6}
 
 
+def test_planner_settings_from_the_yaml_reach_every_trial_and_the_planner(tmp_path):
+    from agrnav.sim.methods import make_method
+
+    y = tmp_path / "bench.yaml"
+    y.write_text("trials: 1\nplanner:\n  search:\n    air_heuristic: crossing\n    max_nodes: 1234\n")
+    cfg = bench_config_from_args(config_file=str(y))
+    specs = trial_specs(cfg)
+    assert {s.planner.search.air_heuristic for s in specs} == {"crossing"}
+    planner = make_method("zhang", planner_config=specs[0].planner).planner
+    assert planner.cfg.search.air_heuristic == "crossing" and planner.cfg.search.max_nodes == 1234
+    # without a planner section the simulator's default heuristic is used
+    assert make_method("zhang").planner.cfg.search.air_heuristic == "none"
+    y.write_text("planner:\n  search:\n    max_nodez: 3\n")
+    with pytest.raises(BadConfigError, match="max_nodez"):
+        bench_config_from_args(config_file=str(y))
+
+
 def test_demo_writes_a_figure_and_a_summary(tmp_path):
     from agrnav.bench.navigation import demo
     from agrnav.sim.episode import EpisodeConfig

@@ -114,3 +114,11 @@ def test_search_cost_from_the_air_is_at_least_the_heuristic(z, vz):
     h0, _ = time_effort_heuristic(sp, sv, gp, np.zeros(3), cfg.rho)
     bound = h0 + (cfg.air_power_ratio - 1.0) * cfg.rho * min_time_to_rest(z, vz, cfg.max_acc_mps2)
     assert res.cost >= bound - 1e-9
+
+
+def test_unknown_air_heuristic_is_a_clear_error():
+    from agrnav.errors import BadArgumentError
+
+    with pytest.raises(BadArgumentError, match="air_heuristic.*'descent'"):
+        search(np.zeros(3), np.zeros(3), np.ones(3), empty_room(), ROOM.origin, ROOM.voxel_m,
+               SearchConfig(air_heuristic="descent"))

@@ -12,7 +12,7 @@ from agrnav.config import replace
 from agrnav.grid import GridSpec
 from agrnav.planning import PlanningMap
 from agrnav.planning.demo import energy_of, receding_horizon
-from agrnav.planning.planner import PlanStatus
+from agrnav.planning.planner import PlannerConfig, PlanStatus
 from agrnav.planning.state import State
 from agrnav.sim.methods import make_method
 
@@ -76,12 +76,18 @@ def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_roo
     assert np.all(np.abs(p[-5:, 2]) <= 0.01)
 
 
+def _crossing_planner(air_heuristic="crossing"):
+    base = PlannerConfig()
+    return make_method("zhang", planner_config=replace(base, search=replace(base.search,
+                                                                            air_heuristic=air_heuristic))).planner
+
+
 def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room):
     """The air-time heuristic (kinodynamic.air_time_ahead): the flight over the 1 m wall (1.4 m inflated)
     lasts at most 1.3 x the bang-bang bound 4 sqrt(h / a) of climbing to h and back. Without it the
     search stayed airborne ~9 m past the wall (6.0 s in the air on this map; at 2.4 m/s even the
     shortest flight covers several metres past it)."""
-    planner = make_method("zhang").planner
+    planner = _crossing_planner()
     amax = planner.cfg.search.max_acc_mps2
     run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
     assert run["reached"]
@@ -94,12 +100,10 @@ def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room
 
 
 def test_without_the_air_time_heuristic_the_flight_is_longer(wall_room):
-    planner = make_method("zhang").planner
-    cfg = planner.cfg
-    planner.cfg = replace(cfg, search=replace(cfg.search, air_time_heuristic=False))
-    run_off = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
-    planner.cfg = cfg
-    run_on = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
+    run_off = receding_horizon(_crossing_planner("none"), State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]),
+                               wall_room)
+    run_on = receding_horizon(_crossing_planner(), State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]),
+                              wall_room)
     assert run_off["reached"] and run_on["reached"]
     e_off, e_on = energy_of(run_off["t_s"], run_off["p_m"]), energy_of(run_on["t_s"], run_on["p_m"])
     assert e_on["air_time_s"] < e_off["air_time_s"] and e_on["energy_j"] < e_off["energy_j"]

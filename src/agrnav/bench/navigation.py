@@ -47,6 +47,7 @@ import numpy as np
 
 from agrnav.config import from_dict, load_yaml, save_yaml, to_dict
 from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError
+from agrnav.planning.planner import PlannerConfig
 from agrnav.sim.episode import EpisodeConfig
 
 #: Benchmark worlds use seeds below this (CONTRACTS.md "Seeds"); training data lies above.
@@ -80,6 +81,8 @@ class BenchConfig:
     checkpoints_dir: str | None = field(default=None, metadata={
         "help": "folder holding sconet/ and opnet/ checkpoints (None = the shipped ones)"})
     episode: EpisodeConfig = field(default_factory=EpisodeConfig, metadata={"help": "simulation settings"})
+    planner: PlannerConfig | None = field(default=None, metadata={
+        "help": "planner settings of the kinodynamic methods (null = the simulator's, sim.methods.sim_planner_config)"})
 
 
 def validate(cfg: BenchConfig) -> BenchConfig:
@@ -147,6 +150,7 @@ class TrialSpec:
     checkpoints_dir: str | None = None
     time_limit_s: float = 300.0
     want_trace: bool = False
+    planner: PlannerConfig | None = None
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -191,7 +195,7 @@ def execute_episode(spec: TrialSpec) -> tuple[dict, dict | None]:
     from agrnav.world.generators import make_world
 
     world = make_world(spec.env, spec.world_seed)
-    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir)
+    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=spec.planner)
     prev = limit_threads(1)
     try:
         result = run_episode(world, method, spec.episode, seed=spec.world_seed, record_trace=spec.want_trace)
@@ -306,7 +310,7 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 def trial_specs(cfg: BenchConfig) -> list[TrialSpec]:
     """All trials of a config, trial-major so that a partial run covers every method evenly."""
     return [TrialSpec(env, method, i, cfg.seed + i, cfg.episode, cfg.checkpoints_dir,
-                      float(cfg.trial_time_limit_s), i < cfg.trace_trials)
+                      float(cfg.trial_time_limit_s), i < cfg.trace_trials, cfg.planner)
             for i in range(cfg.trials) for env in cfg.envs for method in cfg.methods]
 
 

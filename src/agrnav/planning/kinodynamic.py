@@ -39,14 +39,16 @@ The base heuristic charges every second at the ground rate, so on its own it doe
 robot in the air must still come down, nor that one on the ground behind a wall must fly over it:
 the search then ends its horizon in the air and stays there (measured: 9 m of flight past a 1 m
 wall). So the heuristic adds, at the air surcharge (ratio - 1) rho per second, a lower bound on the
-air time still ahead (`air_time_heuristic`): `crossing_heights` gives for every column the least
+air time still ahead (`air_heuristic="crossing"`): `crossing_heights` gives for every column the least
 height the robot must fly over on its way to the goal's column (a minimax Dijkstra over the 2D
 grid of each column's lowest free height: 0 on the goal's drivable component); an airborne node
 adds the bang-bang time up to that height and back to rest on the floor (`air_time_ahead`), a
 ground node that must fly adds max(tau, 4 sqrt(h / a)) (up to h and down). Both ignore the
 velocity limit and the horizontal motion, so they stay lower bounds (admissible; tested). The
 surcharge is added unweighted (f = g + w h + h_air): weighting it would make the search pay the
-unavoidable flight early, i.e. take off at once.
+unavoidable flight early, i.e. take off at once. On a map that is still being explored (unknown
+space free) this tight bound makes a receding-horizon search drive along a wall towards its unseen
+end rather than fly over it; the simulator therefore defaults to 'none' (sim/methods.py, README).
 
 Ground edges also respect the car-like curvature limit |v x a| / |v|^3 <= k_max (checked at the
 sampled points where |v| > `curvature_min_speed_mps`) and an optional per-cell ground speed cap
@@ -96,8 +98,9 @@ class SearchConfig:
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
                                 "air time is charged this many times the ground time (fly / ground power)")
     parent_frontier_penalty: bool = _f(False, "parent's cost: 10 z + 10 on the frontier node only, no accumulation")
-    air_time_heuristic: bool = _f(True, "the heuristic adds the least air time still ahead (over the lowest barrier to "
-                                        "the goal, then down), at the air surcharge; False: one take-off edge only")
+    air_heuristic: str = _f("crossing", "'crossing': the heuristic adds the least air time still ahead (over the "
+                                        "lowest barrier to the goal, then down) at the air surcharge; 'none': a ground "
+                                        "node that must fly adds one take-off edge only")
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
@@ -105,6 +108,10 @@ class SearchConfig:
     time_budget_s: float = _f(0.05, "wall-clock budget of one search")
     shot_patience: int = _f(150, "expansions allowed after the first feasible shot before its best is taken")
     chunk_expansions: int = _f(64, "expansions per numba call between clock checks")
+
+
+#: Values of SearchConfig.air_heuristic (the index is the code the numba loop sees).
+AIR_HEURISTICS = ("none", "crossing")
 
 
 class SearchStatus(enum.IntEnum):
@@ -358,8 +365,8 @@ def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y
     if on_ground:
         if c <= 0.0:
             return 0.0
-        return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term else tau)
-    return surcharge * air_time_ahead(z, vz, c, amax) if air_term else 0.0
+        return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term == 1 else tau)
+    return surcharge * air_time_ahead(z, vz, c, amax) if air_term == 1 else 0.0
 
 
 @numba.njit(cache=True)
@@ -454,7 +461,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
     vmin_curv = params[13]
     check_step = params[14]
     patience = params[15]
-    air_term = params[16] != 0.0
+    air_term = int(params[16])
     frontier = iparams[0] != 0
     allow_flight = iparams[1] != 0
     n_check = iparams[2]
@@ -622,12 +629,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     tg[slot] = g
                     h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
                     # The air-time surcharge is a cost every path still has to pay: added unweighted,
-                    # or the weighted search would rather pay it early (take off at once).
+                    # or the weighted search would rather pay it early (take off at once). The plain
+                    # take-off edge of 'none' stays inside the weighted heuristic, as it always was.
                     h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax,
                                             p_end[0], p_end[1], p_end[2], v_end[2], child_ground)
                     if h_air == np.inf:
                         continue
-                    f = g + w_heur * h + h_air
+                    f = g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
                     if frontier and not child_ground:
                         f += 10.0 * p_end[2] + 10.0
                     n = count
@@ -709,7 +717,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                                             p_end[0], p_end[1], 0.0, 0.0, True)
                     if h_air == np.inf:
                         continue
-                    f = g + w_heur * h + h_air
+                    f = g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
                     n = count
                     count += 1
                     npos[n, :] = p_end
@@ -814,6 +822,9 @@ class SearchResult:
 
 
 def _check_config(cfg: SearchConfig) -> None:
+    if cfg.air_heuristic not in AIR_HEURISTICS:
+        raise BadArgumentError(f"SearchConfig.air_heuristic: expected one of {AIR_HEURISTICS}, found "
+                               f"{cfg.air_heuristic!r}")
     for name in ("max_vel_mps", "max_acc_mps2", "tau_s", "horizon_m", "pos_bin_m", "vel_bin_mps", "check_step_m"):
         val = getattr(cfg, name)
         if not (math.isfinite(val) and val > 0):
@@ -895,7 +906,7 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     params = np.array([cfg.max_vel_mps, cfg.max_acc_mps2, cfg.tau_s, cfg.rho, horizon, cfg.goal_tolerance_m,
                        cfg.shot_radius_m, cfg.heuristic_weight, cfg.pos_bin_m, cfg.vel_bin_mps, cfg.ground_z_m,
                        cfg.air_power_ratio, cfg.max_curvature_1pm, cfg.curvature_min_speed_mps,
-                       cfg.check_step_m, cfg.shot_patience, float(cfg.air_time_heuristic)])
+                       cfg.check_step_m, cfg.shot_patience, float(AIR_HEURISTICS.index(cfg.air_heuristic))])
     iparams = np.array([int(cfg.parent_frontier_penalty), int(cfg.allow_flight), n_check, cfg.max_nodes],
                        dtype=np.int64)
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)

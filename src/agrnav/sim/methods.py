@@ -114,18 +114,31 @@ def limit_threads(n: int = 1) -> int | None:
     return prev
 
 
+#: The search's air-time heuristic in the closed loop (SearchConfig.air_heuristic). "crossing", the
+#: planner's default, saves energy when the map is known (README), but on the simulator's growing,
+#: optimistic map (unknown = free) it makes the receding-horizon search drive along a wall towards
+#: its unseen end, and AGRNav's search oscillated between the two ends (0/5 in the room against 4/5):
+#: measured in the README, so the simulator keeps the plain heuristic unless a config asks.
+SIM_AIR_HEURISTIC = "none"
+
+
 def sim_planner_config(speed_compensation: bool, planner_config=None):
     """The planner config the simulator uses: budgets in nodes and evaluations, no wall-clock limits.
 
     The planners' defaults stop a search after 50 ms and NLopt after 5 ms of wall clock, so on a
     loaded machine the same world would give other trajectories; in the benchmark the node budget
     (30,000) and the evaluation budget (300) bound the work instead, so a seed reproduces its rows
-    on any load and worker count. The wall-clock time of each plan is still reported.
+    on any load and worker count. The wall-clock time of each plan is still reported. Without a
+    `planner_config` the search uses SIM_AIR_HEURISTIC.
     """
     from agrnav.config import replace
     from agrnav.planning.planner import PlannerConfig
 
-    cfg = planner_config if planner_config is not None else PlannerConfig()
+    if planner_config is not None:
+        cfg = planner_config
+    else:
+        default = PlannerConfig()
+        cfg = replace(default, search=replace(default.search, air_heuristic=SIM_AIR_HEURISTIC))
     return replace(cfg, time_budget_s=_NO_LIMIT_S, use_speed_compensation=speed_compensation,
                    search=replace(cfg.search, time_budget_s=_NO_LIMIT_S),
                    optimizer=replace(cfg.optimizer, time_budget_s=0.0))
