@@ -117,6 +117,10 @@ def test_nan_logits_raise_never_returned(sconet_dir):
         pred.model.head.conv_out.bias[3] = float("inf")
     with pytest.raises(AgrnavError, match="finite"):
         pred.predict_logits(_grid())
+    with torch.no_grad():
+        pred.model.head.conv_out.bias[3] = float("-inf")  # found by the min, not the max
+    with pytest.raises(AgrnavError, match="NaN/Inf"):
+        pred.predict(_grid())
 
 
 def test_bf16_predictor_close_to_fp32(sconet_dir):
@@ -129,3 +133,14 @@ def test_bf16_predictor_close_to_fp32(sconet_dir):
     assert np.abs(logits - ref).max() <= 0.05 * max(1.0, np.abs(ref).max())
     with pytest.raises(BadArgumentError, match="dtype"):
         Predictor.from_checkpoint(sconet_dir, dtype="int8")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_class_argmax_equals_torch_argmax_ties_included(seed):
+    from agrnav.perception.predictor import _argmax_classes
+
+    g = torch.Generator().manual_seed(seed)
+    logits = torch.randint(-3, 3, (20, 8, 6, 5), generator=g).float()  # few values: many ties
+    np.testing.assert_array_equal(_argmax_classes(logits).numpy(), logits.argmax(0).numpy())
+    logits = torch.randn(20, 8, 6, 5, generator=g)
+    np.testing.assert_array_equal(_argmax_classes(logits).numpy(), logits.argmax(0).numpy())

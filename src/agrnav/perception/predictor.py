@@ -83,7 +83,9 @@ class Predictor:
         x = self._as_input(occupancy)
         with torch.inference_mode():
             logits = self.model(x)[0].float()  # [C,X,Y,Z]
-            if not bool(torch.isfinite(logits).all()):
+            # NaN propagates through max/min and an Inf is the max or the min: two cheap reductions
+            # instead of a full boolean grid (7 ms of a ~100 ms call on one core)
+            if not (bool(torch.isfinite(logits.amax())) and bool(torch.isfinite(logits.amin()))):
                 n_bad = int((~torch.isfinite(logits)).sum())
                 raise AgrnavError(f"model {self.model_name!r} output: expected finite logits, found {n_bad} "
                                   f"NaN/Inf value(s); the prediction is discarded")
@@ -95,9 +97,22 @@ class Predictor:
 
     def predict(self, occupancy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(occupied bool [X,Y,Z], classes uint8 [X,Y,Z]) for one window; see the module doc."""
-        labels = self._logits(occupancy).argmax(0).cpu().numpy()  # [X,Y,Z]
+        labels = _argmax_classes(self._logits(occupancy)).cpu().numpy()  # [X,Y,Z]
         if self.semantic:
             return labels != 0, labels.astype(np.uint8)
         occupied = labels == 1
         classes = np.where(occupied, OCCUPIED_NO_SEMANTICS, 0).astype(np.uint8)
         return occupied, classes
+
+
+def _argmax_classes(logits: torch.Tensor) -> torch.Tensor:
+    """argmax over the class axis of [C, X, Y, Z] logits as uint8 [X, Y, Z] (the first of equal maxima,
+    as torch.argmax): one pass per class over contiguous slices, 2x faster than torch's reduction over
+    the outer axis on this CPU (8 vs 18 ms for 20 x 64 x 64 x 16)."""
+    best = logits[0].clone()
+    idx = torch.zeros(logits.shape[1:], dtype=torch.uint8, device=logits.device)
+    for c in range(1, logits.shape[0]):
+        better = logits[c] > best
+        best = torch.maximum(best, logits[c])
+        idx.masked_fill_(better, c)
+    return idx
