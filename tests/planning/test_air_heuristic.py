@@ -15,6 +15,7 @@ from agrnav.planning.kinodynamic import (
     SearchConfig,
     air_time_ahead,
     crossing_heights,
+    ground_reach,
     min_time_to_rest,
     search,
     time_effort_heuristic,
@@ -122,3 +123,17 @@ def test_unknown_air_heuristic_is_a_clear_error():
     with pytest.raises(BadArgumentError, match="air_heuristic.*'descent'"):
         search(np.zeros(3), np.zeros(3), np.ones(3), empty_room(), ROOM.origin, ROOM.voxel_m,
                SearchConfig(air_heuristic="descent"))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), density=st.floats(0.0, 0.8))
+def test_ground_reach_is_the_zero_set_of_the_crossing_heights(seed, density):
+    rng = np.random.default_rng(seed)
+    occ = rng.random((12, 9, 4)) < density
+    gi, gj = int(rng.integers(0, 12)), int(rng.integers(0, 9))
+    reach = ground_reach(occ, 1, gi, gj)
+    assert set(np.unique(reach)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(reach == 0.0, crossing_heights(occ, 1, 0.1, gi, gj) == 0.0)
+    lab, _ = ndimage.label(~occ[:, :, 1], structure=np.ones((3, 3), dtype=bool))
+    expect = (lab == lab[gi, gj]) & (lab > 0)
+    np.testing.assert_array_equal(reach == 0.0, expect)

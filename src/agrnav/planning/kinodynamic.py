@@ -93,7 +93,7 @@ class SearchConfig:
     heuristic_weight: float = _f(2.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
     pos_bin_m: float = _f(0.2, "closed-set bin of position")
     vel_bin_mps: float = _f(1.25, "closed-set bin of velocity")
-    check_step_m: float = _f(0.1, "spacing of collision checks on a primitive (one voxel: the inflation covers gaps)")
+    check_step_m: float = _f(0.05, "spacing of collision checks on a primitive (half a voxel)")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
                                 "air time is charged this many times the ground time (fly / ground power)")
@@ -835,6 +835,37 @@ def _check_config(cfg: SearchConfig) -> None:
         raise BadArgumentError(f"SearchConfig.max_nodes: expected >= 1, found {cfg.max_nodes}")
 
 
+@numba.njit(cache=True)
+def ground_reach(occ, k0, gi, gj):
+    """float [X, Y]: 0 on the goal's drivable component (free floor voxels k0, 8-connected to the goal's
+    column (gi, gj)), 1 elsewhere: which ground nodes must take off. A breadth-first flood, the cheap
+    form of crossing_heights(...) == 0 for air_heuristic 'none'."""
+    nx, ny = occ.shape[0], occ.shape[1]
+    out = np.ones((nx, ny))
+    if occ[gi, gj, k0]:
+        return out
+    queue = np.empty(nx * ny, dtype=np.int64)
+    out[gi, gj] = 0.0
+    queue[0] = gi * ny + gj
+    head = 0
+    tail = 1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        i = c // ny
+        j = c - i * ny
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                a = i + di
+                b = j + dj
+                if a < 0 or b < 0 or a >= nx or b >= ny or out[a, b] == 0.0 or occ[a, b, k0]:
+                    continue
+                out[a, b] = 0.0
+                queue[tail] = a * ny + b
+                tail += 1
+    return out
+
+
 def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
     """(cross float [X,Y] m, surcharge): crossing_heights towards the goal's column, and the air
     surcharge per second of the heuristic (0: no air-time term, e.g. a goal in the air)."""
@@ -844,7 +875,10 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
     if (cfg.parent_frontier_penalty or not cfg.allow_flight or goal_p[2] >= cfg.ground_z_m
             or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
         return np.zeros((1, 1)), 0.0
-    return crossing_heights(occ, k0, float(voxel_m), gi, gj), (cfg.air_power_ratio - 1.0) * cfg.rho
+    surcharge = (cfg.air_power_ratio - 1.0) * cfg.rho
+    if cfg.air_heuristic == "none":
+        return ground_reach(occ, k0, gi, gj), surcharge
+    return crossing_heights(occ, k0, float(voxel_m), gi, gj), surcharge
 
 
 def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,

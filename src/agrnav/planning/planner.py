@@ -62,7 +62,8 @@ class PlannerConfig:
     optimize: bool = _f(True, "run the B-spline optimiser (False: fitted search path only)")
     knot_span_s: float = _f(0.2, "B-spline knot span")
     fit_sample_s: float = _f(0.05, "spacing of the search path samples the B-spline is fitted to")
-    verify_step_s: float = _f(0.01, "spacing of the final collision check along the trajectory")
+    verify_step_s: float = _f(0.005, "spacing of the final collision check along the trajectory (<= 2.2 cm at "
+                                     "the speed limit, a fifth of a voxel)")
     snap_goal: bool = _f(True, "move an occupied goal to the nearest free ground cell (else GOAL_OCCUPIED)")
     goal_snap_radius_m: float = _f(1.0, "how far a goal may be moved")
     time_budget_s: float = _f(0.1, "budget of one plan() call (search + optimisation)")
