@@ -160,6 +160,13 @@ def test_planner_settings_from_the_yaml_reach_every_trial_and_the_planner(tmp_pa
     assert planner.cfg.search.air_heuristic == "crossing" and planner.cfg.search.max_nodes == 1234
     # without a planner section the simulator's default heuristic is used
     assert make_method("zhang").planner.cfg.search.air_heuristic == "none"
+    # fan keeps its own planner: a trial of it runs with the kinodynamic settings present
+    from agrnav.bench.navigation import TrialSpec, execute_episode
+    from agrnav.sim.episode import EpisodeConfig
+
+    metrics, _ = execute_episode(TrialSpec("square_room", "fan", 0, 0, EpisodeConfig(timeout_s=1.0),
+                                           planner=specs[0].planner))
+    assert metrics["time_s"] <= 1.0 + 1e-9
     y.write_text("planner:\n  search:\n    max_nodez: 3\n")
     with pytest.raises(BadConfigError, match="max_nodez"):
         bench_config_from_args(config_file=str(y))

@@ -82,7 +82,7 @@ class BenchConfig:
         "help": "folder holding sconet/ and opnet/ checkpoints (None = the shipped ones)"})
     episode: EpisodeConfig = field(default_factory=EpisodeConfig, metadata={"help": "simulation settings"})
     planner: PlannerConfig | None = field(default=None, metadata={
-        "help": "planner settings of the kinodynamic methods (null = the simulator's, sim.methods.sim_planner_config)"})
+        "help": "PlannerConfig of the kinodynamic methods, not fan (null = the simulator's, sim_planner_config)"})
 
 
 def validate(cfg: BenchConfig) -> BenchConfig:
@@ -195,7 +195,9 @@ def execute_episode(spec: TrialSpec) -> tuple[dict, dict | None]:
     from agrnav.world.generators import make_world
 
     world = make_world(spec.env, spec.world_seed)
-    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=spec.planner)
+    # BenchConfig.planner configures the kinodynamic planner; fan has its own FanConfig
+    planner = spec.planner if spec.method != "fan" else None
+    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=planner)
     prev = limit_threads(1)
     try:
         result = run_episode(world, method, spec.episode, seed=spec.world_seed, record_trace=spec.want_trace)
