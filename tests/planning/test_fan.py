@@ -155,3 +155,33 @@ def test_local_target_with_the_map_is_in_sight(wall_map):
     assert wall_map.is_free(line(seen)).all()
     assert np.min(np.linalg.norm(path - seen, axis=1)) < 0.1 + 1e-9  # still on the path
     assert np.linalg.norm(seen - p) > 0.3  # and ahead of the robot
+
+
+def test_fan_reuses_its_global_path_until_it_is_blocked(wall_map):
+    fp = FanPlanner()
+    calls = []
+    real = fp.global_path
+
+    def counting(*a, **kw):
+        calls.append(1)
+        return real(*a, **kw)
+
+    fp.global_path = counting
+    goal = [-3.5, 0, 0]
+    assert fp.plan(State([-8, 0, 0]), goal, wall_map).ok
+    assert fp.plan(State([-7.5, 0, 0]), goal, wall_map).ok
+    assert len(calls) == 1  # same goal, path still free: no second A*
+    assert fp.plan(State([-7.5, 0, 0]), [-3.5, 1.0, 0], wall_map).ok
+    assert len(calls) == 2  # a new goal needs a new A*
+    occ = wall_map.occupied_inflated.copy()
+    path = fp._last_path[1]
+    mid = wall_map.grid.world_to_index(path[len(path) // 2][None])[0]
+    occ[mid[0] - 2:mid[0] + 3, mid[1] - 2:mid[1] + 3, :] = True  # block the path
+    blocked = PlanningMap.from_occupancy(wall_map.grid, occ, 0.0)
+    fp.plan(State([-7.5, 0, 0]), [-3.5, 1.0, 0], blocked)
+    assert len(calls) == 3
+    off = FanPlanner(FanConfig(reuse_global_path=False))
+    off.global_path = counting
+    off.plan(State([-8, 0, 0]), goal, wall_map)
+    off.plan(State([-8, 0, 0]), goal, wall_map)
+    assert len(calls) == 5

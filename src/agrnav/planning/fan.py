@@ -70,6 +70,8 @@ class FanConfig:
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    reuse_global_path: bool = _f(True, "keep the last A* path while the goal is the same and the path is still free "
+                                       "(A* only when it is blocked); False: A* on every plan")
 
 
 # ----- grid A* with an aerial cost (numba) -----------------------------------------------------------
@@ -177,6 +179,7 @@ class FanPlanner:
         self.cfg = cfg or FanConfig()
         levels = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * self.cfg.max_acc_mps2
         self._controls = np.array(np.meshgrid(levels, levels, levels, indexing="ij")).reshape(3, -1).T
+        self._last_path: tuple[np.ndarray, np.ndarray] | None = None  # (goal, path) of the last A*
 
     def global_path(self, p0, goal, pmap: PlanningMap) -> np.ndarray:
         """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), or empty."""
@@ -257,30 +260,58 @@ class FanPlanner:
         # little clearance or path deviation before it gains distance, and being deterministic the
         # greedy chain would then repeat it to the step limit (a plan that ends where it started).
         ok &= ~(np.all(ve == 0.0, axis=1) & np.all(pe == p, axis=1))
-        out = []
-        for k in np.flatnonzero(ok):
-            uk = u[k]
-            ground_end = on_ground and uk[2] == 0.0
-            if ground_end:
-                e = Edge(p.copy(), np.array([v[0], v[1], 0.0]), np.array([uk[0], uk[1], 0.0]), tau, 0)
-            elif pe[k, 2] < cfg.ground_z_m:
-                if on_ground:
-                    continue
-                e = Edge(p.copy(), v.copy(), np.array([uk[0], uk[1], 0.0]), tau, 1)  # land
-                _pp, vv, aa = e.sample(s)
-                if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
-                    continue
-                ground_end = True
-            else:
-                e = Edge(p.copy(), v.copy(), uk.copy(), tau, 0)
-            pts, vv, _aa = e.sample(s)
-            # Keep a way out: the straight braking path from the end state must be free too.
-            t_stop = np.abs(vv[-1]).max() / cfg.max_acc_mps2
-            brake = pts[-1] + vv[-1][None, :] * (t_stop * np.array([0.25, 0.5]))[:, None]
-            if not pmap.is_free(np.vstack([pts, brake])).all():
+        # Ordinary primitives (constant acceleration; on the ground z stays 0) sampled all at once;
+        # the few landings (airborne, ending below the mode threshold) one by one.
+        idx = np.flatnonzero(ok)
+        uu = u[idx].copy()
+        ground_end = np.zeros(idx.size, dtype=bool)
+        if on_ground:
+            ground_end = uu[:, 2] == 0.0
+        vv0 = np.broadcast_to(v, uu.shape).copy()
+        vv0[ground_end, 2] = 0.0
+        uu[ground_end, 2] = 0.0
+        landing = ~ground_end & (pe[idx, 2] < cfg.ground_z_m)
+        if on_ground:
+            idx, uu, vv0, ground_end = idx[~landing], uu[~landing], vv0[~landing], ground_end[~landing]
+            landing = np.zeros(idx.size, dtype=bool)
+        ss = s[None, :, None]
+        pts_all = p + vv0[:, None, :] * ss + 0.5 * uu[:, None, :] * ss * ss  # [K, S, 3], as Edge.sample
+        vel_all = vv0[:, None, :] + uu[:, None, :] * ss
+        edges = [None] * idx.size
+        keep = np.ones(idx.size, dtype=bool)
+        for r in np.flatnonzero(landing):
+            e = Edge(p.copy(), v.copy(), np.array([uu[r, 0], uu[r, 1], 0.0]), tau, 1)  # land
+            pp, vv, aa = e.sample(s)
+            if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+                keep[r] = False
                 continue
-            out.append((e, pts[-1].copy(), vv[-1].copy(), pts, ground_end))
+            pts_all[r], vel_all[r], edges[r] = pp, vv, e
+        # Keep a way out: the straight braking path from the end state must be free too.
+        v_end = vel_all[:, -1, :]
+        t_stop = np.abs(v_end).max(axis=1) / cfg.max_acc_mps2
+        brake = pts_all[:, -1:, :] + v_end[:, None, :] * (t_stop[:, None] * np.array([0.25, 0.5]))[:, :, None]
+        every = np.concatenate([pts_all, brake], axis=1)  # [K, S + 2, 3]
+        free = pmap.is_free(every.reshape(-1, 3)).reshape(every.shape[:2]).all(axis=1)
+        out = []
+        for r in np.flatnonzero(keep & free):
+            e = edges[r]
+            if e is None:
+                e = Edge(p.copy(), vv0[r].copy(), uu[r].copy(), tau, 0)
+            out.append((e, pts_all[r, -1].copy(), vel_all[r, -1].copy(), pts_all[r], bool(ground_end[r] or landing[r])))
         return out
+
+    def _reusable_path(self, goal, pmap: PlanningMap) -> np.ndarray | None:
+        """The last A* path, when it led to this goal and every point along it (5 cm apart) is still free."""
+        if not self.cfg.reuse_global_path or self._last_path is None:
+            return None
+        last_goal, path = self._last_path
+        if not np.array_equal(last_goal, goal):
+            return None
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        reps = np.maximum(1, np.ceil(seg / 0.05)).astype(int)
+        dense = np.concatenate([path[i] + np.linspace(0, 1, r, endpoint=False)[:, None] * (path[i + 1] - path[i])
+                                for i, r in enumerate(reps)] + [path[-1:]])
+        return path if pmap.is_free(dense).all() else None
 
     def _final_shot(self, p, v, goal, pmap) -> Edge | None:
         """The minimum-effort cubic to the goal at rest, at T* x {1, 1.5, 2, 3}, if feasible and free."""
@@ -342,7 +373,10 @@ class FanPlanner:
             still = Edge(p.copy(), np.zeros(3), np.zeros(3), cfg.step_s, 0)
             res = SearchResult(SearchStatus.REACHED_GOAL, (still,), 0.0, 0, 0, 0.0, (p.copy(), np.zeros(3)))
             return done(PlanStatus.OK, Trajectory(pieces=res), "within the goal tolerance: stay", snapped)
-        path = self.global_path(p, goal, pmap)
+        path = self._reusable_path(goal, pmap)
+        if path is None:
+            path = self.global_path(p, goal, pmap)
+            self._last_path = (goal.copy(), path) if path.shape[0] else None
         timings["search"] = time.perf_counter() - t_begin
         if path.shape[0] == 0:
             return done(PlanStatus.NO_PATH, msg="grid A*: the goal is not connected to the start", snapped=snapped)
