@@ -94,9 +94,12 @@ def _iou(pred: np.ndarray, target: np.ndarray) -> float:
     return float((pred & target).sum() / max((pred | target).sum(), 1))
 
 
-@pytest.mark.slow
 def test_overfit_one_frame():
-    """One 32x32x8 frame: occupancy completion IoU > 0.9 after 60 Adam steps (about 30 s on one free core)."""
+    """One 32x32x8 frame: occupancy completion IoU > 0.9 after 60 Adam steps, with the trainer's CPU
+    convolutions (training.train.accelerate_conv3d_for_cpu: same parameters and outputs, a fast
+    backward for the dilated head): ~16 s on one core of this machine while it trained a model."""
+    from agrnav.training.train import accelerate_conv3d_for_cpu
+
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     target = np.zeros((32, 32, 8), dtype=np.int64)
@@ -106,14 +109,20 @@ def test_overfit_one_frame():
         target[i:i + 3, j:j + 3, 1:int(rng.integers(3, 8))] = int(rng.choice([13, 18]))
     visible = (target > 0) & (rng.random(target.shape) < 0.6)  # a partial observation
     model = build_model("sconet", grid_z=8)
+    assert accelerate_conv3d_for_cpu(model) == 4  # the head's dilated convs (d = 2, 3), two per branch
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     x = torch.from_numpy(visible.astype(np.float32))[None, None]
     y = torch.from_numpy(target)[None]
-    for _ in range(60):
-        opt.zero_grad()
-        loss = torch.nn.functional.cross_entropy(model(x), y)
-        loss.backward()
-        opt.step()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # on this 2-core machine one thread trains 2-3x faster than two under load
+    try:
+        for _ in range(60):
+            opt.zero_grad()
+            loss = torch.nn.functional.cross_entropy(model(x), y)
+            loss.backward()
+            opt.step()
+    finally:
+        torch.set_num_threads(threads)
     model.eval()
     with torch.no_grad():
         pred = model(x).argmax(1)[0].numpy()
