@@ -12,7 +12,7 @@ from agrnav.config import from_dict
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
 from agrnav.mapping.occupancy import OccupancyConfig, OccupancyMap, inflate
-from agrnav.mapping.raycast import traverse
+from agrnav.traversal import traverse
 
 GRID = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 30, 20))
 EYE = np.array([0.05, 1.05, 1.05])

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
-from agrnav.mapping.raycast import TIE_EPS, mark_all, traverse
+from agrnav.traversal import TIE_EPS, mark_all, traverse
 
 GRID = GridSpec((-0.3, 0.1, -0.2), 0.25, (8, 7, 6))
 

@@ -5,7 +5,7 @@ section 4) with the occupancy update of Thrun, Burgard and Fox, "Probabilistic R
 section 9.2, eq. 9.7: every voxel holds the log-odds l = log(p / (1 - p)); a frame adds
 log(p_hit / (1 - p_hit)) to voxels that hold a measured point (hits) and log(p_miss / (1 - p_miss))
 to voxels a ray passes through on its way there (misses, found with the Amanatides-Woo traversal
-of `agrnav.mapping.raycast`); l is clamped to [logit(p_min), logit(p_max)] so the map stays able
+of `agrnav.traversal`); l is clamped to [logit(p_min), logit(p_max)] so the map stays able
 to change its mind, and a voxel is occupied above logit(p_occupied).
 
 Rules of one `integrate` call (issue 4 section 1; the numbers are the parents' defaults):
@@ -35,7 +35,7 @@ from scipy import ndimage
 
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
-from agrnav.mapping.raycast import _walk
+from agrnav.traversal import _walk
 
 
 def logit(p: float) -> float:

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from agrnav.traversal import mark_all
+
 _EPS_DIR = 1e-12
 
 
@@ -284,91 +286,10 @@ def raycast_packed(origins: np.ndarray, dirs: np.ndarray, max_range_m, boxes: np
     return t, cls
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _traverse_kernel(origins, dirs, lengths, include_end, origin_g, voxel, shape, out):
-    nx, ny, nz = shape[0], shape[1], shape[2]
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for a in range(3):
-        lo[a] = origin_g[a]
-        hi[a] = origin_g[a] + shape[a] * voxel
-    for r in range(origins.shape[0]):
-        length = lengths[r]
-        if not length > 0.0:
-            continue
-        o0, o1, o2 = origins[r, 0], origins[r, 1], origins[r, 2]
-        d0, d1, d2 = dirs[r, 0], dirs[r, 1], dirs[r, 2]
-        # Clip the segment [0, length] to the grid box so rays starting outside still mark voxels.
-        t_enter = 0.0
-        t_exit = length
-        o = (o0, o1, o2)
-        d = (d0, d1, d2)
-        for a in range(3):
-            ta, tb = _slab(o[a], d[a], lo[a], hi[a])
-            t_enter = max(t_enter, ta)
-            t_exit = min(t_exit, tb)
-        if t_enter >= t_exit:
-            continue
-        end_inside = t_exit >= length
-        # Start voxel: a point slightly inside the clipped segment, robust to starting on a face.
-        t_start = t_enter + 1e-9 * max(1.0, length)
-        p0 = o0 + t_start * d0
-        p1 = o1 + t_start * d1
-        p2 = o2 + t_start * d2
-        i = min(max(int(math.floor((p0 - lo[0]) / voxel)), 0), nx - 1)
-        j = min(max(int(math.floor((p1 - lo[1]) / voxel)), 0), ny - 1)
-        k = min(max(int(math.floor((p2 - lo[2]) / voxel)), 0), nz - 1)
-        si = 1 if d0 > 0 else -1
-        sj = 1 if d1 > 0 else -1
-        sk = 1 if d2 > 0 else -1
-        if abs(d0) > _EPS_DIR:
-            nb = lo[0] + (i + (1 if d0 > 0 else 0)) * voxel
-            tmx = (nb - o0) / d0
-            tdx = voxel / abs(d0)
-        else:
-            tmx = math.inf
-            tdx = math.inf
-        if abs(d1) > _EPS_DIR:
-            nb = lo[1] + (j + (1 if d1 > 0 else 0)) * voxel
-            tmy = (nb - o1) / d1
-            tdy = voxel / abs(d1)
-        else:
-            tmy = math.inf
-            tdy = math.inf
-        if abs(d2) > _EPS_DIR:
-            nb = lo[2] + (k + (1 if d2 > 0 else 0)) * voxel
-            tmz = (nb - o2) / d2
-            tdz = voxel / abs(d2)
-        else:
-            tmz = math.inf
-            tdz = math.inf
-        while True:
-            t_next = min(tmx, tmy, tmz)
-            at_end = t_next >= t_exit
-            if not at_end or include_end or not end_inside:
-                out[i, j, k] = True
-            if at_end:
-                break
-            if tmx <= tmy and tmx <= tmz:
-                i += si
-                tmx += tdx
-                if i < 0 or i >= nx:
-                    break
-            elif tmy <= tmz:
-                j += sj
-                tmy += tdy
-                if j < 0 or j >= ny:
-                    break
-            else:
-                k += sk
-                tmz += tdz
-                if k < 0 or k >= nz:
-                    break
-
-
 def traverse_voxels(grid, origins: np.ndarray, dirs: np.ndarray, lengths, include_end: bool = True,
                     out: np.ndarray | None = None) -> np.ndarray:
-    """bool [X, Y, Z]: voxels of `grid` crossed by the segments origin + t dir, t in [0, length].
+    """bool [X, Y, Z]: voxels of `grid` crossed by the segments origin + t dir, t in [0, length]
+    (the walk of agrnav.traversal: clipped to the grid, corner touches not counted).
 
     With `include_end=False` the voxel holding each segment's end point is left out (a free-space
     pass that stops short of the surface hit). `out`, if given, is a bool grid ORed into and returned
@@ -382,7 +303,16 @@ def traverse_voxels(grid, origins: np.ndarray, dirs: np.ndarray, lengths, includ
     if mask.shape != tuple(grid.shape) or mask.dtype != bool:
         from agrnav.errors import BadArgumentError
         raise BadArgumentError(f"traverse_voxels.out: expected bool {grid.shape}, found {mask.dtype} {mask.shape}")
-    if n:
-        _traverse_kernel(o, d, ln, bool(include_end), np.asarray(grid.origin_m, dtype=np.float64),
-                         float(grid.voxel_m), np.asarray(grid.shape, dtype=np.int64), mask)
+    use = ln > 0.0
+    if not use.any():
+        return mask
+    o, ends = np.ascontiguousarray(o[use]), np.ascontiguousarray(o[use] + ln[use, None] * d[use])
+    nx, ny, nz = (int(s) for s in grid.shape)
+    flat = np.zeros(nx * ny * nz, dtype=np.uint8)
+    mark_all(o, ends, np.asarray(grid.origin_m, dtype=np.float64), float(grid.voxel_m), nx, ny, nz, flat)
+    if include_end:
+        ijk = np.floor((ends - np.asarray(grid.origin_m)) / grid.voxel_m).astype(np.int64)
+        inside = np.all((ijk >= 0) & (ijk < np.asarray(grid.shape)), axis=1)
+        flat[np.ravel_multi_index(tuple(ijk[inside].T), grid.shape)] = 1
+    mask |= flat.reshape(grid.shape).view(bool)
     return mask

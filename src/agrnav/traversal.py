@@ -1,7 +1,9 @@
 """Voxel traversal of line segments (Amanatides and Woo 1987, "A fast voxel traversal algorithm for ray tracing").
 
-Used by the occupancy map (issue 4, section 1) to find the voxels a depth ray passes through on its
-way from the camera to the measured point: those are the misses, the end voxel is the hit.
+The one voxel walk of the project, below both users: the occupancy map (agrnav.mapping.occupancy)
+finds the voxels a depth ray passes through on its way from the camera to the measured point (the
+misses; the end voxel is the hit), and the synthetic data (agrnav.world.raycast.traverse_voxels)
+marks the voxels a camera ray crossed.
 
 Definition (what the tests check against an exact oracle): a segment from `origin` to `end`
 visits, in order, the voxel holding `origin` and every voxel of the grid that holds a part of
