@@ -433,6 +433,36 @@ def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground
     return True, n_air / (n_check + 1.0)
 
 
+@numba.njit(cache=True, inline="always")
+def _node_f(g, p, v, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge, air_term, tau, amax, on_ground):
+    """f = g + w h + h_air of a new node (inf: it cannot reach the goal). The air-time surcharge is a cost
+    every path still has to pay: added unweighted, or the weighted search would rather pay it early (take
+    off at once); the plain take-off edge of 'none' stays inside the weighted heuristic, as it always was."""
+    h, _t = time_effort_heuristic(p, v, goal_p, zero3, rho)
+    h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, p[0], p[1], p[2], v[2], on_ground)
+    if h_air == np.inf:
+        return np.inf
+    return g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
+
+
+@numba.njit(cache=True, inline="always")
+def _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, n, p, v, g, f, parent,
+                ux, uy, uz, dur, kind, ground):
+    """Write node n (state, cost, the edge from its parent) and push it on the open heap; new heap size."""
+    npos[n, :] = p
+    nvel[n, :] = v
+    ng[n] = g
+    nf[n] = f
+    nparent[n] = parent
+    nu[n, 0] = ux
+    nu[n, 1] = uy
+    nu[n, 2] = uz
+    ndur[n] = dur
+    nkind[n] = kind
+    nground[n] = ground
+    return heap_push(hf, hid, size, f, n)
+
+
 @numba.njit(cache=True)
 def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                   start_p, goal_p, params, iparams,
@@ -544,16 +574,9 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                 if counters[6] < 0:
                     counters[6] = counters[2]
                 count += 1
-                npos[n, :] = goal_p
-                nvel[n, :] = 0.0
-                ng[n] = ng[cur] + best_c
-                nf[n] = ng[n]
-                nparent[n] = cur
-                nu[n, :] = 0.0
-                ndur[n] = best_t
-                nkind[n] = 2
-                nground[n] = goal_p[2] < ground_z
-                size = heap_push(hf, hid, size, nf[n], n)
+                g_shot = ng[cur] + best_c
+                size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, n, goal_p,
+                                   zero3, g_shot, g_shot, cur, 0.0, 0.0, 0.0, best_t, 2, goal_p[2] < ground_z)
         if dstart >= horizon:
             counters[3] = cur
             counters[4] = 2
@@ -627,31 +650,15 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         return
                     tkeys[slot] = key
                     tg[slot] = g
-                    h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
-                    # The air-time surcharge is a cost every path still has to pay: added unweighted,
-                    # or the weighted search would rather pay it early (take off at once). The plain
-                    # take-off edge of 'none' stays inside the weighted heuristic, as it always was.
-                    h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax,
-                                            p_end[0], p_end[1], p_end[2], v_end[2], child_ground)
-                    if h_air == np.inf:
+                    f = _node_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
+                                air_term, tau, amax, child_ground)
+                    if f == np.inf:
                         continue
-                    f = g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
                     if frontier and not child_ground:
                         f += 10.0 * p_end[2] + 10.0
-                    n = count
+                    size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, count,
+                                       p_end, v_end, g, f, cur, ux, uy, uz, tau, 0, child_ground)
                     count += 1
-                    npos[n, :] = p_end
-                    nvel[n, :] = v_end
-                    ng[n] = g
-                    nf[n] = f
-                    nparent[n] = cur
-                    nu[n, 0] = ux
-                    nu[n, 1] = uy
-                    nu[n, 2] = uz
-                    ndur[n] = tau
-                    nkind[n] = 0
-                    nground[n] = child_ground
-                    size = heap_push(hf, hid, size, f, n)
                 # ----- landing primitives (air only): vertical cubic to (z, vz) = (0, 0) -----
                 if on_ground:
                     continue
@@ -712,26 +719,13 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         return
                     tkeys[slot] = key
                     tg[slot] = g
-                    h, _t = time_effort_heuristic(p_end, v_end, goal_p, zero3, rho)
-                    h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax,
-                                            p_end[0], p_end[1], 0.0, 0.0, True)
-                    if h_air == np.inf:
+                    f = _node_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
+                                air_term, tau, amax, True)
+                    if f == np.inf:
                         continue
-                    f = g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
-                    n = count
+                    size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, count,
+                                       p_end, v_end, g, f, cur, ux, uy, 0.0, tl, 1, True)
                     count += 1
-                    npos[n, :] = p_end
-                    nvel[n, :] = v_end
-                    ng[n] = g
-                    nf[n] = f
-                    nparent[n] = cur
-                    nu[n, 0] = ux
-                    nu[n, 1] = uy
-                    nu[n, 2] = 0.0
-                    ndur[n] = tl
-                    nkind[n] = 1
-                    nground[n] = True
-                    size = heap_push(hf, hid, size, f, n)
     counters[0] = size
     counters[1] = count
 
