@@ -9,9 +9,11 @@
 # Usage: benchmarks/train_shipped.sh [stage...]   stages: data train ship eval (default: all)
 # Environment: DATA (default /work/data/agrnav_synth), RUNS (default /work/data/agrnav_runs),
 #   TRAIN_FRAMES (1300, 10 % of them validation), TEST_FRAMES (100), BUDGET_S (per model, 1080),
-#   MODELS (default "sconet opnet lmscnet_ss"; the ablations sconet_no_dsc sconet_no_cca sconet_no_mvit
-#   did not fit the hour this machine had), THREADS (1:
-#   on a shared 2-core machine two OpenMP threads ran a step 3-8x slower than one).
+#   MODELS (default "sconet opnet lmscnet_ss"; the ablations sconet_no_dsc sconet_no_cca sconet_no_mvit were
+#   trained the same way in a later session), THREADS (1: on a shared 2-core machine two OpenMP threads ran a
+#   step 3-8x slower than one), CKPT_ROOT (where `ship` copies to; default src/agrnav/checkpoints, the packaged
+#   defaults; the ablations went to benchmarks/checkpoints, in the repository but not in the package).
+#   `eval` looks for each model in CKPT_ROOT, then in src/agrnav/checkpoints.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-/work/data/agrnav_synth}
@@ -21,6 +23,7 @@ TEST_FRAMES=${TEST_FRAMES:-100}
 BUDGET_S=${BUDGET_S:-1080}
 THREADS=${THREADS:-1}
 MODELS=${MODELS:-"sconet opnet lmscnet_ss"}
+CKPT_ROOT=${CKPT_ROOT:-src/agrnav/checkpoints}
 STAGES=${*:-"data train ship eval"}
 
 has() { [[ " $STAGES " == *" $1 "* ]]; }
@@ -62,7 +65,7 @@ fi
 
 if has ship; then
   for m in $MODELS; do
-    dst=src/agrnav/checkpoints/$m
+    dst=$CKPT_ROOT/$m
     mkdir -p "$dst"
     cp "$RUNS/$m/best/model.safetensors" "$RUNS/$m/best/config.yaml" "$RUNS/$m/best/train_state.json" "$dst/"
     cp "$RUNS/$m/train_log.jsonl" "$dst/train_log.jsonl"
@@ -73,17 +76,18 @@ if has ship; then
 fi
 
 if has eval; then
-  python - "$DATA/test" $MODELS <<'PY'
-import json, sys
+  python - "$DATA/test" "$CKPT_ROOT" $MODELS <<'PY'
+import json, os, sys
 from agrnav.training.evaluate_checkpoint import evaluate_checkpoint
-root, models = sys.argv[1], sys.argv[2:]
+root, ckpt_root, models = sys.argv[1], sys.argv[2], sys.argv[3:]
 rows, results = [], {}
 for m in models:
-    r = evaluate_checkpoint(f"src/agrnav/checkpoints/{m}", root, sequences=["11"], batch_size=4)
+    d = next(p for p in (f"{ckpt_root}/{m}", f"src/agrnav/checkpoints/{m}") if os.path.isdir(p))
+    r = evaluate_checkpoint(d, root, sequences=["11"], batch_size=4)
     results[m] = r["metrics"]
     k = r["metrics"]
     miou = "n/a (occupancy only)" if r["num_classes"] == 2 else f"{100 * k['miou']:.2f}"
-    steps = json.load(open(f"src/agrnav/checkpoints/{m}/train_state.json"))
+    steps = json.load(open(f"{d}/train_state.json"))
     rows.append(f"| {m} | {100 * k['iou']:.2f} | {100 * k['precision']:.2f} | {100 * k['recall']:.2f} | {miou} "
                 f"| {steps['epoch']} | {steps['global_step']} | {r['frames']} |")
 table = "\n".join(["| model | IoU % | precision % | recall % | mIoU % | best epoch | steps at best | test frames |",
