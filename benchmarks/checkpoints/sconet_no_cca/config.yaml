@@ -1,0 +1,54 @@
+format: agrnav-checkpoint
+format_version: 1
+model_name: sconet_no_cca
+model_kwargs:
+  grid_z: 16
+num_classes: 20
+grid_shape:
+- 64
+- 64
+- 16
+voxel_m: 0.2
+extra:
+  train:
+    epoch: 14
+    global_step: 560
+    select_best_by: miou
+    value: 0.04045200031124814
+    metrics:
+      val_iou: 0.5026717631686721
+      val_precision: 0.8434253366273458
+      val_recall: 0.5544072098425535
+      val_miou: 0.04045200031124814
+  train_config:
+    model: sconet_no_cca
+    model_kwargs: {}
+    data_root: /work/data/agrnav_synth/train
+    train_split: train
+    train_sequences: null
+    valid_root: null
+    valid_split: valid
+    valid_sequences: null
+    grid_shape:
+    - 64
+    - 64
+    - 16
+    voxel_m: 0.2
+    epochs: 80
+    batch_size: 4
+    lr: 0.001
+    lr_decay: 0.98
+    weight_decay: 0.0
+    class_weights: train_split
+    flip_augment: true
+    select_best_by: miou
+    num_workers: 0
+    seed: 0
+    device: cpu
+    num_threads: 1
+    out_dir: /work/data/agrnav_runs/sconet_no_cca
+    max_steps_per_epoch: 40
+    max_valid_frames: 64
+    max_time_s: 1080.0
+    progress: false
+    resume: false
