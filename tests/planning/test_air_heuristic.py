@@ -11,15 +11,14 @@ from hypothesis import strategies as st
 from scipy import ndimage
 from scipy.optimize import linprog
 
-from agrnav.planning.kinodynamic import (
-    SearchConfig,
+from agrnav.planning.heuristics import (
     air_time_ahead,
     crossing_heights,
     ground_reach,
     min_time_to_rest,
-    search,
     time_effort_heuristic,
 )
+from agrnav.planning.kinodynamic import SearchConfig, search
 
 
 def _reachable_at_rest(x, v, amax, t_total, n=400):

@@ -8,14 +8,8 @@ import pytest
 from crafted_maps import ROOM, empty_room, wall_room
 from scipy.optimize import minimize_scalar
 
-from agrnav.planning.kinodynamic import (
-    SearchConfig,
-    SearchStatus,
-    cubic_coeffs,
-    min_effort,
-    search,
-    time_effort_heuristic,
-)
+from agrnav.planning.heuristics import min_effort, time_effort_heuristic
+from agrnav.planning.kinodynamic import SearchConfig, SearchStatus, cubic_coeffs, search
 
 RHO = 10.0
 

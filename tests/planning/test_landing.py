@@ -83,7 +83,7 @@ def _crossing_planner(air_heuristic="crossing"):
 
 
 def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room):
-    """The air-time heuristic (kinodynamic.air_time_ahead): the flight over the 1 m wall (1.4 m inflated)
+    """The air-time heuristic (heuristics.air_time_ahead): the flight over the 1 m wall (1.4 m inflated)
     lasts at most 1.3 x the bang-bang bound 4 sqrt(h / a) of climbing to h and back. Without it the
     search stayed airborne ~9 m past the wall (6.0 s in the air on this map; at 2.4 m/s even the
     shortest flight covers several metres past it)."""

@@ -40,7 +40,8 @@ import numpy as np
 from scipy import ndimage
 
 from agrnav.mapping.esdf import trilinear
-from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs, time_effort_heuristic
+from agrnav.planning.heuristics import time_effort_heuristic
+from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground

@@ -69,6 +69,13 @@ import numba
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.planning.heuristics import (
+    air_time_ahead,
+    crossing_heights,
+    ground_reach,
+    min_effort,
+    time_effort_heuristic,
+)
 from agrnav.planning.minheap import heap_pop, heap_push
 
 #: Table 2 of the paper (W).
@@ -123,186 +130,7 @@ class SearchStatus(enum.IntEnum):
     TIMEOUT = 5
 
 
-# ----- heuristic and one-shot ----------------------------------------------------------------------
-
-@numba.njit(cache=True)
-def _quartic(rho, a, b, c, t):
-    return ((rho * t * t - 4.0 * c) * t + 24.0 * b) * t - 36.0 * a
-
-
-@numba.njit(cache=True)
-def _cost_at(rho, a, b, c, t):
-    return rho * t + 12.0 * a / (t * t * t) - 12.0 * b / (t * t) + 4.0 * c / t
-
-
-@numba.njit(cache=True)
-def time_effort_heuristic(p0, v0, p1, v1, rho):
-    """(J*, T*): the minimum over T > 0 of rho T + min-effort(T) of the double integrator (see module doc)."""
-    a = 0.0
-    b = 0.0
-    c = 0.0
-    for k in range(3):
-        dp = p1[k] - p0[k]
-        a += dp * dp
-        b += dp * (v0[k] + v1[k])
-        c += v0[k] * v0[k] + v0[k] * v1[k] + v1[k] * v1[k]
-    if a <= 1e-18:
-        if c <= 1e-18:
-            return 0.0, 0.0
-        # Quartic degenerates to T^2 (rho T^2 - 4c) (b = 0 too): one interior minimum.
-        t = math.sqrt(4.0 * c / rho)
-        return _cost_at(rho, a, b, c, t) if a > 0 else rho * t + 4.0 * c / t, t
-    # Critical points of the quartic Q(T) = rho T^4 - 4c T^2 + 24 b T - 36 a solve the depressed
-    # cubic T^3 + p T + q = 0 with p = -2c/rho, q = 6b/rho. Q is monotone between them, Q(0) < 0,
-    # and each sign change of Q from - to + is a local minimum of J.
-    p = -2.0 * c / rho
-    q = 6.0 * b / rho
-    c0 = -1.0
-    c1 = -1.0
-    c2 = -1.0
-    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
-    if disc > 0:
-        s = math.sqrt(disc)
-        u = -q / 2.0 + s
-        w = -q / 2.0 - s
-        c0 = math.copysign(abs(u) ** (1.0 / 3.0), u) + math.copysign(abs(w) ** (1.0 / 3.0), w)
-    elif p < 0:
-        r = math.sqrt(-p / 3.0)
-        arg = 3.0 * q / (2.0 * p) * math.sqrt(-3.0 / p)
-        arg = min(1.0, max(-1.0, arg))
-        phi = math.acos(arg) / 3.0
-        # cos(phi) >= cos(phi - 4pi/3) >= cos(phi - 2pi/3) for phi in [0, pi/3]: already ordered.
-        c2 = 2.0 * r * math.cos(phi)
-        c1 = 2.0 * r * math.cos(phi - 4.0 * math.pi / 3.0)
-        c0 = 2.0 * r * math.cos(phi - 2.0 * math.pi / 3.0)
-    # Upper bound on the positive roots: where each of 4cT^2, 24|b|T, 36a is below rho T^4 / 3,
-    # Q(T) > 0. Tight, so the Newton iterations from it are few (Cauchy's bound is ~100x looser).
-    hi = 1e-9 + max(math.sqrt(12.0 * abs(c) / rho), max((72.0 * abs(b) / rho) ** (1.0 / 3.0),
-                                                          (108.0 * a / rho) ** 0.25))
-    best = np.inf
-    best_t = 0.0
-    lo_t = 0.0
-    for k in range(4):
-        if k == 0:
-            hi_t = c0
-        elif k == 1:
-            hi_t = c1
-        elif k == 2:
-            hi_t = c2
-        else:
-            hi_t = hi
-        if hi_t <= lo_t or hi_t > hi:
-            continue
-        qlo = _quartic(rho, a, b, c, lo_t)
-        qhi = _quartic(rho, a, b, c, hi_t)
-        if not (qlo < 0.0 and qhi >= 0.0):
-            lo_t = hi_t
-            continue
-        a_t = lo_t
-        b_t = hi_t
-        # Safeguarded Newton (bisection whenever the Newton step leaves the bracket).
-        # From the upper end: Q is increasing there and, beyond its inflection, convex, so Newton
-        # steps descend monotonically onto the root.
-        t = b_t
-        for _ in range(60):
-            qm = _quartic(rho, a, b, c, t)
-            if qm < 0.0:
-                a_t = t
-            else:
-                b_t = t
-            dq = (4.0 * rho * t * t - 8.0 * c) * t + 24.0 * b
-            t_new = t - qm / dq if dq != 0.0 else 0.5 * (a_t + b_t)
-            if not (a_t < t_new < b_t):
-                t_new = 0.5 * (a_t + b_t)
-            if abs(t_new - t) <= 1e-10 * (1.0 + t):
-                t = t_new
-                break
-            t = t_new
-        if t > 0.0:
-            j = _cost_at(rho, a, b, c, t)
-            if j < best:
-                best = j
-                best_t = t
-        lo_t = hi_t
-    return best, best_t
-
-
-@numba.njit(cache=True)
-def min_effort(p0, v0, p1, v1, t):
-    """Effort int |u|^2 of the minimum-effort double-integrator trajectory taking time t."""
-    e = 0.0
-    for k in range(3):
-        dp = p1[k] - p0[k]
-        e += 12.0 * dp * dp / t ** 3 - 12.0 * dp * (v0[k] + v1[k]) / t ** 2 \
-            + 4.0 * (v0[k] ** 2 + v0[k] * v1[k] + v1[k] ** 2) / t
-    return e
-
-
-@numba.njit(cache=True)
-def min_time_to_rest(x, v, amax):
-    """Least time to bring a 1-D double integrator from (x, v) to (0, 0) with |x''| <= amax
-    (bang-bang with one switch; no velocity limit, so a lower bound under one)."""
-    s = x + v * abs(v) / (2.0 * amax)  # > 0: above the switching curve, decelerate (u = -a) first
-    if s > 0.0:
-        return (v + 2.0 * math.sqrt(0.5 * v * v + amax * x)) / amax
-    if s < 0.0:
-        return (-v + 2.0 * math.sqrt(0.5 * v * v - amax * x)) / amax
-    return abs(v) / amax
-
-
-@numba.njit(cache=True)
-def air_time_ahead(z, vz, cross_m, amax):
-    """A lower bound on the air time still ahead of a robot at height z, vertical speed vz, that
-    must pass over a barrier of height cross_m and then come to rest on the floor: straight down
-    when already above it, else up to cross_m (at rest at the peak) and down from there."""
-    if z >= cross_m:
-        return min_time_to_rest(z, vz, amax)
-    return min_time_to_rest(z - cross_m, vz, amax) + 2.0 * math.sqrt(cross_m / amax)
-
-
-@numba.njit(cache=True)
-def crossing_heights(occ, k0, voxel, gi, gj):
-    """float [X, Y]: for every column, the least height (m) the robot must fly over on its way to the
-    goal's column (gi, gj): the minimax over 8-connected paths of each column's lowest free height
-    (0 where the floor voxel k0 is free; inf where the column is blocked to the top). 0 on the goal's
-    drivable component, inf where no path exists. Dijkstra with max in place of +."""
-    nx, ny, nz = occ.shape
-    need = np.empty((nx, ny))
-    for i in range(nx):
-        for j in range(ny):
-            if not occ[i, j, k0]:
-                need[i, j] = 0.0
-                continue
-            need[i, j] = np.inf
-            for k in range(k0 + 1, nz):
-                if not occ[i, j, k]:
-                    need[i, j] = (k - k0) * voxel
-                    break
-    out = np.full((nx, ny), np.inf)
-    cap = 8 * nx * ny + 1
-    hf = np.empty(cap)
-    hid = np.empty(cap, dtype=np.int64)
-    out[gi, gj] = need[gi, gj]
-    size = heap_push(hf, hid, 0, out[gi, gj], gi * ny + gj)
-    while size > 0:
-        f = hf[0]
-        c, size = heap_pop(hf, hid, size)
-        i = c // ny
-        j = c - i * ny
-        if f > out[i, j]:
-            continue  # stale entry
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                a = i + di
-                b = j + dj
-                if (di == 0 and dj == 0) or a < 0 or b < 0 or a >= nx or b >= ny:
-                    continue
-                v = max(f, need[a, b])
-                if v < out[a, b] and size < cap:
-                    out[a, b] = v
-                    size = heap_push(hf, hid, size, v, a * ny + b)
-    return out
-
+# ----- one-shot ------------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
 def cubic_coeffs(p0, v0, p1, v1, t):
@@ -827,37 +655,6 @@ def _check_config(cfg: SearchConfig) -> None:
         raise BadArgumentError(f"SearchConfig.rho: expected a finite number > 0, found {cfg.rho!r}")
     if cfg.max_nodes < 1:
         raise BadArgumentError(f"SearchConfig.max_nodes: expected >= 1, found {cfg.max_nodes}")
-
-
-@numba.njit(cache=True)
-def ground_reach(occ, k0, gi, gj):
-    """float [X, Y]: 0 on the goal's drivable component (free floor voxels k0, 8-connected to the goal's
-    column (gi, gj)), 1 elsewhere: which ground nodes must take off. A breadth-first flood, the cheap
-    form of crossing_heights(...) == 0 for air_heuristic 'none'."""
-    nx, ny = occ.shape[0], occ.shape[1]
-    out = np.ones((nx, ny))
-    if occ[gi, gj, k0]:
-        return out
-    queue = np.empty(nx * ny, dtype=np.int64)
-    out[gi, gj] = 0.0
-    queue[0] = gi * ny + gj
-    head = 0
-    tail = 1
-    while head < tail:
-        c = queue[head]
-        head += 1
-        i = c // ny
-        j = c - i * ny
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                a = i + di
-                b = j + dj
-                if a < 0 or b < 0 or a >= nx or b >= ny or out[a, b] == 0.0 or occ[a, b, k0]:
-                    continue
-                out[a, b] = 0.0
-                queue[tail] = a * ny + b
-                tail += 1
-    return out
 
 
 def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
