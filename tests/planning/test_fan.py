@@ -185,3 +185,58 @@ def test_fan_reuses_its_global_path_until_it_is_blocked(wall_map):
     off.plan(State([-8, 0, 0]), goal, wall_map)
     off.plan(State([-8, 0, 0]), goal, wall_map)
     assert len(calls) == 5
+
+
+def _reference_rollout(fp, p, v, on_ground, pmap):
+    """One primitive at a time, from the definitions (the oracle for the vectorised _rollout)."""
+    from agrnav.planning.kinodynamic import Edge
+
+    cfg, tau = fp.cfg, fp.cfg.step_s
+    u = fp._controls[fp._controls[:, 2] >= 0.0] if on_ground else fp._controls
+    n_s = max(8, int(np.ceil(tau * np.sqrt(3.0) * cfg.max_vel_mps / (0.5 * pmap.grid.voxel_m))))
+    s = np.linspace(0.0, tau, n_s + 1)[1:]
+    out = []
+    for uk in u:
+        pe, ve = p + v * tau + 0.5 * uk * tau * tau, v + uk * tau
+        if np.any(np.abs(ve) > cfg.max_vel_mps + 1e-9) or (np.all(ve == 0.0) and np.all(pe == p)):
+            continue
+        ground_end = on_ground and uk[2] == 0.0
+        if ground_end:
+            e = Edge(p.copy(), np.array([v[0], v[1], 0.0]), np.array([uk[0], uk[1], 0.0]), tau, 0)
+        elif pe[2] < cfg.ground_z_m:
+            if on_ground:
+                continue
+            e = Edge(p.copy(), v.copy(), np.array([uk[0], uk[1], 0.0]), tau, 1)
+            _pp, vv, aa = e.sample(s)
+            if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+                continue
+            ground_end = True
+        else:
+            e = Edge(p.copy(), v.copy(), uk.copy(), tau, 0)
+        pts, vv, _aa = e.sample(s)
+        t_stop = np.abs(vv[-1]).max() / cfg.max_acc_mps2
+        brake = pts[-1] + vv[-1][None, :] * (t_stop * np.array([0.25, 0.5]))[:, None]
+        if pmap.is_free(np.vstack([pts, brake])).all():
+            out.append((e.kind, pts[-1], vv[-1], ground_end))
+    return out
+
+
+@pytest.mark.parametrize("p,v,on_ground", [
+    ([-8.0, 0.0, 0.0], [0.0, 0.0, 0.0], True),      # at rest on the floor
+    ([-6.2, 0.3, 0.0], [1.5, -0.5, 0.0], True),     # driving towards the wall
+    ([-5.3, 0.0, 1.4], [0.8, 0.2, 0.0], False),     # above the wall: landings and flights
+    ([-4.0, 1.0, 0.25], [1.0, 0.0, -0.4], False),   # sinking past it: too fast to land within the limit
+    ([-4.0, 1.0, 0.11], [1.0, 0.0, -0.45], False),  # just above the floor: every primitive is a landing
+])
+def test_vectorised_rollout_equals_one_primitive_at_a_time(wall_map, p, v, on_ground):
+    fp = FanPlanner()
+    p, v = np.array(p), np.array(v)
+    got = fp._rollout(p, v, on_ground, wall_map)
+    want = _reference_rollout(fp, p, v, on_ground, wall_map)
+    assert len(got) == len(want) > 0
+    if p[2] < 0.2 and not on_ground:
+        assert all(e.kind == 1 and ground for e, _pe, _ve, _pts, ground in got)
+    for (e, pe, ve, _pts, ground), (kind, pe_w, ve_w, ground_w) in zip(got, want):
+        assert e.kind == kind and ground == ground_w
+        np.testing.assert_allclose(pe, pe_w, atol=1e-12)
+        np.testing.assert_allclose(ve, ve_w, atol=1e-12)
