@@ -164,6 +164,14 @@ def _min_clearance(dist, origin, voxel, pts):
     return out
 
 
+def _densify(path: np.ndarray, step_m: float) -> np.ndarray:
+    """The polyline `path` [M, 3] resampled with points at most step_m apart (vertices kept)."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    reps = np.maximum(1, np.ceil(seg / step_m)).astype(int)
+    return np.concatenate([path[i] + np.linspace(0, 1, r, endpoint=False)[:, None] * (path[i + 1] - path[i])
+                           for i, r in enumerate(reps)] + [path[-1:]])
+
+
 def _pool(occ: np.ndarray, f: int) -> np.ndarray:
     if f <= 1:
         return occ.copy()
@@ -308,11 +316,7 @@ class FanPlanner:
         last_goal, path = self._last_path
         if not np.array_equal(last_goal, goal):
             return None
-        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        reps = np.maximum(1, np.ceil(seg / 0.05)).astype(int)
-        dense = np.concatenate([path[i] + np.linspace(0, 1, r, endpoint=False)[:, None] * (path[i + 1] - path[i])
-                                for i, r in enumerate(reps)] + [path[-1:]])
-        return path if pmap.is_free(dense).all() else None
+        return path if pmap.is_free(_densify(path, 0.05)).all() else None
 
     def _final_shot(self, p, v, goal, pmap) -> Edge | None:
         """The minimum-effort cubic to the goal at rest, at T* x {1, 1.5, 2, 3}, if feasible and free."""
@@ -386,10 +390,7 @@ class FanPlanner:
         edges: list[Edge] = []
         start_p = p.copy()
         status_msg = "step limit"
-        seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        reps = np.maximum(1, np.ceil(seg_len / 0.1)).astype(int)
-        dense = np.concatenate([path[i] + np.linspace(0, 1, r, endpoint=False)[:, None] * (path[i + 1] - path[i])
-                                for i, r in enumerate(reps)] + [path[-1:]])
+        dense = _densify(path, 0.1)
         for _step in range(cfg.max_steps):
             shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
             if shot is not None:

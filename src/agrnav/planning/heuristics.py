@@ -11,7 +11,7 @@
 * `min_time_to_rest`, `air_time_ahead`: bang-bang bounds on the air time a robot still needs (to
   come down, or to climb over a barrier and come down).
 * `crossing_heights`: per column, the least height the robot must fly over on its way to the goal
-  (minimax Dijkstra); `ground_reach`: its zero set by a breadth-first flood (the cheap form).
+  (minimax Dijkstra); `ground_reach`: its zero set by connected-component labelling (the cheap form).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import math
 
 import numba
 import numpy as np
+from scipy import ndimage
 
 from agrnav.planning.minheap import heap_pop, heap_push
 
@@ -203,32 +204,12 @@ def crossing_heights(occ, k0, voxel, gi, gj):
     return out
 
 
-@numba.njit(cache=True)
 def ground_reach(occ, k0, gi, gj):
     """float [X, Y]: 0 on the goal's drivable component (free floor voxels k0, 8-connected to the goal's
-    column (gi, gj)), 1 elsewhere: which ground nodes must take off. A breadth-first flood, the cheap
-    form of crossing_heights(...) == 0 for air_heuristic 'none'."""
-    nx, ny = occ.shape[0], occ.shape[1]
-    out = np.ones((nx, ny))
-    if occ[gi, gj, k0]:
-        return out
-    queue = np.empty(nx * ny, dtype=np.int64)
-    out[gi, gj] = 0.0
-    queue[0] = gi * ny + gj
-    head = 0
-    tail = 1
-    while head < tail:
-        c = queue[head]
-        head += 1
-        i = c // ny
-        j = c - i * ny
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                a = i + di
-                b = j + dj
-                if a < 0 or b < 0 or a >= nx or b >= ny or out[a, b] == 0.0 or occ[a, b, k0]:
-                    continue
-                out[a, b] = 0.0
-                queue[tail] = a * ny + b
-                tail += 1
-    return out
+    column (gi, gj)), 1 elsewhere: which ground nodes must take off. scipy's component labelling, the
+    cheap form of crossing_heights(...) == 0 for air_heuristic 'none'."""
+    label, _n = ndimage.label(~np.asarray(occ[:, :, k0], dtype=bool), structure=np.ones((3, 3), dtype=bool))
+    goal = label[gi, gj]
+    if goal == 0:  # the goal's own floor voxel is occupied: no drivable component holds it
+        return np.ones(label.shape)
+    return np.where(label == goal, 0.0, 1.0)

@@ -167,19 +167,11 @@ def _blocked(occ, origin, inv_vox, x, y, z):
 
 
 @numba.njit(cache=True, inline="always")
-def _speed_cap(cap, origin, inv_vox, x, y):
-    i = int((x - origin[0]) * inv_vox)
-    j = int((y - origin[1]) * inv_vox)
-    i = min(max(i, 0), cap.shape[0] - 1)
-    j = min(max(j, 0), cap.shape[1] - 1)
-    return cap[i, j]
-
-
-@numba.njit(cache=True, inline="always")
-def _cross_at(cross, origin, inv_vox, x, y):
-    i = min(max(int((x - origin[0]) * inv_vox), 0), cross.shape[0] - 1)
-    j = min(max(int((y - origin[1]) * inv_vox), 0), cross.shape[1] - 1)
-    return cross[i, j]
+def _cell_at(grid2d, origin, inv_vox, x, y):
+    """The value of the x-y cell holding (x, y) in a per-column grid [X, Y] (clamped to its edges)."""
+    i = min(max(int((x - origin[0]) * inv_vox), 0), grid2d.shape[0] - 1)
+    j = min(max(int((y - origin[1]) * inv_vox), 0), grid2d.shape[1] - 1)
+    return grid2d[i, j]
 
 
 @numba.njit(cache=True, inline="always")
@@ -187,7 +179,7 @@ def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y
     """Heuristic surcharge for the air time a node still needs (module doc); inf: cannot reach the goal."""
     if surcharge <= 0.0:
         return 0.0
-    c = _cross_at(cross, origin, inv_vox, x, y)
+    c = _cell_at(cross, origin, inv_vox, x, y)
     if c == np.inf:
         return np.inf
     if on_ground:
@@ -251,7 +243,7 @@ def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground
             n_air += 1
         else:
             sp = math.sqrt(vx * vx + vy * vy)
-            if use_cap and sp > _speed_cap(cap, origin, inv_vox, x, y) + 1e-9:
+            if use_cap and sp > _cell_at(cap, origin, inv_vox, x, y) + 1e-9:
                 return False, 0.0
             if z < 1e-6 and sp > vmin_curv:
                 ax = 2.0 * coef[0, 2] + 6.0 * t * coef[0, 3]
@@ -463,7 +455,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                             vx = v0[0] + ux * t
                             vy = v0[1] + uy * t
                             sp = math.sqrt(vx * vx + vy * vy)
-                            if use_cap and sp > _speed_cap(cap, origin, inv_vox, x, y) + 1e-9:
+                            if use_cap and sp > _cell_at(cap, origin, inv_vox, x, y) + 1e-9:
                                 ok = False
                                 break
                             if sp > vmin_curv and abs(vx * uy - vy * ux) > kmax * sp ** 3 + 1e-9:
@@ -516,7 +508,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     v_end[2] = 0.0
                     # The ground speed limits apply from touch-down on.
                     sp = math.sqrt(v_end[0] ** 2 + v_end[1] ** 2)
-                    if use_cap and sp > _speed_cap(cap, origin, inv_vox, p_end[0], p_end[1]) + 1e-9:
+                    if use_cap and sp > _cell_at(cap, origin, inv_vox, p_end[0], p_end[1]) + 1e-9:
                         continue
                     # int (2 c2 + 6 c3 s)^2 ds over [0, T], with a linear: T (a0^2 + a0 a1 + a1^2) / 3.
                     eff_z = tl * (a_start * a_start + a_start * a_stop + a_stop * a_stop) / 3.0
