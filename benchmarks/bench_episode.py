@@ -1,6 +1,7 @@
 """Wall-clock per navigation episode, split by stage, and the estimated time of the paper's protocol.
 
     python benchmarks/bench_episode.py [--episodes 5] [--methods agrnav,zhang,opnet,fan] [--envs square_room,corridor]
+                                       [--perception-dtype auto|fp32|bf16]
 
 Prints, per (env, method): median and p90 wall-clock per episode, the median share of each stage
 (camera, fusion, perception, update, esdf, plan, check, track), the sim time and outcomes; then
@@ -28,20 +29,23 @@ def main() -> None:
     ap.add_argument("--methods", default="agrnav,zhang,opnet,fan")
     ap.add_argument("--envs", default="square_room,corridor")
     ap.add_argument("--checkpoints", default=None, help="folder with sconet/ and opnet/ (default: shipped)")
+    ap.add_argument("--perception-dtype", default="auto", choices=["auto", "fp32", "bf16"],
+                    help="network precision, as BenchConfig.perception_dtype (auto: bf16 where the CPU has it)")
     args = ap.parse_args()
     cfg = EpisodeConfig()
     total_median = 0.0
     for env in args.envs.split(","):
         for name in args.methods.split(","):
             # warm-up: compile numba kernels and load torch once, outside the measurement
-            warm = make_method(name, checkpoints_dir=args.checkpoints)
+            warm = make_method(name, checkpoints_dir=args.checkpoints, perception_dtype=args.perception_dtype)
             limit_threads(1)  # as in the benchmark's workers (torch is loaded by now, if the method uses it)
             run_episode(make_world(env, 999_999), warm, EpisodeConfig(timeout_s=2.0))
             walls, stages, sims, outcomes = [], [], [], []
             for seed in range(args.episodes):
                 world = make_world(env, seed)
                 t0 = time.perf_counter()
-                m = run_episode(world, make_method(name, checkpoints_dir=args.checkpoints), cfg, seed=seed).metrics
+                method = make_method(name, checkpoints_dir=args.checkpoints, perception_dtype=args.perception_dtype)
+                m = run_episode(world, method, cfg, seed=seed).metrics
                 walls.append(time.perf_counter() - t0)
                 stages.append([m[f"wall_{s}_s"] for s in STAGES])
                 sims.append(m["time_s"])

@@ -151,7 +151,8 @@ def _cmd_bench(args) -> int:
 
     cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
-                                 backend=args.backend, address=args.address, config_file=args.config)
+                                 backend=args.backend, address=args.address, config_file=args.config,
+                                 perception_dtype=args.perception_dtype)
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
     if summary.is_file():
@@ -269,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="skip trials already in OUT/results.jsonl")
     p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
     p.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p.add_argument("--perception-dtype", choices=["auto", "fp32", "bf16", "fp16"],
+                   help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
     p.set_defaults(func=_cmd_bench)
 

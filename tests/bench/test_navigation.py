@@ -119,7 +119,8 @@ def test_existing_output_is_never_overwritten(tmp_path):
 @pytest.mark.parametrize("kw, match", [
     ({"trials": 0}, "trials"), ({"trials": -3}, "trials"), ({"methods": ("zhang", "nope")}, "methods"),
     ({"envs": ("mars",)}, "envs"), ({"methods": ("zhang", "zhang")}, "duplicates"), ({"workers": 0}, "workers"),
-    ({"seed": 999_999, "trials": 5}, "seed"), ({"address": "x:1"}, "address")])
+    ({"seed": 999_999, "trials": 5}, "seed"), ({"address": "x:1"}, "address"),
+    ({"perception_dtype": "int8"}, "perception_dtype")])
 def test_bad_arguments_are_named(tmp_path, kw, match):
     with pytest.raises(BadArgumentError, match=match):
         run_benchmark(_cfg(tmp_path, **kw), trial_fn=FAKE)
@@ -170,6 +171,22 @@ def test_planner_settings_from_the_yaml_reach_every_trial_and_the_planner(tmp_pa
     y.write_text("planner:\n  search:\n    max_nodez: 3\n")
     with pytest.raises(BadConfigError, match="max_nodez"):
         bench_config_from_args(config_file=str(y))
+
+
+def test_perception_dtype_reaches_the_network_and_the_row():
+    from agrnav.bench.navigation import TrialSpec, execute_episode
+    from agrnav.perception.predictor import resolve_dtype
+    from agrnav.sim.episode import EpisodeConfig
+
+    cfg = bench_config_from_args(methods=["agrnav", "zhang"], trials=1, perception_dtype="fp32")
+    assert {s.perception_dtype for s in trial_specs(cfg)} == {"fp32"}
+    assert BenchConfig().perception_dtype == "auto"
+    for dtype in ("fp32", "auto"):
+        metrics, _ = execute_episode(TrialSpec("square_room", "agrnav", 0, 0, EpisodeConfig(timeout_s=0.5),
+                                               perception_dtype=dtype))
+        assert metrics["perception_dtype"] == resolve_dtype(dtype)
+    metrics, _ = execute_episode(TrialSpec("square_room", "zhang", 0, 0, EpisodeConfig(timeout_s=0.5)))
+    assert metrics["perception_dtype"] is None  # no network
 
 
 def test_demo_writes_a_figure_and_a_summary(tmp_path):

@@ -136,11 +136,57 @@ def test_bf16_predictor_close_to_fp32(sconet_dir):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_class_argmax_equals_torch_argmax_ties_included(seed):
+@pytest.mark.parametrize("channels_last", [False, True])
+def test_class_argmax_equals_torch_argmax_ties_included(seed, channels_last):
     from agrnav.perception.predictor import _argmax_classes
 
     g = torch.Generator().manual_seed(seed)
-    logits = torch.randint(-3, 3, (20, 8, 6, 5), generator=g).float()  # few values: many ties
-    np.testing.assert_array_equal(_argmax_classes(logits).numpy(), logits.argmax(0).numpy())
-    logits = torch.randn(20, 8, 6, 5, generator=g)
-    np.testing.assert_array_equal(_argmax_classes(logits).numpy(), logits.argmax(0).numpy())
+    for logits in (torch.randint(-3, 3, (20, 8, 6, 5), generator=g).float(),  # few values: many ties
+                   torch.randn(20, 8, 6, 5, generator=g), torch.randn(2, 8, 8, 4, generator=g).bfloat16()):
+        if channels_last:  # the layout a channels-last head returns: [C,X,Y,Z] with C innermost
+            logits = logits[None].contiguous(memory_format=torch.channels_last_3d)[0]
+            assert not logits.is_contiguous()
+        idx, bad = _argmax_classes(logits)
+        assert idx.dtype == np.uint8 and bad == 0
+        np.testing.assert_array_equal(idx, logits.float().argmax(0).numpy())
+
+
+@pytest.mark.parametrize("channels_last", [False, True])
+def test_class_argmax_counts_non_finite(channels_last):
+    from agrnav.perception.predictor import _argmax_classes
+
+    logits = torch.randn(5, 4, 4, 3, generator=torch.Generator().manual_seed(3))
+    logits[0, 0, 0, 0] = float("nan")
+    logits[4, 1, 2, 0] = float("-inf")
+    logits[2, 3, 3, 2] = float("inf")
+    if channels_last:
+        logits = logits[None].contiguous(memory_format=torch.channels_last_3d)[0]
+    assert _argmax_classes(logits)[1] == 3
+
+
+def test_bf16_predictor_runs_a_channels_last_head_with_fp32_predictions(sconet_dir):
+    fp32 = Predictor.from_checkpoint(sconet_dir)
+    bf16 = Predictor.from_checkpoint(sconet_dir, dtype="bf16")
+    assert not fp32.model.head.channels_last and bf16.model.head.channels_last
+    assert bf16.model.head.conv_out.weight.is_contiguous(memory_format=torch.channels_last_3d)
+    occ = _grid(7)
+    occ_ref, cls_ref = fp32.predict(occ)
+    occ_b, cls_b = bf16.predict(occ)
+    # the labels are the argmax of the bf16 logits themselves ...
+    logits = bf16.predict_logits(occ)
+    np.testing.assert_array_equal(cls_b, logits.argmax(0))
+    # ... and differ from fp32 only where fp32's top two classes are close
+    top2 = np.sort(fp32.predict_logits(occ), axis=0)[-2:]
+    differ = cls_b != cls_ref
+    assert np.all(top2[1][differ] - top2[0][differ] < 0.1 * max(1.0, np.abs(top2).max()))
+
+
+def test_auto_dtype_is_bf16_exactly_where_the_cpu_has_it(sconet_dir, monkeypatch):
+    from agrnav.perception import predictor as mod
+
+    for native in (True, False):
+        monkeypatch.setattr(mod, "native_bf16_cpu", lambda native=native: native)
+        assert mod.resolve_dtype("auto", "cpu") == ("bf16" if native else "fp32")
+        assert mod.resolve_dtype("auto", "cuda") == "fp32"  # not measured there: full precision
+        assert mod.resolve_dtype("fp16", "cpu") == "fp16"  # an explicit choice is kept
+        assert Predictor.from_checkpoint(sconet_dir, dtype="auto").dtype_name == ("bf16" if native else "fp32")

@@ -65,3 +65,35 @@ def test_registering_a_method_is_one_function():
         from agrnav.sim import methods
 
         methods._REGISTRY.pop("straight_for_test")
+        methods._TAKES_DTYPE.pop("straight_for_test")
+
+
+def test_a_factory_that_names_perception_dtype_is_given_it():
+    seen = []
+
+    @register_method("dtype_for_test")
+    def _with_dtype(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto"):
+        seen.append(perception_dtype)
+        return Method("dtype_for_test", planner=StraightPlanner())
+
+    try:
+        make_method("dtype_for_test")
+        make_method("dtype_for_test", perception_dtype="fp32")
+        assert seen == ["auto", "fp32"]
+    finally:
+        from agrnav.sim import methods
+
+        methods._REGISTRY.pop("dtype_for_test")
+        methods._TAKES_DTYPE.pop("dtype_for_test")
+
+
+def test_shipped_network_methods_load_in_the_precision_asked_for():
+    from agrnav.perception.predictor import resolve_dtype
+
+    for dtype in ("fp32", "bf16", "auto"):
+        m = make_method("agrnav", perception_dtype=dtype)
+        assert m.predictor.dtype_name == resolve_dtype(dtype)
+        assert m.predictor.model.head.channels_last == (m.predictor.dtype_name == "bf16")
+    assert make_method("opnet", perception_dtype="bf16").predictor.dtype_name == "bf16"
+    with pytest.raises(BadArgumentError, match="dtype"):
+        make_method("agrnav", perception_dtype="int8")

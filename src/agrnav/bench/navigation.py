@@ -80,6 +80,8 @@ class BenchConfig:
     confidence: float = field(default=0.95, metadata={"help": "confidence level of the summary's intervals"})
     checkpoints_dir: str | None = field(default=None, metadata={
         "help": "folder holding sconet/ and opnet/ checkpoints (None = the shipped ones)"})
+    perception_dtype: Literal["auto", "fp32", "bf16", "fp16"] = field(default="auto", metadata={
+        "help": "precision of the networks (auto = bf16 on a CPU with native bf16, else fp32; README)"})
     episode: EpisodeConfig = field(default_factory=EpisodeConfig, metadata={"help": "simulation settings"})
     planner: PlannerConfig | None = field(default=None, metadata={
         "help": "PlannerConfig of the kinodynamic methods, not fan (null = the simulator's, sim_planner_config)"})
@@ -106,6 +108,9 @@ def validate(cfg: BenchConfig) -> BenchConfig:
         raise BadArgumentError(f"backend: expected 'process' or 'ray', found {cfg.backend!r}")
     if cfg.address is not None and cfg.backend != "ray":
         raise BadArgumentError(f"address: only used with backend 'ray', found backend {cfg.backend!r}")
+    if cfg.perception_dtype not in ("auto", "fp32", "bf16", "fp16"):
+        raise BadArgumentError(f"perception_dtype: expected 'auto', 'fp32', 'bf16' or 'fp16', "
+                               f"found {cfg.perception_dtype!r}")
     if cfg.trace_trials < 0:
         raise BadArgumentError(f"trace_trials: expected >= 0, found {cfg.trace_trials}")
     for name, known in (("envs", world_names()), ("methods", method_names())):
@@ -122,12 +127,14 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 
 
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
-                           resume=False, backend=None, address=None, config_file=None) -> BenchConfig:
+                           resume=False, backend=None, address=None, config_file=None,
+                           perception_dtype=None) -> BenchConfig:
     """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values."""
     cfg = load_yaml(BenchConfig, config_file) if config_file else BenchConfig()
     changes: dict[str, Any] = {}
     for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
-                        ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address)):
+                        ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address),
+                        ("perception_dtype", perception_dtype)):
         if value is not None:
             changes[name] = tuple(value) if name in ("envs", "methods") else value
     if resume:
@@ -151,6 +158,7 @@ class TrialSpec:
     time_limit_s: float = 300.0
     want_trace: bool = False
     planner: PlannerConfig | None = None
+    perception_dtype: str = "auto"
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -197,14 +205,17 @@ def execute_episode(spec: TrialSpec) -> tuple[dict, dict | None]:
     world = make_world(spec.env, spec.world_seed)
     # BenchConfig.planner configures the kinodynamic planner; fan has its own FanConfig
     planner = spec.planner if spec.method != "fan" else None
-    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=planner)
+    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=planner,
+                         perception_dtype=spec.perception_dtype)
     prev = limit_threads(1)
     try:
         result = run_episode(world, method, spec.episode, seed=spec.world_seed, record_trace=spec.want_trace)
     finally:
         if prev is not None:
             limit_threads(prev)
-    return result.metrics, result.trace
+    # the precision the network ran in ("auto" resolved on this machine); none for methods without one
+    dtype = getattr(method.predictor, "dtype_name", None)
+    return {**result.metrics, "perception_dtype": dtype}, result.trace
 
 
 def run_trial(spec: TrialSpec, execute: Callable[[TrialSpec], tuple[dict, dict | None]] | None = None
@@ -312,7 +323,7 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 def trial_specs(cfg: BenchConfig) -> list[TrialSpec]:
     """All trials of a config, trial-major so that a partial run covers every method evenly."""
     return [TrialSpec(env, method, i, cfg.seed + i, cfg.episode, cfg.checkpoints_dir,
-                      float(cfg.trial_time_limit_s), i < cfg.trace_trials, cfg.planner)
+                      float(cfg.trial_time_limit_s), i < cfg.trace_trials, cfg.planner, cfg.perception_dtype)
             for i in range(cfg.trials) for env in cfg.envs for method in cfg.methods]
 
 
@@ -443,7 +454,8 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
 
 
 def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav", env: str = "square_room",
-         episode: EpisodeConfig | None = None, checkpoints_dir: str | None = None) -> dict:
+         episode: EpisodeConfig | None = None, checkpoints_dir: str | None = None,
+         perception_dtype: str = "auto") -> dict:
     """One episode of `method` in `env` (world seed `seed`): a figure and a short summary dict."""
     from agrnav.sim.episode import run_episode
     from agrnav.sim.methods import limit_threads, make_method
@@ -453,7 +465,7 @@ def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav"
     out = _writable_dir(Path(out_dir))
     t0 = time.perf_counter()
     world = make_world(env, int(seed))
-    m = make_method(method, checkpoints_dir=checkpoints_dir)
+    m = make_method(method, checkpoints_dir=checkpoints_dir, perception_dtype=perception_dtype)
     prev = limit_threads(1)  # one thread, as the benchmark's workers: faster on this 2-core machine, same numbers
     try:
         result = run_episode(world, m, episode or EpisodeConfig(), seed=int(seed), record_trace=True)

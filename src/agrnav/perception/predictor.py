@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import os
 
+import numba
 import numpy as np
 import torch
 from torch import nn
 
 from agrnav.errors import AgrnavError, BadArgumentError
+from agrnav.perception.blocks import SegmentationHead3d
 from agrnav.perception.checkpoint import CheckpointConfig, load_checkpoint
 
 #: Class value given to occupied voxels by occupancy-only (2-logit) models.
@@ -32,19 +34,44 @@ OCCUPIED_NO_SEMANTICS = 255
 
 
 _DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16, "fp16": torch.float16}
+DTYPE_CHOICES = ("auto", *_DTYPES)
+
+
+def native_bf16_cpu() -> bool:
+    """True when this CPU computes bf16 in hardware (AVX-512-BF16 or AMX), where oneDNN's bf16
+    convolutions beat fp32; elsewhere bf16 is emulated and slower. False if torch cannot tell."""
+    cpu = getattr(torch, "cpu", None)
+    try:
+        return bool(cpu._is_avx512_bf16_supported() or cpu._is_amx_tile_supported())
+    except AttributeError:  # private probes: absent in some torch builds
+        return False
+
+
+def resolve_dtype(dtype: str, device: str | torch.device = "cpu") -> str:
+    """The precision `dtype` names; "auto" is bf16 on a CPU with native bf16, else fp32."""
+    if dtype not in DTYPE_CHOICES:
+        raise BadArgumentError(f"Predictor dtype: expected one of {list(DTYPE_CHOICES)}, found {dtype!r}")
+    if dtype != "auto":
+        return dtype
+    return "bf16" if torch.device(device).type == "cpu" and native_bf16_cpu() else "fp32"
 
 
 class Predictor:
-    """`dtype` "bf16" (about 30 % faster on a CPU with AMX/AVX-512-BF16) or "fp16" (CUDA) run the network
-    in reduced precision; logits are returned as float32 either way and checked for NaN/Inf."""
+    """`dtype` "bf16" (CPU with AMX / AVX-512-BF16: 2-3x faster, the same held-out IoU, README) or "fp16"
+    (CUDA) run the network in reduced precision, "auto" picks bf16 where the CPU has it in hardware;
+    logits are returned as float32 either way and checked for NaN/Inf. `dtype_name` says what ran."""
 
     def __init__(self, model: nn.Module, config: CheckpointConfig, device: str | torch.device = "cpu",
                  dtype: str = "fp32") -> None:
-        if dtype not in _DTYPES:
-            raise BadArgumentError(f"Predictor dtype: expected one of {sorted(_DTYPES)}, found {dtype!r}")
         self.device = torch.device(device)
-        self.dtype = _DTYPES[dtype]
+        self.dtype_name: str = resolve_dtype(dtype, self.device)
+        self.dtype = _DTYPES[self.dtype_name]
         self.model = model.to(self.device, self.dtype).eval()
+        if self.dtype == torch.bfloat16 and self.device.type == "cpu":
+            # bf16 3D convolutions are ~3x faster channels-last on CPUs with AMX / AVX-512-BF16
+            for mod in self.model.modules():
+                if isinstance(mod, SegmentationHead3d):
+                    mod.set_channels_last(True)
         self.config = config
         self.grid_shape: tuple[int, int, int] = tuple(int(n) for n in config.grid_shape)
         self.voxel_m: float = float(config.voxel_m)
@@ -79,16 +106,22 @@ class Predictor:
         x = torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
         return x.view(1, 1, *self.grid_shape).to(self.device, self.dtype)  # [X,Y,Z] -> [1,1,X,Y,Z]
 
-    def _logits(self, occupancy: np.ndarray) -> torch.Tensor:
+    def _raw_logits(self, occupancy: np.ndarray) -> torch.Tensor:
+        """The network's logits [C, X, Y, Z] in its dtype and layout (channels-last with a bf16 head)."""
         x = self._as_input(occupancy)
         with torch.inference_mode():
-            logits = self.model(x)[0].float()  # [C,X,Y,Z]
-            # NaN propagates through max/min and an Inf is the max or the min: two cheap reductions
-            # instead of a full boolean grid (7 ms of a ~100 ms call on one core)
-            if not (bool(torch.isfinite(logits.amax())) and bool(torch.isfinite(logits.amin()))):
-                n_bad = int((~torch.isfinite(logits)).sum())
-                raise AgrnavError(f"model {self.model_name!r} output: expected finite logits, found {n_bad} "
-                                  f"NaN/Inf value(s); the prediction is discarded")
+            return self.model(x)[0]
+
+    def _not_finite(self, n_bad: int) -> AgrnavError:
+        return AgrnavError(f"model {self.model_name!r} output: expected finite logits, found {n_bad} "
+                           f"NaN/Inf value(s); the prediction is discarded")
+
+    def _logits(self, occupancy: np.ndarray) -> torch.Tensor:
+        logits = self._raw_logits(occupancy).float().contiguous()  # [C,X,Y,Z]
+        # NaN propagates through max/min and an Inf is the max or the min: two cheap reductions
+        # instead of a full boolean grid
+        if not (bool(torch.isfinite(logits.amax())) and bool(torch.isfinite(logits.amin()))):
+            raise self._not_finite(int((~torch.isfinite(logits)).sum()))
         return logits
 
     def predict_logits(self, occupancy: np.ndarray) -> np.ndarray:
@@ -97,22 +130,71 @@ class Predictor:
 
     def predict(self, occupancy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(occupied bool [X,Y,Z], classes uint8 [X,Y,Z]) for one window; see the module doc."""
-        labels = _argmax_classes(self._logits(occupancy)).cpu().numpy()  # [X,Y,Z]
+        labels, n_bad = _argmax_classes(self._raw_logits(occupancy))
+        if n_bad:
+            raise self._not_finite(n_bad)
         if self.semantic:
-            return labels != 0, labels.astype(np.uint8)
+            return labels != 0, labels
         occupied = labels == 1
         classes = np.where(occupied, OCCUPIED_NO_SEMANTICS, 0).astype(np.uint8)
         return occupied, classes
 
 
-def _argmax_classes(logits: torch.Tensor) -> torch.Tensor:
-    """argmax over the class axis of [C, X, Y, Z] logits as uint8 [X, Y, Z] (the first of equal maxima,
-    as torch.argmax): one pass per class over contiguous slices, 2x faster than torch's reduction over
-    the outer axis on this CPU (8 vs 18 ms for 20 x 64 x 64 x 16)."""
-    best = logits[0].clone()
-    idx = torch.zeros(logits.shape[1:], dtype=torch.uint8, device=logits.device)
-    for c in range(1, logits.shape[0]):
-        better = logits[c] > best
-        best = torch.maximum(best, logits[c])
-        idx.masked_fill_(better, c)
-    return idx
+def _argmax_classes(logits: torch.Tensor) -> tuple[np.ndarray, int]:
+    """(argmax over the class axis of [C, X, Y, Z] logits as uint8 [X, Y, Z], number of NaN/Inf logits).
+
+    The first of equal maxima wins, as in torch.argmax. One compiled pass in the tensor's own layout
+    (class-first, or channels-last from a bf16 head) instead of torch's reduction over an outer or a
+    20-long inner axis (18 / 6 ms for 20 x 64 x 64 x 16 on one core; this: ~1 ms); the finiteness
+    check rides along.
+    """
+    if logits.dim() != 4 or logits.shape[0] > 255:
+        raise BadArgumentError(f"logits: expected [C <= 255, X, Y, Z], found {tuple(logits.shape)}")
+    spatial = tuple(logits.shape[1:])
+    last = logits.permute(1, 2, 3, 0)  # [X,Y,Z,C]
+    if last.is_contiguous() and not logits.is_contiguous():
+        a = last.float().numpy().reshape(-1, logits.shape[0])
+        idx, bad = _argmax_rows(a)
+    else:
+        a = logits.float().contiguous().numpy().reshape(logits.shape[0], -1)
+        idx, bad = _argmax_columns(a)
+    return idx.reshape(spatial), int(bad)
+
+
+@numba.njit(cache=True, nogil=True)
+def _argmax_columns(a: np.ndarray) -> tuple[np.ndarray, int]:
+    """argmax over axis 0 of float32 [C, N] (first maximum), and the count of non-finite entries."""
+    c_n, n = a.shape
+    best = a[0].copy()
+    idx = np.zeros(n, dtype=np.uint8)
+    bad = 0
+    for i in range(n):
+        bad += (best[i] - best[i]) != 0.0  # NaN or +-Inf: x - x is NaN
+    for c in range(1, c_n):
+        row = a[c]
+        for i in range(n):
+            v = row[i]
+            bad += (v - v) != 0.0
+            if v > best[i]:
+                best[i] = v
+                idx[i] = c
+    return idx, bad
+
+
+@numba.njit(cache=True, nogil=True)
+def _argmax_rows(a: np.ndarray) -> tuple[np.ndarray, int]:
+    """argmax over axis 1 of float32 [N, C] (first maximum), and the count of non-finite entries."""
+    n, c_n = a.shape
+    idx = np.zeros(n, dtype=np.uint8)
+    bad = 0
+    for i in range(n):
+        best = a[i, 0]
+        k = 0
+        for c in range(c_n):
+            v = a[i, c]
+            bad += (v - v) != 0.0
+            if v > best:
+                best = v
+                k = c
+        idx[i] = k
+    return idx, bad

@@ -17,11 +17,13 @@ table isolates the effect of occlusion prediction. Adding a method is one decora
         return Method("mine", planner=..., predictor=..., update_rule="query")
 
 Networks are loaded from `<checkpoints_dir>/<name>/` (default: the package's shipped
-checkpoints, agrnav/checkpoints/) once per `make_method` call; tests inject a `predictor`.
+checkpoints, agrnav/checkpoints/) once per `make_method` call, in `perception_dtype` ("auto": bf16
+on a CPU with native bf16, else fp32; Predictor); tests inject a `predictor`.
 """
 
 from __future__ import annotations
 
+import inspect
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +35,7 @@ from agrnav.errors import BadArgumentError, BadInputFileError
 UpdateRule = Literal["none", "merge", "query"]
 
 _REGISTRY: dict[str, Callable[..., Method]] = {}
+_TAKES_DTYPE: dict[str, bool] = {}
 #: "No wall-clock limit" for the planners in the simulator (node and evaluation budgets bound them).
 _NO_LIMIT_S = 600.0
 
@@ -59,11 +62,18 @@ class Method:
 
 
 def register_method(name: str):
-    """Decorator: register `factory(checkpoints_dir=None, predictor=None, planner_config=None) -> Method`."""
+    """Decorator: register `factory(checkpoints_dir=None, predictor=None, planner_config=None) -> Method`.
+
+    A factory that loads a network may also take `perception_dtype="auto"` (the precision the
+    benchmark asks for, passed to `load_predictor`); one without that parameter is never given it.
+    """
     def deco(fn):
         if name in _REGISTRY:
             raise ValueError(f"method {name!r} registered twice")
+        params = inspect.signature(fn).parameters
         _REGISTRY[name] = fn
+        _TAKES_DTYPE[name] = "perception_dtype" in params or any(
+            p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
         return fn
     return deco
 
@@ -74,11 +84,13 @@ def method_names() -> list[str]:
 
 
 def make_method(name: str, checkpoints_dir: str | Path | None = None, predictor: Any = None,
-                planner_config: Any = None) -> Method:
+                planner_config: Any = None, perception_dtype: str = "auto") -> Method:
     """Build method `name`; `predictor` (an object with `.predict`) replaces the checkpoint when given."""
     if name not in _REGISTRY:
         raise BadArgumentError(f"method: expected one of {method_names()}, found {name!r}")
-    return _REGISTRY[name](checkpoints_dir=checkpoints_dir, predictor=predictor, planner_config=planner_config)
+    extra = {"perception_dtype": perception_dtype} if _TAKES_DTYPE[name] else {}
+    return _REGISTRY[name](checkpoints_dir=checkpoints_dir, predictor=predictor, planner_config=planner_config,
+                           **extra)
 
 
 def shipped_checkpoints_dir() -> Path:
@@ -88,8 +100,9 @@ def shipped_checkpoints_dir() -> Path:
     return Path(agrnav.__file__).resolve().parent / "checkpoints"
 
 
-def load_predictor(model: str, checkpoints_dir: str | Path | None = None):
-    """Predictor of `<checkpoints_dir>/<model>/` (default the shipped one); a missing folder is named."""
+def load_predictor(model: str, checkpoints_dir: str | Path | None = None, dtype: str = "auto"):
+    """Predictor of `<checkpoints_dir>/<model>/` (default the shipped one) in precision `dtype`
+    (Predictor's choices; "auto" = bf16 on a CPU with native bf16, else fp32); a missing folder is named."""
     root = Path(checkpoints_dir) if checkpoints_dir is not None else shipped_checkpoints_dir()
     d = root / model
     if not (d / "model.safetensors").is_file():
@@ -97,7 +110,7 @@ def load_predictor(model: str, checkpoints_dir: str | Path | None = None):
                                 f"found {'no folder' if not d.is_dir() else sorted(p.name for p in d.iterdir())}")
     from agrnav.perception import Predictor
 
-    return Predictor.from_checkpoint(d, expect_model=model)
+    return Predictor.from_checkpoint(d, expect_model=model, dtype=dtype)
 
 
 def limit_threads(n: int = 1) -> int | None:
@@ -166,14 +179,14 @@ def _zhang(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
 
 
 @register_method("opnet")
-def _opnet(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    pred = predictor if predictor is not None else load_predictor("opnet", checkpoints_dir)
+def _opnet(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
+    pred = predictor if predictor is not None else load_predictor("opnet", checkpoints_dir, perception_dtype)
     return Method("opnet", planner=_kinodynamic_planner(planner_config, speed_compensation=False),
                   predictor=pred, update_rule="merge")
 
 
 @register_method("agrnav")
-def _agrnav(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir)
+def _agrnav(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
+    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
     return Method("agrnav", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
                   predictor=pred, update_rule="query", speed_compensation=True)
