@@ -1,10 +1,13 @@
 """Perception speed benchmark (issue 3 section 4). Prints figures; asserts nothing.
 
-1. SCONet forward latency at the simulator's grid 64 x 64 x 16, batch 1 (target <= 50 ms median on CPU).
+1. SCONet forward latency at the simulator's grid 64 x 64 x 16, batch 1 (target <= 50 ms median on CPU),
+   in each precision asked for (default fp32 and bf16, interleaved; bf16 is what the simulator runs on a
+   CPU with native bf16, with the head channels-last as the Predictor runs it).
 2. SCONet vs LMSCNet-SS at 256 x 256 x 32 in one process, interleaved (target latency ratio <= 1.15),
    with parameters and MACs of both.
 
     python benchmarks/bench_perception.py                      # CPU, default torch threads
+    python benchmarks/bench_perception.py --dtype fp32              # fp32 only
     python benchmarks/bench_perception.py --device cuda --dtype fp32 fp16 --iters 50
     python benchmarks/bench_perception.py --cpu-time   # also: single-thread CPU time per forward
 
@@ -25,7 +28,7 @@ import numpy as np
 import torch
 
 from agrnav.perception import build_model
-from agrnav.training.speed import compare, measure
+from agrnav.training.speed import compare, compare_dtypes
 
 
 def _line(r: dict) -> str:
@@ -51,7 +54,8 @@ def _cpu_time_ms(name: str, grid: tuple[int, int, int], iters: int) -> tuple[flo
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--dtype", nargs="+", default=["fp32"])
+    ap.add_argument("--dtype", nargs="+", default=["fp32", "bf16"],
+                    help="precisions (default fp32 bf16: the simulator runs bf16 where the CPU has it)")
     ap.add_argument("--iters", type=int, default=30, help="timed iterations at 64x64x16")
     ap.add_argument("--iters-large", type=int, default=6, help="timed rounds at 256x256x32")
     ap.add_argument("--cpu-time", action="store_true", help="also report single-thread CPU time per forward")
@@ -62,10 +66,12 @@ def main() -> None:
     print(f"torch {torch.__version__}, device {args.device} ({name}), threads {torch.get_num_threads()}, "
           f"load average before {os.getloadavg()[0]:.2f} (other processes share the CPU when > 0.5)")
     results = []
+    # the simulator's grid: every precision asked for, interleaved in one process (ratios trustworthy)
+    small = compare_dtypes("sconet", (64, 64, 16), args.dtype, device=args.device, warmup=5, iters=args.iters)
+    for r in small.values():
+        results.append(r)
+        print(_line(r), f"  ratio {r['ratio']:.3f}", "  target <= 50 ms (CPU)" if dev.type == "cpu" else "")
     for dtype in args.dtype:
-        small = measure("sconet", (64, 64, 16), device=args.device, dtype=dtype, warmup=5, iters=args.iters)
-        results.append(small)
-        print(_line(small), "   target <= 50 ms (CPU)" if dev.type == "cpu" else "")
         big = compare(["sconet", "lmscnet_ss"], (256, 256, 32), device=args.device, dtype=dtype, warmup=2,
                       iters=args.iters_large)
         for r in big.values():

@@ -103,8 +103,16 @@ def _cmd_ssc_speed(args) -> int:
     from agrnav.training import speed
 
     models = args.compare or [args.model]
-    results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=args.dtype,
-                            batch=args.batch, warmup=args.warmup, iters=args.iters)
+    dtypes = list(dict.fromkeys(args.dtype))
+    if len(dtypes) > 1 and len(models) > 1:
+        raise BadArgumentError(f"--dtype with --compare: expected one precision for several models or one model "
+                               f"in several precisions, found models {models} and dtypes {dtypes}")
+    if len(dtypes) > 1:
+        results = speed.compare_dtypes(models[0], grid=tuple(args.grid), dtypes=dtypes, device=args.device,
+                                       batch=args.batch, warmup=args.warmup, iters=args.iters)
+    else:
+        results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=dtypes[0],
+                                batch=args.batch, warmup=args.warmup, iters=args.iters)
     print(format_speed_table(results))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -115,12 +123,11 @@ def _cmd_ssc_speed(args) -> int:
 def format_speed_table(results: dict[str, dict]) -> str:
     """One row per model: latency (median, p90), FPS, parameters, GMACs, peak memory, ratio to the first."""
     first = next(iter(results.values()))
-    head = (f"grid {first['grid']} batch {first['batch']} device {first['device']} dtype {first['dtype']} "
-            f"threads {first['threads']}")
-    lines = [head, f"{'model':<16}{'median ms':>11}{'p90 ms':>10}{'FPS':>9}{'params':>11}{'GMACs':>8}"
+    head = (f"grid {first['grid']} batch {first['batch']} device {first['device']} threads {first['threads']}")
+    lines = [head, f"{'model':<16}{'dtype':<6}{'median ms':>11}{'p90 ms':>10}{'FPS':>9}{'params':>11}{'GMACs':>8}"
              f"{'peak MiB':>10}{'ratio':>7}"]
-    for name, r in results.items():
-        lines.append(f"{name:<16}{r['median_ms']:>11.2f}{r['p90_ms']:>10.2f}{r['fps']:>9.2f}{r['params']:>11,}"
+    for r in results.values():
+        lines.append(f"{r['model']:<16}{r['dtype']:<6}{r['median_ms']:>11.2f}{r['p90_ms']:>10.2f}{r['fps']:>9.2f}{r['params']:>11,}"
                      f"{r['macs'] / 1e9:>8.2f}{r['peak_mem_bytes'] / 2**20:>10.1f}{r['ratio']:>7.3f}")
     return "\n".join(lines)
 
@@ -233,7 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", type=_csv_list, help="several models timed in one process, e.g. sconet,lmscnet_ss")
     p.add_argument("--grid", type=_positive_int, nargs=3, default=[256, 256, 32], metavar=("X", "Y", "Z"))
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
-    p.add_argument("--dtype", default="fp32", choices=["fp32", "fp16", "bf16"])
+    p.add_argument("--dtype", nargs="+", default=["fp32"], choices=["fp32", "fp16", "bf16"],
+                   help="precision; several (e.g. fp32 bf16) time one model in each, interleaved in one process")
     p.add_argument("--batch", type=_positive_int, default=1)
     p.add_argument("--warmup", type=_positive_int, default=3)
     p.add_argument("--iters", type=_positive_int, default=10)

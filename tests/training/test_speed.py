@@ -68,3 +68,39 @@ def test_cuda_request_without_cuda():
         pytest.skip("CUDA present: the refusal path cannot be exercised")
     with pytest.raises(BadArgumentError, match="CUDA"):
         measure("sconet", (16, 16, 8), device="cuda")
+
+
+def test_compare_dtypes_interleaves_precisions_of_one_model():
+    from agrnav.training.speed import compare_dtypes
+
+    out = compare_dtypes("sconet", (16, 16, 8), ["fp32", "bf16"], warmup=0, iters=2)
+    assert list(out) == ["fp32", "bf16"] and [r["dtype"] for r in out.values()] == ["fp32", "bf16"]
+    assert out["fp32"]["ratio"] == 1.0 and out["bf16"]["params"] == out["fp32"]["params"]
+    assert out["bf16"]["ratio"] == pytest.approx(out["bf16"]["median_ms"] / out["fp32"]["median_ms"])
+    with pytest.raises(BadArgumentError, match="dtype"):
+        compare_dtypes("sconet", (16, 16, 8), ["fp32", "fp8"], iters=1)
+    with pytest.raises(BadArgumentError, match="distinct"):
+        compare_dtypes("sconet", (16, 16, 8), ["fp32", "fp32"], iters=1)
+
+
+def test_timed_models_get_the_predictors_layout():
+    from agrnav.perception.predictor import inference_layout
+    from agrnav.perception.registry import build_model
+
+    for dtype, device, want in ((torch.bfloat16, "cpu", True), (torch.float32, "cpu", False),
+                                (torch.bfloat16, "meta", False)):
+        model = inference_layout(build_model("sconet", grid_z=8), device, dtype)
+        assert model.head.channels_last == want
+        assert model.head.conv_out.weight.is_contiguous(memory_format=torch.channels_last_3d) == want
+
+
+def test_speed_cli_times_several_precisions(capsys):
+    from agrnav.cli import main
+
+    assert main(["ssc", "speed", "--model", "opnet", "--grid", "8", "8", "8", "--dtype", "fp32", "bf16",
+                 "--warmup", "1", "--iters", "1"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("opnet")]
+    assert [r[1] for r in rows] == ["fp32", "bf16"]
+    assert main(["ssc", "speed", "--compare", "sconet,opnet", "--grid", "8", "8", "8", "--dtype", "fp32", "bf16",
+                 "--iters", "1"]) == 2
+    assert "--compare" in capsys.readouterr().err

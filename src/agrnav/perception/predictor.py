@@ -56,6 +56,17 @@ def resolve_dtype(dtype: str, device: str | torch.device = "cpu") -> str:
     return "bf16" if torch.device(device).type == "cpu" and native_bf16_cpu() else "fp32"
 
 
+def inference_layout(model: nn.Module, device: str | torch.device, dtype: torch.dtype) -> nn.Module:
+    """`model` with the memory layout that is fastest for (device, dtype): in bf16 on a CPU the 3D heads
+    run channels-last (their 8-channel bf16 convolutions are ~3x faster so with AMX / AVX-512-BF16);
+    otherwise unchanged. Same results either way."""
+    if dtype == torch.bfloat16 and torch.device(device).type == "cpu":
+        for mod in model.modules():
+            if isinstance(mod, SegmentationHead3d):
+                mod.set_channels_last(True)
+    return model
+
+
 class Predictor:
     """`dtype` "bf16" (CPU with AMX / AVX-512-BF16: 2-3x faster, the same held-out IoU, README) or "fp16"
     (CUDA) run the network in reduced precision, "auto" picks bf16 where the CPU has it in hardware;
@@ -66,12 +77,7 @@ class Predictor:
         self.device = torch.device(device)
         self.dtype_name: str = resolve_dtype(dtype, self.device)
         self.dtype = _DTYPES[self.dtype_name]
-        self.model = model.to(self.device, self.dtype).eval()
-        if self.dtype == torch.bfloat16 and self.device.type == "cpu":
-            # bf16 3D convolutions are ~3x faster channels-last on CPUs with AMX / AVX-512-BF16
-            for mod in self.model.modules():
-                if isinstance(mod, SegmentationHead3d):
-                    mod.set_channels_last(True)
+        self.model = inference_layout(model.to(self.device, self.dtype).eval(), self.device, self.dtype)
         self.config = config
         self.grid_shape: tuple[int, int, int] = tuple(int(n) for n in config.grid_shape)
         self.voxel_m: float = float(config.voxel_m)

@@ -9,6 +9,9 @@ torch.cuda.synchronize(), so the number is the time until the logits exist.
 - `compare(model_names, grid, ...)`: several models in one process, timed round-robin (one forward
   of each per round, the order reversed every other round), so that load from other processes and
   thermal drift hit every model alike and the latency ratios can be trusted.
+- `compare_dtypes(model_name, grid, dtypes, ...)`: one model in several precisions, the same way.
+- Models run in the layout the navigation Predictor gives them (`inference_layout`: a bf16 head
+  channels-last on CPU), so these figures are the ones the robot gets.
 
 MACs are counted with torch.utils.flop_counter.FlopCounterMode on one forward on the "meta" device
 (shapes only, no compute): the counter counts multiply-add FLOPs of convolutions and matrix
@@ -33,6 +36,7 @@ import torch
 from torch import nn
 
 from agrnav.errors import BadArgumentError
+from agrnav.perception.predictor import inference_layout
 from agrnav.perception.registry import build_model, model_names
 
 DTYPES = {"fp32": torch.float32, "fp16": torch.float16, "bf16": torch.bfloat16}
@@ -103,7 +107,8 @@ class _Timed:
         model = _build(name, grid, model_kwargs).eval()
         self.params = sum(p.numel() for p in model.parameters())
         self.macs = count_macs(model, grid, batch)
-        self.model = model.to(dev, DTYPES[dtype])
+        self.model = inference_layout(model.to(dev, DTYPES[dtype]), dev, DTYPES[dtype])  # as the Predictor runs it
+        self.dtype = dtype
         self.x = _input(grid, batch, dev, DTYPES[dtype], seed)
         if dev.type == "cuda":
             _sync(dev)
@@ -152,14 +157,30 @@ def compare(models: Sequence[str], grid: Sequence[int], device: str = "cpu", dty
         raise BadArgumentError(f"models: expected distinct model names, found {list(models)}")
     dev = _check(grid, device, dtype, batch, warmup, iters)
     timed = [_Timed(m, grid, dev, dtype, batch, warmup, None, seed) for m in models]
+    return dict(zip(models, _round_robin(timed, iters, grid, dev)))
+
+
+def compare_dtypes(model_name: str, grid: Sequence[int], dtypes: Sequence[str], device: str = "cpu",
+                   batch: int = 1, warmup: int = 2, iters: int = 10, seed: int = 0) -> dict[str, dict]:
+    """`measure` of one model in several precisions in one process, interleaved as in `compare`;
+    keyed by dtype, each with `ratio` = its median latency / the first dtype's."""
+    if len(dtypes) < 1 or len(set(dtypes)) != len(dtypes):
+        raise BadArgumentError(f"dtypes: expected distinct precisions, found {list(dtypes)}")
+    dev = None
+    for d in dtypes:
+        dev = _check(grid, device, d, batch, warmup, iters)
+    timed = [_Timed(model_name, grid, dev, d, batch, warmup, None, seed) for d in dtypes]
+    return dict(zip(dtypes, _round_robin(timed, iters, grid, dev)))
+
+
+def _round_robin(timed: list[_Timed], iters: int, grid: Sequence[int], dev: torch.device) -> list[dict]:
+    """Time one forward of each per round (order reversed every other round); results with `ratio`
+    to the first."""
     for r in range(iters):
         for t in (timed if r % 2 == 0 else timed[::-1]):
             t.times_ms.append(t.once())
-    out = {}
-    for t in timed:
-        out[t.name] = {**t.result(), "grid": [int(n) for n in grid], "device": str(dev), "dtype": dtype,
-                       "threads": torch.get_num_threads()}
-    base = out[models[0]]["median_ms"]
-    for res in out.values():
-        res["ratio"] = res["median_ms"] / base
+    out = [{**t.result(), "grid": [int(n) for n in grid], "device": str(dev), "dtype": t.dtype,
+            "threads": torch.get_num_threads()} for t in timed]
+    for res in out:
+        res["ratio"] = res["median_ms"] / out[0]["median_ms"]
     return out
