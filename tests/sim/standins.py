@@ -108,3 +108,13 @@ class CarefulStraightPlanner(StraightPlanner):
             return SimpleNamespace(status=SimpleNamespace(name="NO_PATH"), trajectory=None, message="blocked",
                                    timings_s={})
         return res
+
+
+class PhantomPredictor:
+    """Predicts every voxel of the window occupied: the worst phantom a network could produce."""
+
+    def __init__(self, cls=13):
+        self.cls = cls
+
+    def predict(self, x):
+        return np.ones_like(x, dtype=bool), np.full(x.shape, self.cls, dtype=np.uint8)

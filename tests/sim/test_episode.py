@@ -174,3 +174,37 @@ def test_observed_free_space_beats_any_prediction(rule):
         assert free.any() and occ.any()
         assert (not (occ & free).any()) == wins
         assert (occ >= omap.occupied()).all()  # observed obstacles stay
+
+
+def test_phantom_predictions_fall_back_to_the_observed_map():
+    from standins import CarefulStraightPlanner, PhantomPredictor
+
+    def run(fallback):
+        method = Method("p", CarefulStraightPlanner(2.0, horizon_m=20.0), predictor=PhantomPredictor(),
+                        update_rule="query")
+        return run_episode(_world(), method, EpisodeConfig(timeout_s=20.0, prediction_fallback=fallback),
+                           record_trace=True)
+
+    # the paper's rule: once the first prediction is in (t = 1 s), the predicted wall of unseen space
+    # admits no trajectory and the robot stops, 14 m short of the goal
+    strict = run(False)
+    assert strict.metrics["outcome"] == "planner_failure" and strict.metrics["fallback_plans"] == 0
+    assert strict.trace["p_m"][-1, 0] < -5.0
+    # with the fallback it drives the empty room on what it observed; the trajectory it follows is
+    # checked against the observed map, so the phantoms ahead do not stop it at every step
+    m = run(True)
+    assert m.metrics["outcome"] == "success", m.metrics["error"]
+    assert m.metrics["fallback_plans"] >= 1 and m.metrics["blocked_replans"] == 0
+    assert len(m.trace["fallback_t_s"]) == m.metrics["fallback_plans"]
+    assert "fallback_OK" in m.metrics["plan_statuses"]
+    assert m.metrics["air_time_s"] == 0.0
+
+
+def test_no_fallback_when_the_predicted_map_admits_a_path():
+    from standins import CarefulStraightPlanner
+
+    method = Method("e", CarefulStraightPlanner(2.0, horizon_m=20.0), predictor=EchoPredictor(),
+                    update_rule="query")
+    m = run_episode(_world(), method, FAST, record_trace=True)
+    assert m.metrics["outcome"] == "success" and m.metrics["fallback_plans"] == 0
+    assert len(m.trace["fallback_t_s"]) == 0

@@ -25,7 +25,11 @@ One step of `dt_s` (sim time), in order:
    voxels (observed, plus predicted) grown by `inflation_m`; a hit triggers a replan.
 4. replan (periodic every `replan_period_s` on the sim clock, or triggered by 3, or when the
    trajectory ran out): ESDF and inflation refreshed in the box around the robot, the planner
-   called from the trajectory's reference state. Failure keeps the old trajectory while it is
+   called from the trajectory's reference state. For a method with a network, a failure on the
+   map with predictions is followed by a plan on the observed map alone (`prediction_fallback`):
+   predictions are guesses about unseen space, and phantom ones must not wall the robot in; such
+   a trajectory is checked against the observed map until a replan with predictions succeeds.
+   Failure keeps the old trajectory while it is
    still clear, else the robot stops (hovers if airborne); attempts repeat every `plan_retry_s`;
    `max_plan_failures` in a row with nothing to follow end the episode as `planner_failure`. A
    planner that raises ends it as `crash`. Planning takes no sim time (its wall clock is
@@ -104,6 +108,10 @@ class EpisodeConfig:
     observed_free_wins: bool = field(default=True, metadata={
         "help": "a voxel the map holds as observed free is never blocked by a prediction, however old the "
                 "observation (the world is static); False = only observations after the prediction win"})
+    prediction_fallback: bool = field(default=True, metadata={
+        "help": "methods with a network: when the map with predictions admits no trajectory, plan on the "
+                "observed map alone and follow that until a replan with predictions succeeds (README); "
+                "False = the paper's rule, predictions are obstacles like observations"})
     unknown_is_occupied: bool = field(default=False, metadata={
         "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
     occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={
@@ -384,11 +392,14 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     retry_step = 0  # after a failed replan, the next attempt waits until this step
     lat_steps = int(math.ceil(cfg.perception_latency_s / dt - 1e-9))
     fails = 0
-    m = {"replans": 0, "plan_failures": 0, "blocked_replans": 0, "takeoffs": 0, "perception_calls": 0,
+    maps_obs: _PlanningMaps | None = None  # the observed map alone, built at the first fallback
+    on_fallback = False  # the trajectory followed was planned without the predictions
+    m = {"replans": 0, "plan_failures": 0, "fallback_plans": 0, "blocked_replans": 0, "takeoffs": 0,
+         "perception_calls": 0,
          "camera_frames": 0, "energy_j": 0.0, "ground_time_s": 0.0, "hover_time_s": 0.0, "fly_time_s": 0.0,
          "ground_dist_m": 0.0, "air_dist_m": 0.0, "max_height_m": 0.0}
     outcome, error = None, ""
-    tr_t, tr_p, tr_mode, tr_replan = [], [], [], []
+    tr_t, tr_p, tr_mode, tr_replan, tr_fallback = [], [], [], [], []
     step = 0
     prev_mode = Mode.GROUND
     plan_statuses: dict[str, int] = {}
@@ -445,7 +456,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 need = True
             elif changed:
                 t0 = time.perf_counter()
-                occ_now = prediction.combined(omap) if prediction is not None else omap.blocked()
+                with_pred = prediction is not None and not on_fallback
+                occ_now = prediction.combined(omap) if with_pred else omap.blocked()
                 hit_rest = maps.blocked(traj.rest(step), occ_now)
                 wall["check"] += time.perf_counter() - t0
                 if hit_rest:
@@ -478,17 +490,50 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             wall["plan"] += time.perf_counter() - t1
             status = getattr(res.status, "name", str(res.status))
             plan_statuses[status] = plan_statuses.get(status, 0) + 1
+            fallback = False
+            if status != "OK" and prediction is not None and cfg.prediction_fallback:
+                # The predictions close every way: they are guesses about unseen space, so plan on what
+                # was observed and drive on; seeing the space settles the guess either way.
+                t2 = time.perf_counter()
+                first = maps_obs is None
+                if first:
+                    maps_obs = _PlanningMaps(grid, cfg)
+                t_esdf = maps_obs.refresh(omap.blocked(), None if first else state.position_m)
+                wall["esdf"] += t_esdf
+                ground_obs = omap.ground_class if method.speed_compensation else None
+                t3 = time.perf_counter()
+                try:
+                    res_obs = method.planner.plan(State(p0, v0, a0), goal,
+                                                  PlanningMap(grid, maps_obs.inflated, maps_obs.esdf, ground_obs))
+                except Exception as e:  # noqa: BLE001 - as for the first call: 'crash'
+                    wall["plan"] += time.perf_counter() - t3
+                    where = traceback.extract_tb(e.__traceback__)[-1]
+                    outcome = "crash"
+                    error = f"{type(e).__name__}: {e!r} at {Path(where.filename).name}:{where.lineno} ({where.name})"
+                    break
+                wall["plan"] += time.perf_counter() - t3
+                wall["update"] += t3 - t2 - t_esdf
+                st_obs = getattr(res_obs.status, "name", str(res_obs.status))
+                plan_statuses[f"fallback_{st_obs}"] = plan_statuses.get(f"fallback_{st_obs}", 0) + 1
+                if res_obs.trajectory is not None and st_obs == "OK":
+                    res, status, fallback = res_obs, st_obs, True
+                    m["fallback_plans"] += 1
             if res.trajectory is not None and status == "OK":
                 traj = _Following(res.trajectory, step, dt)
+                on_fallback = fallback
                 fails = 0
                 m["replans"] += 1
                 tr_replan.append(t)
+                if fallback:
+                    tr_fallback.append(t)
             else:
                 fails += 1
                 m["plan_failures"] += 1
                 retry_step = step + retry_every
-                # The old trajectory is kept only while it is still clear of what we know.
-                if traj is not None and (traj.finished(step) or maps.blocked(traj.rest(step))):
+                # The old trajectory is kept only while it is still clear of what we know (of what was
+                # observed, for one planned without the predictions).
+                if traj is not None and (traj.finished(step) or (
+                        maps_obs.blocked(traj.rest(step)) if on_fallback else maps.blocked(traj.rest(step)))):
                     traj = None
                 if fails >= cfg.max_plan_failures and traj is None:
                     outcome, error = "planner_failure", f"{fails} failed replans, last: {status} {res.message}"
@@ -543,7 +588,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         "ground_dist_m": m["ground_dist_m"], "air_dist_m": m["air_dist_m"], "energy_j": m["energy_j"],
         "avg_power_w": m["energy_j"] / time_s if time_s > 0 else 0.0, "takeoffs": m["takeoffs"],
         "max_height_m": m["max_height_m"], "replans": m["replans"], "blocked_replans": m["blocked_replans"],
-        "plan_failures": m["plan_failures"], "camera_frames": m["camera_frames"],
+        "plan_failures": m["plan_failures"], "fallback_plans": m["fallback_plans"],
+        "camera_frames": m["camera_frames"],
         "perception_calls": m["perception_calls"],
         "final_goal_dist_m": float(np.linalg.norm(state.position_m - goal)),
         "start_x_m": float(world.start_m[0]), "start_y_m": float(world.start_m[1]),
@@ -561,6 +607,7 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
         trace = {
             "t_s": np.asarray(tr_t, dtype=float), "p_m": np.asarray(tr_p, dtype=float).reshape(-1, 3),
             "mode": np.asarray(tr_mode, dtype=np.uint8), "replan_t_s": np.asarray(tr_replan, dtype=float),
+            "fallback_t_s": np.asarray(tr_fallback, dtype=float),
             "known_xy": known.any(axis=2), "occupied_xy": omap.occupied().any(axis=2),
             "predicted_xy": (prediction.predicted.any(axis=2) if prediction is not None
                              else np.zeros(grid.shape[:2], dtype=bool)),
