@@ -208,3 +208,19 @@ def test_no_fallback_when_the_predicted_map_admits_a_path():
     m = run_episode(_world(), method, FAST, record_trace=True)
     assert m.metrics["outcome"] == "success" and m.metrics["fallback_plans"] == 0
     assert len(m.trace["fallback_t_s"]) == 0
+
+
+def test_a_planner_that_raises_on_the_fallback_call_is_a_crash():
+    class FailsThenRaises(FailingPlanner):
+        calls = 0
+
+        def plan(self, start, goal_m, pmap, time_budget_s=None):
+            self.calls += 1
+            if self.calls == 2:  # the fallback call on the observed map
+                raise RuntimeError("fallback boom")
+            return super().plan(start, goal_m, pmap, time_budget_s)
+
+    planner = FailsThenRaises()
+    m = run_episode(_world(), Method("x", planner, predictor=EchoPredictor(), update_rule="query"), FAST).metrics
+    assert m["outcome"] == "crash" and "fallback boom" in m["error"] and "test_episode.py" in m["error"]
+    assert planner.calls == 2 and m["plan_statuses"] == "NO_PATH:1"

@@ -165,6 +165,17 @@ class EpisodeResult:
     trace: dict | None = None
 
 
+def _plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
+    """(result, status name, None), or (None, "CRASH", message naming the error and where it was raised)
+    when the planner raises: a raising planner ends the episode as 'crash', it never escapes."""
+    try:
+        res = planner.plan(start, goal_m, pmap)
+    except Exception as e:  # noqa: BLE001 - any planner error is the episode's outcome, not ours
+        where = traceback.extract_tb(e.__traceback__)[-1]
+        return None, "CRASH", f"{type(e).__name__}: {e!r} at {Path(where.filename).name}:{where.lineno} ({where.name})"
+    return res, getattr(res.status, "name", str(res.status)), None
+
+
 def _ball_offsets(radius_m: float, voxel_m: float) -> np.ndarray:
     r = int(math.ceil(radius_m / voxel_m - 1e-9))
     ax = np.arange(-r, r + 1)
@@ -479,16 +490,11 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 p0, v0, a0 = traj.state(step)
             else:
                 p0, v0, a0 = state.position_m, np.zeros(3), np.zeros(3)
-            try:
-                res = method.planner.plan(State(p0, v0, a0), goal, pmap)
-            except Exception as e:  # noqa: BLE001 - a planner that raises ends the episode as 'crash'
-                wall["plan"] += time.perf_counter() - t1
-                where = traceback.extract_tb(e.__traceback__)[-1]
-                outcome = "crash"
-                error = f"{type(e).__name__}: {e!r} at {Path(where.filename).name}:{where.lineno} ({where.name})"
-                break
+            res, status, crash = _plan_once(method.planner, State(p0, v0, a0), goal, pmap)
             wall["plan"] += time.perf_counter() - t1
-            status = getattr(res.status, "name", str(res.status))
+            if crash is not None:
+                outcome, error = "crash", crash
+                break
             plan_statuses[status] = plan_statuses.get(status, 0) + 1
             fallback = False
             if status != "OK" and prediction is not None and cfg.prediction_fallback:
@@ -502,18 +508,13 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 wall["esdf"] += t_esdf
                 ground_obs = omap.ground_class if method.speed_compensation else None
                 t3 = time.perf_counter()
-                try:
-                    res_obs = method.planner.plan(State(p0, v0, a0), goal,
-                                                  PlanningMap(grid, maps_obs.inflated, maps_obs.esdf, ground_obs))
-                except Exception as e:  # noqa: BLE001 - as for the first call: 'crash'
-                    wall["plan"] += time.perf_counter() - t3
-                    where = traceback.extract_tb(e.__traceback__)[-1]
-                    outcome = "crash"
-                    error = f"{type(e).__name__}: {e!r} at {Path(where.filename).name}:{where.lineno} ({where.name})"
-                    break
+                res_obs, st_obs, crash = _plan_once(method.planner, State(p0, v0, a0), goal,
+                                                    PlanningMap(grid, maps_obs.inflated, maps_obs.esdf, ground_obs))
                 wall["plan"] += time.perf_counter() - t3
                 wall["update"] += t3 - t2 - t_esdf
-                st_obs = getattr(res_obs.status, "name", str(res_obs.status))
+                if crash is not None:
+                    outcome, error = "crash", crash
+                    break
                 plan_statuses[f"fallback_{st_obs}"] = plan_statuses.get(f"fallback_{st_obs}", 0) + 1
                 if res_obs.trajectory is not None and st_obs == "OK":
                     res, status, fallback = res_obs, st_obs, True
