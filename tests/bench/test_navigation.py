@@ -204,9 +204,10 @@ def test_demo_writes_a_figure_and_a_summary(tmp_path):
 def test_real_episodes_identical_with_one_and_two_workers(tmp_path):
     from agrnav.sim.episode import EpisodeConfig
 
-    base = dict(envs=("square_room", "corridor"), methods=("zhang",), trials=2, seed=3, plots=False,
+    # agrnav: the network (bf16 where the CPU has it, one thread per worker) must not break determinism
+    base = dict(envs=("square_room", "corridor"), methods=("zhang", "agrnav"), trials=2, seed=3, plots=False,
                 episode=EpisodeConfig(timeout_s=4.0))
     a = read_rows(run_benchmark(BenchConfig(out_dir=str(tmp_path / "a"), workers=1, **base)) / "results.jsonl")
     b = read_rows(run_benchmark(BenchConfig(out_dir=str(tmp_path / "b"), workers=2, **base)) / "results.jsonl")
-    assert len(a) == 4 and all(r["outcome"] != "error" for r in a), [r.get("error") for r in a]
+    assert len(a) == 8 and all(r["outcome"] != "error" for r in a), [r.get("error") for r in a]
     assert _stable(a) == _stable(b)
