@@ -182,8 +182,9 @@ def test_phantom_predictions_fall_back_to_the_observed_map():
     def run(fallback):
         method = Method("p", CarefulStraightPlanner(2.0, horizon_m=20.0), predictor=PhantomPredictor(),
                         update_rule="query")
-        return run_episode(_world(), method, EpisodeConfig(timeout_s=20.0, prediction_fallback=fallback),
-                           record_trace=True)
+        # fallback_keep_m = 0: the observed map alone (this predictor also fills the space next to the robot)
+        return run_episode(_world(), method, EpisodeConfig(timeout_s=20.0, prediction_fallback=fallback,
+                                                           fallback_keep_m=0.0), record_trace=True)
 
     # the paper's rule: once the first prediction is in (t = 1 s), the predicted wall of unseen space
     # admits no trajectory and the robot stops, 14 m short of the goal
@@ -224,3 +225,30 @@ def test_a_planner_that_raises_on_the_fallback_call_is_a_crash():
     m = run_episode(_world(), Method("x", planner, predictor=EchoPredictor(), update_rule="query"), FAST).metrics
     assert m["outcome"] == "crash" and "fallback boom" in m["error"] and "test_episode.py" in m["error"]
     assert planner.calls == 2 and m["plan_statuses"] == "NO_PATH:1"
+
+
+def test_fallback_occupancy_keeps_exactly_the_predictions_near_the_robot():
+    from agrnav.grid import GridSpec
+    from agrnav.sim.episode import _fallback_occupancy
+
+    grid = GridSpec((-2.0, -3.0, 0.0), 0.1, (40, 50, 6))
+    rng = np.random.default_rng(0)
+    observed = rng.random(grid.shape) < 0.05
+    predicted = observed | (rng.random(grid.shape) < 0.3)
+    robot = np.array([-0.37, -1.12, 0.2])
+    for keep in (0.0, 0.35, 1.5, 10.0):
+        out = _fallback_occupancy(grid, observed.copy(), predicted, robot, keep)
+        # brute force: every voxel centre, its x-y distance to the robot
+        ijk = np.stack(np.meshgrid(*[np.arange(n) for n in grid.shape], indexing="ij"), axis=-1)
+        centres = np.asarray(grid.origin_m) + (ijk + 0.5) * grid.voxel_m
+        near = np.hypot(centres[..., 0] - robot[0], centres[..., 1] - robot[1]) <= keep
+        np.testing.assert_array_equal(out, observed | (predicted & near))
+
+
+@pytest.mark.parametrize("kw", [{"fallback_keep_m": -0.1}, {"fallback_keep_m": float("nan")}, {"dt_s": 0.0},
+                                {"inflation_m": -1.0}, {"max_plan_failures": 0}])
+def test_bad_episode_settings_are_named(kw):
+    from agrnav.errors import BadArgumentError
+
+    with pytest.raises(BadArgumentError, match=next(iter(kw))):
+        EpisodeConfig(**kw)

@@ -26,9 +26,10 @@ One step of `dt_s` (sim time), in order:
 4. replan (periodic every `replan_period_s` on the sim clock, or triggered by 3, or when the
    trajectory ran out): ESDF and inflation refreshed in the box around the robot, the planner
    called from the trajectory's reference state. For a method with a network, a failure on the
-   map with predictions is followed by a plan on the observed map alone (`prediction_fallback`):
-   predictions are guesses about unseen space, and phantom ones must not wall the robot in; such
-   a trajectory is checked against the observed map until a replan with predictions succeeds.
+   map with predictions is followed by a plan on the observed map alone (`prediction_fallback`;
+   `fallback_keep_m` > 0 also keeps the predictions that close to the robot): predictions are
+   guesses about unseen space, and phantom ones must not wall the robot in; such a trajectory is
+   checked against that map until a replan with predictions succeeds.
    Failure keeps the old trajectory while it is
    still clear, else the robot stops (hovers if airborne); attempts repeat every `plan_retry_s`;
    `max_plan_failures` in a row with nothing to follow end the episode as `planner_failure`. A
@@ -112,6 +113,10 @@ class EpisodeConfig:
         "help": "methods with a network: when the map with predictions admits no trajectory, plan on the "
                 "observed map alone and follow that until a replan with predictions succeeds (README); "
                 "False = the paper's rule, predictions are obstacles like observations"})
+    fallback_keep_m: float = field(default=0.0, metadata={
+        "help": "the fallback plan keeps the predictions within this x-y distance of the robot (space it may enter "
+                "before it sees it settled); 0 = the observed map alone (default: 1.5 m lost 26-29 corridor "
+                "trials to planner failures and saved no collision, README), m"})
     unknown_is_occupied: bool = field(default=False, metadata={
         "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
     occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={
@@ -127,7 +132,7 @@ class EpisodeConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
-        for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz"):
+        for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number >= 0, found {v!r}")
@@ -163,6 +168,27 @@ class EpisodeResult:
 
     metrics: dict
     trace: dict | None = None
+
+
+def _fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray, robot_m, keep_m: float
+                        ) -> np.ndarray:
+    """What the fallback plans on: the observed occupancy, plus the predicted voxels whose centres lie within
+    `keep_m` (x-y) of the robot. Far predictions are what can wall the robot in, and it will see that space
+    on its way; the near ones it would enter before seeing them settled. Modifies `observed` in place."""
+    if keep_m <= 0:
+        return observed
+    c = grid.world_to_index(np.asarray(robot_m, dtype=float).reshape(1, 3))[0]
+    r = int(math.ceil(keep_m / grid.voxel_m))
+    lo = np.maximum(c[:2] - r, 0)
+    hi = np.minimum(c[:2] + r + 1, np.asarray(grid.shape[:2]))
+    if np.any(hi <= lo):
+        return observed
+    box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
+    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - robot_m[0]
+    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - robot_m[1]
+    disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= keep_m ** 2
+    observed[box] |= with_predictions[box] & disk[:, :, None]
+    return observed
 
 
 def _plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
@@ -467,8 +493,10 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 need = True
             elif changed:
                 t0 = time.perf_counter()
-                with_pred = prediction is not None and not on_fallback
-                occ_now = prediction.combined(omap) if with_pred else omap.blocked()
+                occ_now = omap.blocked() if prediction is None else prediction.combined(omap)
+                if on_fallback:
+                    occ_now = _fallback_occupancy(grid, omap.blocked(), occ_now, state.position_m,
+                                                  cfg.fallback_keep_m)
                 hit_rest = maps.blocked(traj.rest(step), occ_now)
                 wall["check"] += time.perf_counter() - t0
                 if hit_rest:
@@ -504,7 +532,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 first = maps_obs is None
                 if first:
                     maps_obs = _PlanningMaps(grid, cfg)
-                t_esdf = maps_obs.refresh(omap.blocked(), None if first else state.position_m)
+                occ_fb = _fallback_occupancy(grid, omap.blocked(), occ, state.position_m, cfg.fallback_keep_m)
+                t_esdf = maps_obs.refresh(occ_fb, None if first else state.position_m)
                 wall["esdf"] += t_esdf
                 ground_obs = omap.ground_class if method.speed_compensation else None
                 t3 = time.perf_counter()
