@@ -493,10 +493,13 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
                 need = True
             elif changed:
                 t0 = time.perf_counter()
-                occ_now = omap.blocked() if prediction is None else prediction.combined(omap)
-                if on_fallback:
-                    occ_now = _fallback_occupancy(grid, omap.blocked(), occ_now, state.position_m,
-                                                  cfg.fallback_keep_m)
+                if prediction is None:
+                    occ_now = omap.blocked()
+                elif on_fallback:  # what the fallback planned on (the predictions only when some are kept)
+                    occ_now = omap.blocked() if cfg.fallback_keep_m <= 0 else _fallback_occupancy(
+                        grid, omap.blocked(), prediction.combined(omap), state.position_m, cfg.fallback_keep_m)
+                else:
+                    occ_now = prediction.combined(omap)
                 hit_rest = maps.blocked(traj.rest(step), occ_now)
                 wall["check"] += time.perf_counter() - t0
                 if hit_rest:
