@@ -278,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="skip trials already in OUT/results.jsonl")
     p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
     p.add_argument("--address", help="Ray cluster address (with --backend ray)")
-    p.add_argument("--perception-dtype", choices=["auto", "fp32", "bf16", "fp16"],
+    p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
     p.set_defaults(func=_cmd_bench)

@@ -211,3 +211,13 @@ def test_real_episodes_identical_with_one_and_two_workers(tmp_path):
     b = read_rows(run_benchmark(BenchConfig(out_dir=str(tmp_path / "b"), workers=2, **base)) / "results.jsonl")
     assert len(a) == 8 and all(r["outcome"] != "error" for r in a), [r.get("error") for r in a]
     assert _stable(a) == _stable(b)
+
+
+def test_perception_dtype_choices_are_the_predictors(tmp_path, capsys):
+    from agrnav.bench.navigation import PERCEPTION_DTYPES
+    from agrnav.cli import main
+    from agrnav.perception.predictor import DTYPE_CHOICES
+
+    assert PERCEPTION_DTYPES == DTYPE_CHOICES
+    assert main(["bench", "--perception-dtype", "int8", "--out", str(tmp_path / "b")]) == 2
+    assert "perception_dtype" in capsys.readouterr().err

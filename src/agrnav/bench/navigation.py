@@ -56,6 +56,9 @@ BENCHMARK_SEED_LIMIT = 1_000_000
 _RESUMABLE_FIELDS = ("trials", "workers", "out_dir", "resume", "backend", "address", "trial_time_limit_s",
                      "plots", "trace_trials")
 _KEY = ("env", "method", "trial")
+#: BenchConfig.perception_dtype's choices: the Predictor's DTYPE_CHOICES, spelled out here so that the
+#: benchmark does not import torch (a test keeps the two equal).
+PERCEPTION_DTYPES = ("auto", "fp32", "bf16", "fp16")
 
 
 @dataclass(frozen=True)
@@ -108,8 +111,8 @@ def validate(cfg: BenchConfig) -> BenchConfig:
         raise BadArgumentError(f"backend: expected 'process' or 'ray', found {cfg.backend!r}")
     if cfg.address is not None and cfg.backend != "ray":
         raise BadArgumentError(f"address: only used with backend 'ray', found backend {cfg.backend!r}")
-    if cfg.perception_dtype not in ("auto", "fp32", "bf16", "fp16"):
-        raise BadArgumentError(f"perception_dtype: expected 'auto', 'fp32', 'bf16' or 'fp16', "
+    if cfg.perception_dtype not in PERCEPTION_DTYPES:
+        raise BadArgumentError(f"perception_dtype: expected one of {list(PERCEPTION_DTYPES)}, "
                                f"found {cfg.perception_dtype!r}")
     if cfg.trace_trials < 0:
         raise BadArgumentError(f"trace_trials: expected >= 0, found {cfg.trace_trials}")

@@ -33,8 +33,9 @@ from agrnav.perception.checkpoint import CheckpointConfig, load_checkpoint
 OCCUPIED_NO_SEMANTICS = 255
 
 
-_DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16, "fp16": torch.float16}
-DTYPE_CHOICES = ("auto", *_DTYPES)
+#: Precision names -> torch dtypes (fixed precisions; "auto" resolves to one of them).
+TORCH_DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16, "fp16": torch.float16}
+DTYPE_CHOICES = ("auto", *TORCH_DTYPES)
 
 
 def native_bf16_cpu() -> bool:
@@ -76,7 +77,7 @@ class Predictor:
                  dtype: str = "fp32") -> None:
         self.device = torch.device(device)
         self.dtype_name: str = resolve_dtype(dtype, self.device)
-        self.dtype = _DTYPES[self.dtype_name]
+        self.dtype = TORCH_DTYPES[self.dtype_name]
         self.model = inference_layout(model.to(self.device, self.dtype).eval(), self.device, self.dtype)
         self.config = config
         self.grid_shape: tuple[int, int, int] = tuple(int(n) for n in config.grid_shape)

@@ -36,10 +36,11 @@ import torch
 from torch import nn
 
 from agrnav.errors import BadArgumentError
-from agrnav.perception.predictor import inference_layout
+from agrnav.perception.predictor import TORCH_DTYPES, inference_layout
 from agrnav.perception.registry import build_model, model_names
 
-DTYPES = {"fp32": torch.float32, "fp16": torch.float16, "bf16": torch.bfloat16}
+#: Precision names -> torch dtypes: the Predictor's, so timing and navigation accept the same names.
+DTYPES = TORCH_DTYPES
 
 
 def _check(grid: Sequence[int], device: str, dtype: str, batch: int, warmup: int, iters: int) -> torch.device:
