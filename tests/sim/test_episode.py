@@ -92,7 +92,7 @@ def test_incremental_planning_maps_equal_a_global_recompute():
     from agrnav.grid import GridSpec
     from agrnav.mapping.esdf import signed_distance
     from agrnav.planning.map_view import inflate
-    from agrnav.sim.episode import _PlanningMaps
+    from agrnav.sim.planning_maps import PlanningMaps as _PlanningMaps
 
     grid = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 36, 12))
     cfg = EpisodeConfig(inflation_m=0.4, esdf_max_distance_m=1.0)
@@ -114,7 +114,7 @@ def test_incremental_planning_maps_equal_a_global_recompute():
 
 def test_local_refresh_leaves_far_changes_pending():
     from agrnav.grid import GridSpec
-    from agrnav.sim.episode import _PlanningMaps
+    from agrnav.sim.planning_maps import PlanningMaps as _PlanningMaps
 
     grid = GridSpec((0.0, 0.0, 0.0), 0.1, (200, 20, 10))
     maps = _PlanningMaps(grid, EpisodeConfig(local_box_half_m=2.0))
@@ -151,8 +151,9 @@ def test_a_newly_seen_obstacle_on_the_trajectory_stops_the_robot_before_it():
 @pytest.mark.parametrize("rule", ["query", "merge"])
 def test_observed_free_space_beats_any_prediction(rule):
     from agrnav.mapping.occupancy import OccupancyMap
-    from agrnav.sim.episode import _PredictionState, map_grid
+    from agrnav.sim.episode import map_grid
     from agrnav.sim.perception_step import window_grid
+    from agrnav.sim.planning_maps import PredictionState as _PredictionState
     from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
 
     w = _world([Box((2.0, -1, 0), (3.0, 1, 1.0), 1)])
@@ -229,7 +230,7 @@ def test_a_planner_that_raises_on_the_fallback_call_is_a_crash():
 
 def test_fallback_occupancy_keeps_exactly_the_predictions_near_the_robot():
     from agrnav.grid import GridSpec
-    from agrnav.sim.episode import _fallback_occupancy
+    from agrnav.sim.planning_maps import fallback_occupancy as _fallback_occupancy
 
     grid = GridSpec((-2.0, -3.0, 0.0), 0.1, (40, 50, 6))
     rng = np.random.default_rng(0)

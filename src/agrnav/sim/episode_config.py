@@ -1,0 +1,141 @@
+"""The settings of one closed-loop episode, and the two maps they define.
+
+AGRNav paper, section V (the simulation protocol of Table 1) and the parents' rates (replanning
+every 1 s, a 30 Hz depth camera, a 0.1 m log-odds map): `EpisodeConfig` holds every rate,
+tolerance and map size of `agrnav.sim.episode.run_episode`; `map_grid` is the navigation map
+of a world and `occupancy_config` the log-odds parameters of one simulated camera frame.
+The rules behind the defaults are in docs/decisions.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from agrnav.errors import BadArgumentError
+from agrnav.mapping.occupancy import OccupancyConfig, logit
+from agrnav.sim.energy import EnergyConfig
+from agrnav.sim.robot import RobotConfig
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Rates, tolerances and maps of one episode (sim time in seconds, lengths in metres)."""
+
+    dt_s: float = field(default=0.05, metadata={"help": "simulation step, s"})
+    timeout_s: float = field(default=60.0, metadata={"help": "episode ends as 'timeout' after this sim time, s"})
+    stall_time_s: float = field(default=10.0, metadata={
+        "help": "episode also ends as 'timeout' (stalled) when the robot moved less than stall_dist_m in this "
+                "much sim time; it can no longer arrive faster than a timeout would tell, s"})
+    stall_dist_m: float = field(default=0.5, metadata={"help": "see stall_time_s, m"})
+    goal_tolerance_m: float = field(default=0.5, metadata={"help": "success when within this distance of the goal, m"})
+    camera_period_s: float = field(default=0.2, metadata={"help": "depth frame period (5 Hz), sim s"})
+    camera_stride_px: int = field(default=8, metadata={
+        "help": "pixel stride of the 640x480 depth camera (8 -> 80x60 rays, ~0.1 m apart at 5 m), px"})
+    evidence_rate_hz: float = field(default=30.0, metadata={
+        "help": "frame rate whose log-odds evidence per second one sim frame carries (parents: 30 Hz); 0 = none"})
+    camera_height_m: float = field(default=0.3, metadata={"help": "camera height above the robot position, m"})
+    perception_period_s: float = field(default=1.0, metadata={
+        "help": "scene-completion period (= the replanning period, so each periodic replan meets a fresh "
+                "prediction), sim s"})
+    perception_latency_s: float = field(default=0.05, metadata={
+        "help": "delay before a prediction is usable (latency_mode=configured), s"})
+    perception_input: Literal["map", "last_frame"] = field(default="map", metadata={
+        "help": "network input: 'map' (observed occupancy + known floor, as the paper) or 'last_frame' "
+                "(the latest frame's points, the synthetic training rule)"})
+    latency_mode: Literal["configured", "measured"] = field(default="configured", metadata={
+        "help": "'configured' (deterministic) or 'measured' (wall-clock of the network)"})
+    replan_period_s: float = field(default=1.0, metadata={"help": "replanning period (parents: 1 s), sim s"})
+    map_voxel_m: float = field(default=0.1, metadata={"help": "voxel of the world-sized occupancy map, m"})
+    map_height_m: float = field(default=3.0, metadata={
+        "help": "height of the map (and of the space the planner may use); the window's top is 3.0 m, m"})
+    window_voxel_m: float = field(default=0.2, metadata={"help": "voxel of the perception window, m"})
+    window_shape: tuple[int, int, int] = field(default=(64, 64, 16), metadata={
+        "help": "perception window in voxels (x, y, z), robot-centred"})
+    window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
+    inflation_m: float = field(default=0.4, metadata={
+        "help": "obstacle inflation for the search: body radius + one map voxel, m"})
+    esdf_max_distance_m: float = field(default=1.0, metadata={
+        "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
+    local_box_half_m: float = field(default=6.0, metadata={
+        "help": "half size (x-y) of the box around the robot where the planner's ESDF and inflation are "
+                "refreshed at a replan (planning horizon 5 m + 1 m), m"})
+    max_plan_failures: int = field(default=5, metadata={
+        "help": "consecutive failed replans with no usable trajectory before 'planner_failure'"})
+    plan_retry_s: float = field(default=0.2, metadata={"help": "retry period after a failed replan, sim s"})
+    observed_free_wins: bool = field(default=True, metadata={
+        "help": "a voxel the map holds as observed free is never blocked by a prediction, however old the "
+                "observation (the world is static); False = only observations after the prediction win"})
+    prediction_fallback: bool = field(default=True, metadata={
+        "help": "methods with a network: when the map with predictions admits no trajectory, plan on the "
+                "observed map alone and follow that until a replan with predictions succeeds (README); "
+                "False = the paper's rule, predictions are obstacles like observations"})
+    fallback_keep_m: float = field(default=0.0, metadata={
+        "help": "the fallback plan keeps the predictions within this x-y distance of the robot (space it may enter "
+                "before it sees it settled); 0 = the observed map alone (default: 1.5 m lost 26-29 corridor "
+                "trials to planner failures and saved no collision, README), m"})
+    unknown_is_occupied: bool = field(default=False, metadata={
+        "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
+    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={
+        "help": "log-odds map parameters at the parents' 30 Hz (scaled by evidence_rate_hz)"})
+    robot: RobotConfig = field(default_factory=RobotConfig, metadata={"help": "vehicle body and tracking"})
+    energy: EnergyConfig = field(default_factory=EnergyConfig, metadata={"help": "powers of the modes"})
+
+    def __post_init__(self) -> None:
+        positive = ("dt_s", "timeout_s", "goal_tolerance_m", "camera_period_s", "perception_period_s",
+                    "replan_period_s", "map_voxel_m", "window_voxel_m", "esdf_max_distance_m", "local_box_half_m",
+                    "plan_retry_s", "camera_height_m", "map_height_m", "stall_time_s", "stall_dist_m")
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
+        for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number >= 0, found {v!r}")
+        if self.camera_stride_px < 1:
+            raise BadArgumentError(f"EpisodeConfig.camera_stride_px: expected >= 1, found {self.camera_stride_px}")
+        if self.max_plan_failures < 1:
+            raise BadArgumentError(f"EpisodeConfig.max_plan_failures: expected >= 1, found {self.max_plan_failures}")
+        if self.perception_input not in ("map", "last_frame"):
+            raise BadArgumentError(f"EpisodeConfig.perception_input: expected 'map' or 'last_frame', "
+                                   f"found {self.perception_input!r}")
+        if self.latency_mode not in ("configured", "measured"):
+            raise BadArgumentError(
+                f"EpisodeConfig.latency_mode: expected 'configured' or 'measured', found {self.latency_mode!r}")
+        ws = tuple(self.window_shape)
+        if len(ws) != 3 or min(ws) < 1:
+            raise BadArgumentError(f"EpisodeConfig.window_shape: expected 3 sizes >= 1, found {self.window_shape!r}")
+        ratio = self.window_voxel_m / self.map_voxel_m
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise BadArgumentError(f"EpisodeConfig.window_voxel_m: expected a whole multiple of map_voxel_m "
+                                   f"({self.map_voxel_m}), found {self.window_voxel_m}")
+
+
+def map_grid(world, cfg: EpisodeConfig):
+    """The navigation map: the world's x-y extent, z from the floor to min(world top, map_height_m)."""
+    from agrnav.grid import GridSpec
+
+    hi = np.asarray(world.bounds_max_m, dtype=float).copy()
+    hi[2] = min(hi[2], float(world.bounds_min_m[2]) + cfg.map_height_m)
+    return GridSpec.from_bounds(world.bounds_min_m, hi, cfg.map_voxel_m)
+
+
+def occupancy_config(cfg: EpisodeConfig) -> OccupancyConfig:
+    """The map's config for one sim frame: hit and miss log-odds scaled by evidence_rate_hz * period.
+
+    The parents fuse a 30 Hz camera, so a new obstacle is occupied after 6 frames = 0.2 s. The sim
+    renders fewer frames (default 5 Hz) to stay fast; scaling the per-frame evidence keeps the
+    evidence per second, hence the 0.2 s, instead of letting an obstacle take 1.2 s to appear.
+    """
+    from agrnav.config import replace
+
+    occ = replace(cfg.occupancy, unknown_is_free=not cfg.unknown_is_occupied)
+    w = cfg.evidence_rate_hz * cfg.camera_period_s
+    if w <= 0 or abs(w - 1.0) < 1e-12:
+        return occ
+    scale = lambda p: 1.0 / (1.0 + math.exp(-w * logit(p)))  # noqa: E731 - logit(p') = w logit(p)
+    return replace(occ, p_hit=min(scale(occ.p_hit), 1 - 1e-9), p_miss=max(scale(occ.p_miss), 1e-9))

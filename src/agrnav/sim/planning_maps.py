@@ -1,0 +1,154 @@
+"""What the planner sees in an episode: the planning maps (occupancy, inflation, ESDF) refreshed
+where they changed, the method's prediction layer, and the fallback's map without predictions.
+
+AGRNav paper, section III-B (the query-based update writes predictions into the map the planner
+reads) and Fig. 2. Thin stateful shells over agrnav.mapping's pure functions.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from agrnav.errors import BadArgumentError
+from agrnav.sim.episode_config import EpisodeConfig
+
+
+def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray, robot_m, keep_m: float
+                        ) -> np.ndarray:
+    """What the fallback plans on: the observed occupancy, plus the predicted voxels whose centres lie within
+    `keep_m` (x-y) of the robot. Far predictions are what can wall the robot in, and it will see that space
+    on its way; the near ones it would enter before seeing them settled. Modifies `observed` in place."""
+    if keep_m <= 0:
+        return observed
+    c = grid.world_to_index(np.asarray(robot_m, dtype=float).reshape(1, 3))[0]
+    r = int(math.ceil(keep_m / grid.voxel_m))
+    lo = np.maximum(c[:2] - r, 0)
+    hi = np.minimum(c[:2] + r + 1, np.asarray(grid.shape[:2]))
+    if np.any(hi <= lo):
+        return observed
+    box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
+    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - robot_m[0]
+    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - robot_m[1]
+    disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= keep_m ** 2
+    observed[box] |= with_predictions[box] & disk[:, :, None]
+    return observed
+
+
+def ball_offsets(radius_m: float, voxel_m: float) -> np.ndarray:
+    r = int(math.ceil(radius_m / voxel_m - 1e-9))
+    ax = np.arange(-r, r + 1)
+    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
+    return g[(g * g).sum(axis=1) <= (radius_m / voxel_m) ** 2 + 1e-9]
+
+
+class PlanningMaps:
+    """Occupancy the planner sees, its inflation and its ESDF, refreshed only where they changed.
+
+    A global dilation and distance transform of the 20 x 20 x 5 m map every second would cost
+    more than the rest of the loop, so each refresh finds the bounding box of the voxels that
+    changed since the last one and recomputes the ESDF there (EsdfMap.update_box, equal to a
+    global recompute), and the inflation from the ESDF in the region it refreshed.
+    """
+
+    def __init__(self, grid, cfg: EpisodeConfig) -> None:
+        from agrnav.mapping.esdf import EsdfMap
+
+        self.grid = grid
+        self.inflation_m = cfg.inflation_m
+        self.local_box_half_m = cfg.local_box_half_m
+        self.occupied = np.zeros(grid.shape, dtype=bool)
+        self.inflated = np.zeros(grid.shape, dtype=bool)
+        self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
+        self.offsets = ball_offsets(cfg.inflation_m, grid.voxel_m)
+        if not cfg.inflation_m + grid.voxel_m < cfg.esdf_max_distance_m:
+            raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
+                                   f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
+
+    def refresh(self, occupied: np.ndarray, center_m=None) -> float:
+        """Take the new occupancy (only inside the local box around `center_m`, when given; changes
+        outside it wait for a later refresh nearer to them); returns the wall-clock seconds spent."""
+        t0 = time.perf_counter()
+        shape = np.asarray(self.grid.shape)
+        if center_m is None:
+            b_lo, b_hi = np.zeros(3, dtype=np.int64), shape.copy()
+        else:
+            c = self.grid.world_to_index(np.asarray(center_m, dtype=float))
+            h = int(math.ceil(self.local_box_half_m / self.grid.voxel_m))
+            b_lo = np.array([max(c[0] - h, 0), max(c[1] - h, 0), 0])
+            b_hi = np.array([min(c[0] + h + 1, shape[0]), min(c[1] + h + 1, shape[1]), shape[2]])
+            if np.any(b_hi <= b_lo):
+                return time.perf_counter() - t0
+        box = tuple(slice(a, b) for a, b in zip(b_lo, b_hi))
+        diff = occupied[box] != self.occupied[box]
+        if not diff.any():
+            return time.perf_counter() - t0
+        ext = np.array([np.flatnonzero(diff.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
+                        for ax in range(3)])
+        lo, hi = b_lo + ext[:, 0], b_lo + ext[:, 1] + 1
+        self.occupied[box] = occupied[box]
+        out_lo, out_hi = self.esdf.update_box(self.occupied, lo, hi)
+        region = tuple(slice(a, b) for a, b in zip(out_lo, out_hi))
+        # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
+        # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
+        # the same ball as `offsets`; valid because inflation_m < the ESDF cap (checked in __init__).
+        d = self.esdf.distance[region].astype(np.float64) + 0.5 * self.grid.voxel_m
+        self.inflated[region] = d <= self.inflation_m + 1e-4
+        return time.perf_counter() - t0
+
+    def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None) -> bool:
+        """Whether any point [N, 3] lies within the inflation radius of an occupied voxel.
+
+        With `occupied` given, tests against that grid directly (a ball of voxels around each point,
+        no dilation of the map); otherwise against the inflation of the last refresh.
+        """
+        if len(points_m) == 0:
+            return False
+        shape = np.asarray(self.grid.shape)
+        ijk = self.grid.world_to_index(points_m)
+        if occupied is None:
+            inside = self.grid.contains_index(ijk)
+            return bool(self.inflated[tuple(ijk[inside].T)].any())
+        cand = (ijk[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3)
+        cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]
+        return bool(occupied[tuple(cand.T)].any())
+
+
+class PredictionState:
+    """The method's prediction layer, written by its update rule (agrnav.mapping.prediction_update)."""
+
+    def __init__(self, grid, rule: str, robot_radius_m: float, observed_free_wins: bool = True) -> None:
+        from agrnav.mapping.prediction_update import PredictionLayer, PredictionUpdateConfig
+
+        self.layer = PredictionLayer(grid)
+        self.rule = rule
+        self.observed_free_wins = observed_free_wins
+        self.cfg = PredictionUpdateConfig(robot_radius_m=robot_radius_m)
+
+    def apply(self, wp, omap, robot_p) -> None:
+        from agrnav.mapping.prediction_update import merge_update, query_update
+
+        update = query_update if self.rule == "query" else merge_update
+        update(omap, self.layer, wp.window, wp.occupied, wp.classes, robot_pos_m=np.asarray(robot_p, dtype=float),
+               cfg=self.cfg)
+
+    def combined(self, omap) -> np.ndarray:
+        from agrnav.mapping.prediction_update import combined_occupancy
+
+        occ = combined_occupancy(omap, self.layer)
+        if self.observed_free_wins:
+            # A network fed only occupied voxels guesses obstacles in space the robot has seen empty;
+            # in a static, noise-free world that observation is the truth, whenever it was made.
+            occ &= ~omap.free_observed()
+        return occ
+
+    def ground_class(self, omap) -> np.ndarray:
+        from agrnav.mapping.prediction_update import combined_ground_class
+
+        return combined_ground_class(omap, self.layer)
+
+    @property
+    def predicted(self) -> np.ndarray:
+        return self.layer.occupied
