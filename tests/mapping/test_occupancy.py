@@ -11,7 +11,7 @@ import pytest
 from agrnav.config import from_dict
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
-from agrnav.mapping.occupancy import OccupancyConfig, OccupancyMap, inflate
+from agrnav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from agrnav.traversal import traverse
 
 GRID = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 30, 20))
@@ -231,22 +231,6 @@ def test_origin_outside_map_is_clipped_and_report_box_bounds_changes():
     assert m.occupied().sum() == 0 and m.known()[0, 10, 10]
     changed = np.argwhere(m.log_odds != before)
     assert len(changed) and np.all(changed >= rep.box_lo) and np.all(changed < rep.box_hi)
-
-
-def brute_inflate(mask, r):
-    out = np.zeros_like(mask)
-    occ = np.argwhere(mask)
-    for idx in np.argwhere(np.ones_like(mask)):
-        if len(occ) and (((occ - idx) ** 2).sum(1) <= r * r + 1e-9).any():
-            out[tuple(idx)] = True
-    return out
-
-
-@pytest.mark.parametrize("r", [0.0, 0.5, 1.0, 1.5, 2.0, 3.5])
-def test_inflate_matches_ball_brute_force(r):
-    rng = np.random.default_rng(int(r * 10))
-    mask = rng.random((9, 8, 7)) < 0.03
-    np.testing.assert_array_equal(inflate(mask, r), brute_inflate(mask, r))
 
 
 def test_inflated_uses_policy_and_default_radius():

@@ -91,7 +91,7 @@ def test_evidence_scaling_keeps_the_parents_time_to_occupied():
 def test_incremental_planning_maps_equal_a_global_recompute():
     from agrnav.grid import GridSpec
     from agrnav.mapping.esdf import signed_distance
-    from agrnav.planning.map_view import inflate
+    from agrnav.mapping.inflation import inflate
     from agrnav.sim.planning_maps import PlanningMaps as _PlanningMaps
 
     grid = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 36, 12))

@@ -31,10 +31,10 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from scipy import ndimage
 
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
+from agrnav.mapping.inflation import inflate
 from agrnav.traversal import _walk
 
 
@@ -258,33 +258,6 @@ def _as_cloud(points_m) -> np.ndarray:
 CHUNK_POINTS = 1 << 20
 
 
-def _ball_offsets(radius_vox: float) -> np.ndarray:
-    r = int(math.floor(radius_vox + 1e-9))
-    g = np.arange(-r, r + 1)
-    off = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
-    return off[(off ** 2).sum(1) <= radius_vox ** 2 + 1e-9]
-
-
-def inflate(mask: np.ndarray, radius_vox: float) -> np.ndarray:
-    """bool grid of voxels whose centre lies within radius_vox (voxels) of a centre set in `mask`."""
-    mask = np.asarray(mask, dtype=bool)
-    if radius_vox < 1.0 or not mask.any():
-        return mask.copy()
-    off = _ball_offsets(radius_vox)
-    if len(off) > 33:
-        # Many offsets: one exact EDT is cheaper than OR-ing that many shifted copies.
-        return ndimage.distance_transform_edt(~mask) <= radius_vox + 1e-9
-    out = mask.copy()
-    shape = mask.shape
-    for dx, dy, dz in off:
-        if dx == dy == dz == 0:
-            continue
-        src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip((dx, dy, dz), shape))
-        dst = tuple(slice(max(0, d), n - max(0, -d)) for d, n in zip((dx, dy, dz), shape))
-        out[dst] |= mask[src]
-    return out
-
-
 class OccupancyMap:
     """A log-odds occupancy grid on `grid`, updated one depth frame at a time."""
 
@@ -437,4 +410,4 @@ class OccupancyMap:
         if isinstance(r, bool) or not isinstance(r, (int, float, np.floating, np.integer)) \
                 or not math.isfinite(r) or r < 0:
             raise BadArgumentError(f"radius_m: expected a finite number >= 0, found {radius_m!r}")
-        return inflate(self.blocked(), float(r) / self.grid.voxel_m)
+        return inflate(self.blocked(), self.grid.voxel_m, float(r))

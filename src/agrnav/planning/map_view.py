@@ -15,32 +15,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
 from agrnav.mapping.esdf import EsdfMap
+from agrnav.mapping.inflation import inflate
 
 #: ESDF cap used by `from_occupancy`: larger than the optimiser's clearance d0 = 0.4 m, so the
 #: collision cost sees a real slope wherever it is active.
 DEFAULT_MAX_DISTANCE_M = 2.0
-
-
-def ball_structure(radius_voxels: int) -> np.ndarray:
-    """bool [2r+1]^3: the voxels whose centres lie within `radius_voxels` of the middle one."""
-    r = int(radius_voxels)
-    ax = np.arange(-r, r + 1)
-    xx, yy, zz = np.meshgrid(ax, ax, ax, indexing="ij")
-    return (xx * xx + yy * yy + zz * zz) <= r * r + 1e-9
-
-
-def inflate(occupied: np.ndarray, voxel_m: float, inflation_m: float) -> np.ndarray:
-    """bool copy of `occupied` dilated by a ball of `inflation_m` (rounded up to whole voxels)."""
-    occ = np.asarray(occupied, dtype=bool)
-    r = int(math.ceil(inflation_m / voxel_m - 1e-9)) if inflation_m > 0 else 0
-    if r == 0 or not occ.any():
-        return occ.copy()
-    return ndimage.binary_dilation(occ, structure=ball_structure(r))
 
 
 @dataclass(frozen=True)

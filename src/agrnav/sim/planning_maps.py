@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.mapping.inflation import ball_offsets, inflated_from_distance
 from agrnav.sim.episode_config import EpisodeConfig
 
 
@@ -35,13 +36,6 @@ def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray,
     disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= keep_m ** 2
     observed[box] |= with_predictions[box] & disk[:, :, None]
     return observed
-
-
-def ball_offsets(radius_m: float, voxel_m: float) -> np.ndarray:
-    r = int(math.ceil(radius_m / voxel_m - 1e-9))
-    ax = np.arange(-r, r + 1)
-    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
-    return g[(g * g).sum(axis=1) <= (radius_m / voxel_m) ** 2 + 1e-9]
 
 
 class PlanningMaps:
@@ -94,8 +88,8 @@ class PlanningMaps:
         # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
         # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
         # the same ball as `offsets`; valid because inflation_m < the ESDF cap (checked in __init__).
-        d = self.esdf.distance[region].astype(np.float64) + 0.5 * self.grid.voxel_m
-        self.inflated[region] = d <= self.inflation_m + 1e-4
+        self.inflated[region] = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m,
+                                                       self.inflation_m)
         return time.perf_counter() - t0
 
     def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None) -> bool:
