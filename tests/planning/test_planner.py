@@ -5,11 +5,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.planner import Planner, PlannerConfig, PlanStatus
-from agrnav.planning.speed_compensation import ground_speed_cap, segment_max_speed, speed_factor_grid
+from agrnav.planning.speed_compensation import ground_speed_cap, segment_max_speed
 from agrnav.planning.state import State
 
 ROOM = GridSpec((-10.0, -10.0, 0.0), 0.1, (200, 200, 50))
@@ -171,23 +174,63 @@ def test_all_occupied_map_and_sealed_goal(open_map):
 
 
 def test_speed_compensation_table_and_caps():
-    gc = np.array([[9, 17], [255, 15]], dtype=np.uint8)
-    f = speed_factor_grid(gc)
-    assert f[0, 0] == 1.0 and f[0, 1] < f[0, 0] and f[1, 1] <= f[0, 1] and f[1, 0] == pytest.approx(0.6)
-    cap = ground_speed_cap(gc, 2.5)
-    assert cap.max() <= 2.5 and cap[0, 0] == 2.5
+    from agrnav.planning.speed_compensation import DEFAULT_CLASS_GAINS, SpeedCompensationConfig
+
+    gc = np.array([[9, 17], [255, 11]], dtype=np.uint8)
+    cfg = SpeedCompensationConfig(nominal_mps=1.5)
+    cap = ground_speed_cap(gc, 2.5, cfg)
+    # road at the vehicle limit (1.5 x 1.7 capped), sidewalk 1.5 x 1.3, terrain and unknown at nominal
+    assert cap[0, 0] == 2.5 and cap[1, 1] == pytest.approx(1.95) and cap[0, 1] == 1.5 and cap[1, 0] == 1.5
     g = GridSpec((0, 0, 0), 1.0, (2, 2, 1))
-    assert segment_max_speed(gc, g, [[0.5, 0.5], [0.5, 1.5]], 2.5) == pytest.approx(1.25)
-    assert segment_max_speed(None, g, [[0.5, 0.5]], 2.5) == 2.5
+    assert segment_max_speed(gc, g, [[0.5, 0.5], [1.5, 1.5]], 2.5, cfg) == pytest.approx(1.95)
+    assert segment_max_speed(gc, g, [[0.5, 0.5], [0.5, 1.5]], 2.5, cfg) == pytest.approx(1.5)
+    assert segment_max_speed(None, g, [[0.5, 0.5]], 2.5, cfg) == 1.5  # no semantics: nominal
+    assert ground_speed_cap(gc, 1.0, cfg).max() == 1.0  # the vehicle limit bounds everything
+    # the default: nominal at the vehicle limit, so no class changes anything
+    assert np.all(ground_speed_cap(gc, 2.5) == 2.5)
+    assert DEFAULT_CLASS_GAINS == {9: 1.7, 10: 1.45, 11: 1.3, 12: 1.3}
+    with pytest.raises(BadArgumentError, match="class_gains"):
+        SpeedCompensationConfig(class_gains={17: 0.9})  # a class may never slow below nominal
+    with pytest.raises(BadArgumentError, match="nominal_mps"):
+        SpeedCompensationConfig(nominal_mps=0.0)
 
 
-def test_speed_compensation_slows_the_robot_on_terrain(open_map):
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 255), min_size=1, max_size=30), st.floats(0.5, 3.0), st.floats(0.3, 3.0))
+def test_speed_compensation_never_below_nominal(classes, nominal, limit):
+    from agrnav.planning.speed_compensation import SpeedCompensationConfig
+
+    cfg = SpeedCompensationConfig(nominal_mps=nominal, class_gains={9: 1.7, 11: 1.3, 17: 1.0})
+    gc = np.array(classes, dtype=np.uint8).reshape(1, -1)
+    cap = ground_speed_cap(gc, limit, cfg)
+    assert np.all(cap >= min(nominal, limit) - 1e-12) and np.all(cap <= limit + 1e-12)
+
+
+def test_robot_without_semantics_drives_at_nominal_and_road_lets_it_go_faster(open_map):
+    from agrnav.planning.speed_compensation import SpeedCompensationConfig
+
+    road = np.full(ROOM.shape[:2], 9, dtype=np.uint8)
+    fast = _pmap(np.zeros(ROOM.shape, dtype=bool), ground_class=road)
+    goal = np.array([-2.0, 0.0, 0.0])
+    planner = Planner(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5)))
+    plain = planner.plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
+    on_road = planner.plan(State([-8, 0, 0]), goal, fast, time_budget_s=BUDGET)
+    assert plain.ok and on_road.ok
+    _t, _p, v, _a = _samples(plain.trajectory)
+    assert np.abs(v[:, :2]).max() <= 1.5 + 1e-6
+    _t, _p, v, _a = _samples(on_road.trajectory)
+    assert np.abs(v[:, :2]).max() > 1.5 + 0.2
+    assert on_road.trajectory.duration_s < plain.trajectory.duration_s
+
+
+def test_terrain_is_never_slower_than_no_semantics(open_map):
     terrain = np.full(ROOM.shape[:2], 17, dtype=np.uint8)
-    slow = _pmap(np.zeros(ROOM.shape, dtype=bool), ground_class=terrain)
+    on_terrain = _pmap(np.zeros(ROOM.shape, dtype=bool), ground_class=terrain)
     goal = np.array([-4.0, 0.0, 0.0])
-    fast_res = Planner().plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
-    slow_res = Planner().plan(State([-8, 0, 0]), goal, slow, time_budget_s=BUDGET)
-    assert fast_res.ok and slow_res.ok
-    _t, _p, v, _a = _samples(slow_res.trajectory)
-    assert np.abs(v[:, :2]).max() <= 0.5 * 2.5 + 1e-6
-    assert slow_res.trajectory.duration_s > fast_res.trajectory.duration_s
+    from agrnav.planning.speed_compensation import SpeedCompensationConfig
+
+    planner = Planner(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5)))
+    plain = planner.plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
+    res = planner.plan(State([-8, 0, 0]), goal, on_terrain, time_budget_s=BUDGET)
+    assert plain.ok and res.ok
+    assert res.trajectory.duration_s == pytest.approx(plain.trajectory.duration_s, rel=1e-6)

@@ -31,7 +31,7 @@ from agrnav.planning.bspline import GROUND_Z_M, UniformBspline, fit_bspline, gro
 from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.optimizer import OptimizerConfig, optimize, stretch_knots
-from agrnav.planning.speed_compensation import SpeedCompensationConfig, ground_speed_cap
+from agrnav.planning.speed_compensation import SpeedCompensationConfig, ground_speed_cap, nominal_ground_speed
 from agrnav.planning.state import State
 
 
@@ -55,7 +55,8 @@ class PlannerConfig:
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig, metadata={"help": "B-spline optimiser"})
     speed: SpeedCompensationConfig = field(default_factory=SpeedCompensationConfig,
                                            metadata={"help": "semantic ground speed table"})
-    use_speed_compensation: bool = _f(True, "cap ground speed by the class under the path (needs ground_class)")
+    use_speed_compensation: bool = _f(True, "drive faster than nominal over passable classes under the path "
+                                            "(needs ground_class; else the nominal ground speed everywhere)")
     fallback_heuristic_weight: float = _f(5.0, "greedier retry when the first search runs out of nodes or time")
     first_search_share: float = _f(0.5, "share of the remaining budget the first search may use")
     speed_compensation_in_search: bool = _f(False, "also cap the search's ground primitives (slower search)")
@@ -275,9 +276,11 @@ class Planner:
             return done(PlanStatus.OK, Trajectory(still, ground_z_m=cfg.ground_z_m), "start == goal: stay",
                         snapped)
 
-        cap = None
+        # Every method drives at the nominal ground speed; semantics may only raise it (section III).
         if cfg.use_speed_compensation and pmap.ground_class is not None:
             cap = ground_speed_cap(pmap.ground_class, cfg.search.max_vel_mps, cfg.speed)
+        else:
+            cap = np.full(grid.shape[:2], nominal_ground_speed(cfg.search.max_vel_mps, cfg.speed))
         t_search = time.perf_counter()
         remaining = budget - (t_search - t_begin)
         # By default the caps act in the back end only (per ground control point, then stretching):

@@ -1,27 +1,30 @@
-"""Semantic speed compensation: the ground speed allowed over each kind of ground.
+"""Semantic speed compensation, as the AGRNav paper defines it: faster on passable ground.
 
-AGRNav (Wang et al. 2024, section IV-C and FACTS.md section 1) uses the semantic classes of the
-completed scene to drive faster on passable ground such as road. Here a table maps each
-SemanticKITTI ground class to a factor of the vehicle's speed limit; the cap of a cell is
-factor x vehicle limit, so the vehicle limit always bounds it. Cells whose class is unknown (255),
-empty (0) or not a ground class (an obstacle class seen from above) get `unknown_factor`.
+AGRNav (Wang et al. 2024, section III): the planner "offers speed compensation for the robot
+using the semantics predicted, allowing for acceleration in passable areas, e.g., roads". So every
+method drives on the ground at one nominal speed (`SpeedCompensationConfig.nominal_mps`), and a
+method with semantics may drive faster over the classes this table lists, up to the vehicle limit;
+no class ever lowers the speed below nominal (refused by the config). Cells whose class is
+unknown (255), empty (0), not in the table, or whose method has no semantics get the nominal speed.
 
-| class | id | factor |
+| class | id | gain on the nominal speed |
 |---|---|---|
-| road | 9 | 1.0 |
-| parking | 10 | 0.8 |
-| sidewalk | 11 | 0.7 |
-| other-ground | 12 | 0.7 |
-| terrain | 17 | 0.5 |
-| vegetation | 15 | 0.4 |
-| unknown / other | 255, 0, ... | 0.6 |
+| road | 9 | 1.7 |
+| parking | 10 | 1.45 |
+| sidewalk | 11 | 1.3 |
+| other-ground | 12 | 1.3 |
+| terrain, vegetation, unknown, other | 17, 15, 255, ... | 1.0 |
 
-The factors are this project's choice (the paper gives no numbers): smooth paved surfaces at the
-full limit, shared or marked surfaces a little slower, unpaved terrain and low vegetation at about
-half speed where wheel slip and bumps limit a small robot. The planner applies the cap in the
-search (horizontal speed of each ground primitive, per cell under it) and in the optimiser (the
-per-axis velocity limit of each ground control point); `segment_max_speed` gives the cap of a
-whole ground segment from the classes under its path.
+The gains are this project's choice (the paper gives none; docs/decisions.md): from a nominal
+1.5 m/s, road reaches the vehicle limit, parking about 2.2 m/s and sidewalk about 2.0 m/s.
+The default nominal speed is the vehicle limit itself (2.5 m/s), which leaves speed compensation
+no room to act: our search plans ground primitives at the vehicle limit and the back end alone
+slows them, and with a nominal speed below the limit every method then stays airborne far longer
+after a hop (measured in the README). Set `nominal_mps` (YAML `planner: speed: nominal_mps`) to
+run the paper's rule; the search learning the ground speed is the open step. Flight is not affected (its limit is the
+vehicle limit, 2.5 m/s per axis, for every method). The planner applies the cap in its back end
+(the per-axis velocity limit of each ground control point, then knot stretching);
+`segment_max_speed` gives the cap of a whole ground segment from the classes under its path.
 """
 
 from __future__ import annotations
@@ -36,51 +39,70 @@ from agrnav.errors import BadArgumentError
 ROAD, PARKING, SIDEWALK, OTHER_GROUND, VEGETATION, TERRAIN = 9, 10, 11, 12, 15, 17
 UNKNOWN = 255
 
-DEFAULT_FACTORS = {ROAD: 1.0, PARKING: 0.8, SIDEWALK: 0.7, OTHER_GROUND: 0.7, TERRAIN: 0.5, VEGETATION: 0.4}
+#: Gain on the nominal ground speed per passable class (>= 1); classes not listed drive at nominal.
+DEFAULT_CLASS_GAINS = {ROAD: 1.7, PARKING: 1.45, SIDEWALK: 1.3, OTHER_GROUND: 1.3}
+#: The ground speed of every method where no semantics raise it (m/s): the vehicle limit (see above).
+NOMINAL_GROUND_SPEED_MPS = 2.5
 
 
 @dataclass(frozen=True)
 class SpeedCompensationConfig:
-    factors: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_FACTORS),
-                                      metadata={"help": "ground class -> factor of the vehicle speed limit"})
-    unknown_factor: float = field(default=0.6, metadata={"help": "factor for unknown / non-ground classes"})
+    nominal_mps: float = field(default=NOMINAL_GROUND_SPEED_MPS, metadata={
+        "help": "ground speed of every method where no semantics raise it (no semantics, unknown or unlisted "
+                "class), m/s"})
+    class_gains: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_CLASS_GAINS), metadata={
+        "help": "passable ground class -> gain >= 1 on nominal_mps (the vehicle limit bounds the product)"})
 
     def __post_init__(self) -> None:
-        for c, f in {**self.factors, UNKNOWN: self.unknown_factor}.items():
-            if not (0 <= int(c) <= 255) or not (math.isfinite(f) and 0 < f <= 1):
-                raise BadArgumentError(f"SpeedCompensationConfig: expected class 0..255 -> factor in (0, 1], "
-                                       f"found {c} -> {f}")
+        if not (isinstance(self.nominal_mps, (int, float)) and math.isfinite(self.nominal_mps)
+                and self.nominal_mps > 0):
+            raise BadArgumentError(f"SpeedCompensationConfig.nominal_mps: expected a finite number > 0, "
+                                   f"found {self.nominal_mps!r}")
+        for c, g in self.class_gains.items():
+            if not (0 <= int(c) <= 255) or not (isinstance(g, (int, float)) and math.isfinite(g) and g >= 1.0):
+                raise BadArgumentError(f"SpeedCompensationConfig.class_gains: expected class 0..255 -> a gain >= 1 "
+                                       f"(no class drives below nominal), found {c} -> {g!r}")
 
-    def lut(self) -> np.ndarray:
-        """float [256]: factor per class id."""
-        t = np.full(256, self.unknown_factor)
-        for c, f in self.factors.items():
-            t[int(c)] = f
-        return t
+    def lut(self, vehicle_max_mps: float) -> np.ndarray:
+        """float [256] m/s: the ground speed per class id, within [min(nominal, limit), limit]."""
+        t = np.full(256, float(self.nominal_mps))
+        for c, g in self.class_gains.items():
+            t[int(c)] = float(g) * float(self.nominal_mps)
+        return np.minimum(t, float(vehicle_max_mps))
 
 
-def speed_factor_grid(ground_class, cfg: SpeedCompensationConfig = SpeedCompensationConfig()) -> np.ndarray:
-    """float [X, Y]: the factor under each cell (uint8 classes; 255 = unknown)."""
-    gc = np.asarray(ground_class)
-    if gc.ndim != 2:
-        raise BadArgumentError(f"ground_class: expected a 2-D class grid [X, Y], found shape {gc.shape}")
-    return cfg.lut()[gc.astype(np.uint8)]
+def _check_limit(vehicle_max_mps) -> None:
+    if not (isinstance(vehicle_max_mps, (int, float, np.floating)) and math.isfinite(vehicle_max_mps)
+            and vehicle_max_mps > 0):
+        raise BadArgumentError(f"vehicle_max_mps: expected a finite number > 0, found {vehicle_max_mps!r}")
 
 
 def ground_speed_cap(ground_class, vehicle_max_mps: float,
                      cfg: SpeedCompensationConfig = SpeedCompensationConfig()) -> np.ndarray:
-    """float [X, Y] m/s: factor x vehicle limit (never above the vehicle limit)."""
-    if not (math.isfinite(vehicle_max_mps) and vehicle_max_mps > 0):
-        raise BadArgumentError(f"vehicle_max_mps: expected a finite number > 0, found {vehicle_max_mps!r}")
-    return np.minimum(speed_factor_grid(ground_class, cfg) * vehicle_max_mps, vehicle_max_mps)
+    """float [X, Y] m/s: the ground speed over each cell (uint8 classes [X, Y]; 255 = unknown).
+
+    Never below the nominal speed (unless the vehicle limit is lower), never above the vehicle limit.
+    """
+    _check_limit(vehicle_max_mps)
+    gc = np.asarray(ground_class)
+    if gc.ndim != 2:
+        raise BadArgumentError(f"ground_class: expected a 2-D class grid [X, Y], found shape {gc.shape}")
+    return cfg.lut(vehicle_max_mps)[gc.astype(np.uint8)]
+
+
+def nominal_ground_speed(vehicle_max_mps: float, cfg: SpeedCompensationConfig = SpeedCompensationConfig()) -> float:
+    """The ground speed without semantics: the nominal speed, within the vehicle limit (m/s)."""
+    _check_limit(vehicle_max_mps)
+    return float(min(cfg.nominal_mps, vehicle_max_mps))
 
 
 def segment_max_speed(ground_class, grid, xy_m, vehicle_max_mps: float,
                       cfg: SpeedCompensationConfig = SpeedCompensationConfig()) -> float:
-    """The cap (m/s) of a ground segment: the slowest class under its sampled path xy_m [N, 2]."""
+    """The cap (m/s) of a ground segment: the slowest class under its sampled path xy_m [N, 2];
+    the nominal speed without semantics (`ground_class` None) or without samples."""
     xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
     if ground_class is None or xy.shape[0] == 0:
-        return float(vehicle_max_mps)  # no semantics: no compensation
+        return nominal_ground_speed(vehicle_max_mps, cfg)
     cap = ground_speed_cap(ground_class, vehicle_max_mps, cfg)
     ij = np.floor((xy - np.asarray(grid.origin_m[:2])) / grid.voxel_m).astype(np.int64)
     ij = np.clip(ij, 0, np.asarray(cap.shape) - 1)
