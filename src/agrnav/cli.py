@@ -270,7 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     # bench
     p = sub.add_parser("bench", help="the navigation benchmark (the paper's Table 1)")
     p.add_argument("--envs", type=_csv_list, help="comma-separated worlds (default square_room,corridor)")
-    p.add_argument("--methods", type=_csv_list, help="comma-separated methods (default fan,zhang,opnet,agrnav)")
+    p.add_argument("--methods", type=_csv_list,
+                   help="comma-separated methods (default fan,zhang,agrnav_nopred,opnet,agrnav)")
     p.add_argument("--trials", type=_positive_int, help="trials per world and method (--trials 100 = paper)")
     p.add_argument("--seed", type=int, help="benchmark seed; one seed reproduces the table")
     p.add_argument("--workers", type=_positive_int, help="parallel worker processes")

@@ -20,8 +20,20 @@ def _empty_room(seed):
                  start_yaw_rad=float(np.arctan2(goal[1] - start[1], goal[0] - start[0])))
 
 
-def test_the_papers_four_methods_are_registered_in_order():
-    assert method_names()[:4] == ["fan", "zhang", "opnet", "agrnav"]
+def test_the_papers_methods_ablations_and_ceilings_are_registered():
+    names = method_names()
+    assert [n for n in names if n in ("fan", "zhang", "opnet", "agrnav")] == ["fan", "zhang", "opnet", "agrnav"]
+    assert {"agrnav_nopred", "agrnav_nosc", "oracle_window", "oracle_world"} <= set(names)
+
+
+def test_zhang_is_tabv_as_published_and_agrnav_nopred_is_agrnav_without_prediction():
+    zhang, nopred = make_method("zhang"), make_method("agrnav_nopred")
+    agr = make_method("agrnav", predictor=EchoPredictor())
+    assert zhang.planner.cfg.search.parent_frontier_penalty and not zhang.speed_compensation
+    assert not nopred.planner.cfg.search.parent_frontier_penalty and nopred.predictor is None
+    assert nopred.planner.cfg == agr.planner.cfg and nopred.speed_compensation == agr.speed_compensation
+    nosc = make_method("agrnav_nosc", predictor=EchoPredictor())
+    assert not nosc.speed_compensation and nosc.update_rule == agr.update_rule == "query"
 
 
 @pytest.mark.parametrize("name", method_names())

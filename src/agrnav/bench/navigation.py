@@ -66,7 +66,7 @@ class BenchConfig:
     """What to run and where; every field has a default that finishes in a few minutes here."""
 
     envs: tuple[str, ...] = field(default=("square_room", "corridor"), metadata={"help": "worlds to run"})
-    methods: tuple[str, ...] = field(default=("fan", "zhang", "opnet", "agrnav"), metadata={
+    methods: tuple[str, ...] = field(default=("fan", "zhang", "agrnav_nopred", "opnet", "agrnav"), metadata={
         "help": "navigation methods (agrnav.sim.methods registry)"})
     trials: int = field(default=3, metadata={"help": "trials per world and method (100 = the paper's protocol)"})
     seed: int = field(default=0, metadata={"help": "benchmark seed; trial i uses world seed seed + i"})

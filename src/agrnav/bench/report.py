@@ -35,7 +35,11 @@ PAPER_TABLE1: dict[tuple[str, str], dict[str, float]] = {
 OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash", "error", "trial_timeout")
 #: The paper's order of rows; other names follow alphabetically.
 ENV_ORDER = ("square_room", "corridor")
-METHOD_ORDER = ("fan", "zhang", "opnet", "agrnav")
+METHOD_ORDER = ("fan", "zhang", "agrnav_nopred", "opnet", "agrnav", "agrnav_nosc", "oracle_window", "oracle_world")
+#: What prediction is measured against: our planner on the observed map alone.
+PAIRED_REFERENCE = "agrnav_nopred"
+#: The ceiling that decides whether a world can judge prediction at all.
+CEILING = "oracle_world"
 _MEANS = ("time_s", "path_length_m", "avg_power_w", "energy_j", "air_time_share")
 
 
@@ -90,6 +94,57 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
     out["power_change_vs_fan"] = _power_change(out["rows"], "fan")
     # zhang is the same planner without prediction: the cleanest view of what prediction changes
     out["power_change_vs_zhang"] = _power_change(out["rows"], "zhang")
+    out["paired_energy"] = paired_energy(rows, PAIRED_REFERENCE, confidence)
+    out["world_fitness"] = world_fitness(out["paired_energy"])
+    return out
+
+
+def paired_energy(rows: list[dict], reference: str = PAIRED_REFERENCE, confidence: float = 0.95) -> list[dict]:
+    """Energy per trip of each method against `reference` on the same worlds (same env and trial),
+    over the trials both finished successfully: mean difference (J) with a Student's t interval on
+    the paired differences, and the saving as a share of the reference's mean (positive = saves)."""
+    by: dict[tuple[str, str], dict[int, dict]] = {}
+    for r in rows:
+        if r.get("outcome") == "success" and r.get("energy_j") is not None:
+            by.setdefault((r["env"], r["method"]), {})[int(r["trial"])] = r
+    res = []
+    for (env, method), trials in sorted(by.items(), key=lambda kv: _order(*kv[0])):
+        ref = by.get((env, reference))
+        if method == reference or ref is None:
+            continue
+        common = sorted(set(trials) & set(ref))
+        d = [trials[t]["energy_j"] - ref[t]["energy_j"] for t in common]
+        base = [ref[t]["energy_j"] for t in common]
+        m, lo, hi = mean_interval(d, confidence) if d else (math.nan, math.nan, math.nan)
+        mean_ref = sum(base) / len(base) if base else math.nan
+        res.append({"env": env, "method": method, "reference": reference, "pairs": len(common),
+                    "diff_j": _num(m), "diff_j_ci": _ci(lo, hi), "saving_pct": _share(m, mean_ref),
+                    "saving_pct_ci": [_share(hi, mean_ref), _share(lo, mean_ref)],
+                    "reference_energy_j": _num(mean_ref)})
+    return res
+
+
+def _share(diff_j: float, reference_j: float) -> float | None:
+    """A paired energy difference as a saving in % of the reference (positive = saves)."""
+    if math.isnan(diff_j) or not reference_j or math.isnan(reference_j):
+        return None
+    return -100.0 * diff_j / reference_j
+
+
+def world_fitness(paired: list[dict], ceiling: str = CEILING) -> list[dict]:
+    """Per env: can it judge prediction? Only if the ceiling saves energy against the reference with
+    the interval clear of zero; then each method's share of the ceiling's saving."""
+    out = []
+    for c in (p for p in paired if p["method"] == ceiling):
+        hi = c["diff_j_ci"][1]
+        fit = hi is not None and hi < 0
+        captured = {}
+        for p in paired:
+            if p["env"] == c["env"] and p["method"] != ceiling and c["diff_j"] and p["diff_j"] is not None:
+                captured[p["method"]] = 100.0 * p["diff_j"] / c["diff_j"] if fit else None
+        out.append({"env": c["env"], "ceiling": ceiling, "reference": c["reference"], "fit": fit,
+                    "ceiling_saving_pct": c["saving_pct"], "ceiling_saving_pct_ci": c["saving_pct_ci"],
+                    "pairs": c["pairs"], "captured_pct": captured})
     return out
 
 
@@ -157,7 +212,31 @@ def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
             for c in changes:
                 lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
                              f"| {_fmt(c['paper_pct'], None, 1)} |")
+    lines += _paired_markdown(summary)
     return "\n".join(lines) + "\n"
+
+
+def _paired_markdown(summary: dict) -> list[str]:
+    paired, fitness = summary.get("paired_energy") or [], summary.get("world_fitness") or []
+    if not paired:
+        return []
+    ref = paired[0]["reference"]
+    lines = ["", f"Energy per trip against `{ref}` (the same planner without prediction), paired on the same worlds "
+                 f"(trials both finished; positive = saves energy):", "",
+             "| env | method | pairs | saving % | mean difference kJ |", "|---|---|---|---|---|"]
+    for p in paired:
+        lines.append(f"| {p['env']} | {p['method']} | {p['pairs']} | {_fmt(p['saving_pct'], p['saving_pct_ci'], 1)} "
+                     f"| {_fmt(p['diff_j'], p['diff_j_ci'], 2, 1e-3)} |")
+    for f in fitness:
+        verdict = ("fit to judge prediction" if f["fit"] else
+                   "NOT fit to judge prediction (the ceiling's saving is not clear of zero)")
+        saving = _fmt(f["ceiling_saving_pct"], f["ceiling_saving_pct_ci"], 1)
+        lines += ["", f"`{f['env']}`: `{f['ceiling']}` saves {saving}"
+                      f" % against `{f['reference']}` over {f['pairs']} pairs: {verdict}."]
+        if f["fit"]:
+            shares = ", ".join(f"`{m}` {_fmt(v, None, 0)} %" for m, v in f["captured_pct"].items())
+            lines.append(f"Share of the ceiling's saving captured: {shares}.")
+    return lines
 
 
 def write_summary(rows: list[dict], out_dir: str | Path, confidence: float = 0.95,

@@ -124,6 +124,21 @@ class PredictionLayer:
     def num_predicted(self) -> int:
         return int(np.count_nonzero(self._occ))
 
+    def write_all(self, occupied, classes, ground_class, frame: int = 0) -> None:
+        """Replace the whole layer (a prediction of the entire map, e.g. a ground-truth oracle):
+        bool [X, Y, Z] occupied, uint8 [X, Y, Z] classes (kept where occupied), uint8 [X, Y] ground
+        classes (255 = none), all stamped with map frame `frame`."""
+        occ = self.grid.with_shape_check(np.asarray(occupied, dtype=bool), "occupied")
+        cls = self.grid.with_shape_check(np.asarray(classes, dtype=np.uint8), "classes")
+        ground = np.asarray(ground_class, dtype=np.uint8)
+        if ground.shape != self.grid.shape[:2]:
+            raise BadArgumentError(f"ground_class: expected shape {self.grid.shape[:2]}, found {ground.shape}")
+        self._occ[...] = occ
+        self._cls[...] = np.where(occ, cls, NO_CLASS)
+        self._stamp[...] = int(frame)
+        self._ground[...] = ground
+        self._col_count[...] = occ.sum(axis=2)
+
     def clear(self) -> None:
         self._occ[...] = False
         self._cls[...] = NO_CLASS

@@ -231,6 +231,10 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
         stall_every=stall_every, stall_n=max(1, int(round(cfg.stall_time_s / (stall_every * dt)))),
         lat_steps=int(math.ceil(cfg.perception_latency_s / dt - 1e-9)), prev_mode=int(Mode.GROUND))
     ep.history.append(ep.robot.position_m.copy())
+    if getattr(method.predictor, "needs_world", False):  # the ground-truth oracles (agrnav.sim.oracle)
+        method.predictor.bind_world(world)
+        if method.predictor.whole_world:
+            prediction.know_world(method.predictor, ep.omap)
     return ep
 
 
@@ -268,7 +272,7 @@ def _perceive(ep: _Episode) -> bool:
     from agrnav.sim.perception_step import points_input, predict_window, window_grid, window_input
 
     pred, cfg = ep.prediction, ep.cfg
-    if pred is None:
+    if pred is None or getattr(ep.method.predictor, "whole_world", False):
         return False
     # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
     if (ep.step + ep.lat_steps) % ep.perc_every == 0:

@@ -5,12 +5,21 @@ A method is the triple the paper varies: (perception, map update rule, planner).
 | name | perception | update rule | planner | paper reference |
 |---|---|---|---|---|
 | fan    | none | none (observed map) | Fan et al. 2019 (grid A* + motion primitives) | Table 1, "Fan et al." |
-| zhang  | none | none (observed map) | kinodynamic search + B-spline (TABV) | Table 1, "Zhang et al." |
-| opnet  | OPNet-style dense 3D CNN, occupancy only | merge (every voxel) | same as zhang | Table 1, "OPNet" |
-| agrnav | SCONet, semantic | query-based | same, plus semantic speed compensation | Table 1, "AGRNav" |
+| zhang  | none | none (observed map) | TABV as published (1) | Table 1, "Zhang et al." |
+| opnet  | OPNet-style dense 3D CNN (occupancy) | merge (every voxel) | ours (2), no speed comp. | Table 1, "OPNet" |
+| agrnav_nopred | none | none (observed map) | our planner with speed compensation (observed semantics) | ablation |
+| agrnav | SCONet, semantic | query-based | our planner with speed compensation | Table 1, "AGRNav" |
+| agrnav_nosc | SCONet, semantic | query-based | our planner, no speed compensation | ablation |
+| oracle_window | the ground-truth window (a perfect network) | query-based | as agrnav | ceiling |
+| oracle_world | the whole world, known from the start | (written once) | as agrnav | ceiling |
 
-`opnet` and `agrnav` differ from `zhang` only in what their perception adds to the map, so the
-table isolates the effect of occlusion prediction. Adding a method is one decorated factory:
+(1) kinodynamic search with the flying penalty on the frontier node only, B-spline, no speed
+compensation. (2) Our planner: the air cost accumulated over the whole flight.
+
+`agrnav_nopred` is what prediction is measured against: `agrnav`, `agrnav_nosc` and the two
+oracles differ from it only in what their perception adds to the map (and `agrnav_nosc` in the
+speed compensation). The oracles (agrnav.sim.oracle) are the ceiling of every prediction method
+and are not in the benchmark's default set. Adding a method is one decorated factory:
 
     @register_method("mine")
     def _mine(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
@@ -157,10 +166,14 @@ def sim_planner_config(speed_compensation: bool, planner_config=None):
                    optimizer=replace(cfg.optimizer, time_budget_s=0.0))
 
 
-def _kinodynamic_planner(planner_config, speed_compensation: bool):
+def _kinodynamic_planner(planner_config, speed_compensation: bool, parent_frontier_penalty: bool = False):
+    from agrnav.config import replace
     from agrnav.planning.planner import Planner
 
-    return Planner(sim_planner_config(speed_compensation, planner_config))
+    cfg = sim_planner_config(speed_compensation, planner_config)
+    if parent_frontier_penalty:  # TABV's cost as published (docs/facts.md, "Search")
+        cfg = replace(cfg, search=replace(cfg.search, parent_frontier_penalty=True))
+    return Planner(cfg)
 
 
 @register_method("fan")
@@ -175,7 +188,9 @@ def _fan(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
 
 @register_method("zhang")
 def _zhang(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    return Method("zhang", planner=_kinodynamic_planner(planner_config, speed_compensation=False))
+    # TABV as published: the flying penalty counts at the frontier node only, no speed compensation
+    return Method("zhang", planner=_kinodynamic_planner(planner_config, speed_compensation=False,
+                                                        parent_frontier_penalty=True))
 
 
 @register_method("opnet")
@@ -185,8 +200,40 @@ def _opnet(checkpoints_dir=None, predictor=None, planner_config=None, perception
                   predictor=pred, update_rule="merge")
 
 
+@register_method("agrnav_nopred")
+def _agrnav_nopred(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    return Method("agrnav_nopred", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
+                  speed_compensation=True)
+
+
 @register_method("agrnav")
 def _agrnav(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
     pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
     return Method("agrnav", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
                   predictor=pred, update_rule="query", speed_compensation=True)
+
+
+@register_method("agrnav_nosc")
+def _agrnav_nosc(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
+    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
+    return Method("agrnav_nosc", planner=_kinodynamic_planner(planner_config, speed_compensation=False),
+                  predictor=pred, update_rule="query")
+
+
+@register_method("oracle_window")
+def _oracle_window(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    from agrnav.sim.oracle import WindowOracle
+
+    # `predictor` replaces a checkpoint; an oracle has none, so it is always the ground truth
+    return Method("oracle_window", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
+                  predictor=WindowOracle(), update_rule="query",
+                  speed_compensation=True)
+
+
+@register_method("oracle_world")
+def _oracle_world(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
+    from agrnav.sim.oracle import WorldOracle
+
+    return Method("oracle_world", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
+                  predictor=WorldOracle(), update_rule="query",
+                  speed_compensation=True)

@@ -144,9 +144,12 @@ def points_input(window: GridSpec, points_m) -> np.ndarray:
 
 
 def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0) -> WindowPrediction:
-    """Run `predictor.predict` on the window input `x`; the call's wall-clock time is recorded."""
+    """Run `predictor.predict` on the window input `x` (or `predictor.predict_window(window, x)`,
+    for predictors that need the window's pose, e.g. the ground-truth oracle); the call's
+    wall-clock time is recorded."""
     t0 = time.perf_counter()
-    occ_w, cls_w = predictor.predict(x)
+    by_window = getattr(predictor, "predict_window", None)
+    occ_w, cls_w = by_window(window, x) if callable(by_window) else predictor.predict(x)
     wall = time.perf_counter() - t0
     occ_w = window.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
     cls_w = window.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")

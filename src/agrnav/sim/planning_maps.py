@@ -128,6 +128,11 @@ class PredictionState:
         update(omap, self.layer, wp.window, wp.occupied, wp.classes, robot_pos_m=np.asarray(robot_p, dtype=float),
                cfg=self.cfg)
 
+    def know_world(self, oracle, omap) -> None:
+        """Fill the layer with the oracle's whole world (WorldOracle), stamped before any observation."""
+        occ, cls, ground = oracle.known_world(self.layer.grid)
+        self.layer.write_all(occ, cls, ground, frame=0)
+
     def combined(self, omap) -> np.ndarray:
         from agrnav.mapping.prediction_update import combined_occupancy
 

@@ -1,0 +1,69 @@
+"""The ceilings of every prediction method: perception replaced by the ground truth.
+
+A claim that prediction helps is read against what perfect prediction would give, on the same
+worlds and seeds, paired (docs/decisions.md). Two oracles, both run with `agrnav`'s planner:
+
+- `WindowOracle` (method `oracle_window`): at each perception call the robot-centred window is
+  the world voxelised into that window (classes included, the floor layer too), written by the
+  same query-based update and with the same timing as SCONet's output: a perfect network.
+- `WorldOracle` (method `oracle_world`): the whole world voxelised at the map's resolution is
+  known from the start (prediction layer = the world, ground classes = the floor patches); no
+  perception call is made. The most any foresight can give this planner.
+
+Both carry `needs_world`: the episode binds them to its world (`bind_world`) before its first step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agrnav.errors import BadArgumentError
+
+#: The ground class of a column with no floor patch (none known).
+_NO_CLASS = 255
+
+
+class WindowOracle:
+    """Predictor stand-in whose `predict_window(window, x)` returns the ground truth of `window`."""
+
+    needs_world = True
+    whole_world = False
+    dtype_name = None
+
+    def __init__(self) -> None:
+        self.world = None
+
+    def bind_world(self, world) -> None:
+        self.world = world
+
+    def _world(self):
+        if self.world is None:
+            raise BadArgumentError("WindowOracle: expected a world bound by bind_world(world) before predicting, "
+                                   "found none")
+        return self.world
+
+    def predict_window(self, window, x=None) -> tuple[np.ndarray, np.ndarray]:
+        """(occupied bool, classes uint8 with 0 where free) of the world in the window grid; `x`,
+        the network's input, is ignored: the oracle sees through occlusions."""
+        occ, cls = self._world().voxelize(window)
+        return occ, np.where(occ, cls, 0).astype(np.uint8)
+
+    def predict(self, occupancy):
+        raise BadArgumentError("WindowOracle.predict: expected a call through predict_window(window, x) (the oracle "
+                               "needs the window's pose), found a bare occupancy grid")
+
+
+class WorldOracle(WindowOracle):
+    """The whole world known from the start: `known_world(grid)` gives the layer's content."""
+
+    whole_world = True
+
+    def known_world(self, grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(occupied [X, Y, Z], classes [X, Y, Z], ground class [X, Y]) of the world on the map grid."""
+        world = self._world()
+        occ, cls = world.voxelize(grid)
+        xs, ys = grid.axis_centers_m(0), grid.axis_centers_m(1)
+        xy = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        ground = world.floor_class(xy).reshape(grid.shape[:2])
+        ground = np.where(ground == 0, _NO_CLASS, ground).astype(np.uint8)
+        return occ, cls, ground

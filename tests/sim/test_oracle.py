@@ -1,0 +1,67 @@
+"""The oracle methods (the ceiling of every prediction method) return exactly the ground truth."""
+
+import numpy as np
+import pytest
+
+from agrnav.errors import BadArgumentError
+from agrnav.sim.episode import EpisodeConfig
+from agrnav.sim.methods import make_method
+from agrnav.sim.oracle import WindowOracle
+from agrnav.sim.perception_step import predict_window, window_grid
+from agrnav.world.generators import make_world
+from agrnav.world.primitives import Box
+
+
+@pytest.fixture(scope="module")
+def room():
+    return make_world("square_room", 3)
+
+
+def test_window_oracle_returns_the_ground_truth_window_hidden_obstacles_included(room):
+    from agrnav.sim.episode_config import map_grid
+
+    grid = map_grid(room, EpisodeConfig())
+    oracle = WindowOracle()
+    oracle.bind_world(room)
+    hidden = [room.primitives[i] for i in room.hidden_indices if isinstance(room.primitives[i], Box)]
+    assert hidden
+    h = hidden[0]
+    # centred near a hidden obstacle, the 12.8 m window stays inside the 20 m room
+    centre = np.clip([(h.min_m[0] + h.max_m[0]) / 2, (h.min_m[1] + h.max_m[1]) / 2], -3.5, 3.5)
+    window = window_grid(grid, centre, 0.2, (64, 64, 16), -0.2)
+    wp = predict_window(oracle, window, np.zeros(window.shape, bool))
+    occ, cls = room.voxelize(window)
+    np.testing.assert_array_equal(wp.occupied, occ)
+    np.testing.assert_array_equal(wp.classes, np.where(occ, cls, 0))
+    assert wp.occupied[:, :, 0].all()  # the floor layer is the floor
+    # a hidden obstacle inside the window is predicted (the oracle sees through occluders)
+    def centre_index(p):
+        return window.world_to_index(np.array([(p.min_m[0] + p.max_m[0]) / 2, (p.min_m[1] + p.max_m[1]) / 2, 0.3]))
+
+    inside = [p for p in hidden if window.contains_index(centre_index(p))]
+    assert inside
+    for p in inside:
+        c = tuple(centre_index(p))
+        assert wp.occupied[c] and wp.classes[c] == p.cls
+
+
+def test_unbound_oracle_and_bare_predict_are_refused():
+    with pytest.raises(BadArgumentError, match="bind_world"):
+        WindowOracle().predict_window(None)
+    with pytest.raises(BadArgumentError, match="predict_window"):
+        WindowOracle().predict(np.zeros((4, 4, 4), bool))
+
+
+def test_world_oracle_knows_the_whole_world_before_the_first_step(room):
+    from agrnav.sim.episode import _start
+
+    method = make_method("oracle_world")
+    ep = _start(room, method, EpisodeConfig(), record_trace=False)
+    occ, cls = room.voxelize(ep.grid)
+    np.testing.assert_array_equal(ep.prediction.layer.occupied, occ)
+    np.testing.assert_array_equal(ep.prediction.layer.classes[occ], cls[occ])
+    xs, ys = ep.grid.axis_centers_m(0), ep.grid.axis_centers_m(1)
+    xy = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+    np.testing.assert_array_equal(ep.prediction.layer.ground_class.reshape(-1), room.floor_class(xy))
+    # the planner's occupancy is the world, before any frame was taken
+    np.testing.assert_array_equal(ep.prediction.combined(ep.omap), occ)
