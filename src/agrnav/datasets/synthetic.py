@@ -36,7 +36,7 @@ import numpy as np
 from agrnav.config import save_yaml, to_dict
 from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
-from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
+from agrnav.world.camera import INTO_SURFACE_M, CameraConfig, CameraPose, DepthCamera
 from agrnav.world.generators import (
     BENCHMARK_SEED_LIMIT,
     TRAIN_SEED_BASE,
@@ -47,8 +47,6 @@ from agrnav.world.generators import (
 from agrnav.world.raycast import traverse_voxels
 from agrnav.world.world import World
 
-#: Distance a surface point is pushed along its ray into the solid it hit (m).
-_INTO_SURFACE_M = 1e-4
 #: Seeds of one split stay inside one band of this width.
 _SEED_BAND = 10_000_000
 TRAIN_SEQUENCE = "00"
@@ -160,7 +158,7 @@ def _sample_pose(world: World, rng: np.random.Generator, cfg: SynthConfig, near=
 def _mark_rays(grid: GridSpec, rays, out: np.ndarray) -> np.ndarray:
     """OR into `out` every voxel a frame's rays crossed or ended in (their returns pushed into the surface)."""
     hit = np.isfinite(rays.t_m)
-    length = np.where(hit, rays.t_m + _INTO_SURFACE_M, rays.max_t_m)
+    length = np.where(hit, rays.t_m + INTO_SURFACE_M, rays.max_t_m)
     use = ~rays.too_near
     return traverse_voxels(grid, np.broadcast_to(rays.origin_m, rays.dirs.shape)[use], rays.dirs[use], length[use],
                            include_end=True, out=out)
@@ -185,7 +183,7 @@ def generate_frame(seed: int, cfg: SynthConfig | None = None) -> dict:
     cam = DepthCamera(cfg.camera)
     rays = cam.cast(world, pose)
     hit = np.isfinite(rays.t_m)
-    pts = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + _INTO_SURFACE_M)
+    pts = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + INTO_SURFACE_M)
     inp = grid.points_to_occupancy(pts)
     occupied, target = world.voxelize(grid)
     seen_main = _mark_rays(grid, rays, np.zeros(grid.shape, dtype=bool))

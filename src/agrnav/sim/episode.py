@@ -241,7 +241,7 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
 # ----- 1. sense --------------------------------------------------------------------------------
 def _sense(ep: _Episode) -> bool:
     """A depth frame (every camera period), fused into the observed map; True when one was taken."""
-    from agrnav.world.camera import CameraPose
+    from agrnav.world.camera import INTO_SURFACE_M, CameraPose
 
     if ep.step % ep.cam_every != 0:
         return False
@@ -252,11 +252,13 @@ def _sense(ep: _Episode) -> bool:
     # Rays with no return within range carve free space up to the range, as a depth sensor's
     # "no return" does in the parents' mapping: the end point lies beyond max range (no hit).
     far = ~hit & ~rays.too_near
-    pts = np.concatenate([rays.origin_m + rays.dirs[hit] * rays.t_m[hit, None],
-                          rays.origin_m + rays.dirs[far] * (rays.max_t_m[far, None] * 1.05)])
+    # Hits are pushed 0.1 mm into the surface they hit (the training data's rule too): a hit on a
+    # face that lies on the map's lattice would otherwise round into the free voxel in front of it
+    # about half the time, and the map would hold obstacles one voxel fatter than they are.
+    surface = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + INTO_SURFACE_M)
+    pts = np.concatenate([surface, rays.origin_m + rays.dirs[far] * (rays.max_t_m[far, None] * 1.05)])
     cls = np.concatenate([rays.classes[hit], np.zeros(int(far.sum()), dtype=np.uint8)])
-    # The training data's input rule: hits pushed 0.1 mm into the surface they hit.
-    ep.last_points = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + 1e-4)
+    ep.last_points = surface
     t1 = time.perf_counter()
     ep.omap.integrate(pts, rays.origin_m, cls)
     ep.wall["camera"] += t1 - t0

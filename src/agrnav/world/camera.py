@@ -22,6 +22,10 @@ import numpy as np
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.world.world import World
 
+#: Distance a depth hit is pushed along its ray into the surface it hit (m): a hit on a face that
+#: lies on a voxel lattice then falls in the solid's voxel, not in the free one in front of it.
+INTO_SURFACE_M = 1e-4
+
 
 @dataclass(frozen=True)
 class CameraConfig:
