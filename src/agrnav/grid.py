@@ -1,6 +1,6 @@
 """GridSpec: the one place that knows how voxels map to world positions.
 
-Conventions (DESIGN.md section 3): world frame, z up, metres. Arrays over voxels are indexed
+Conventions (docs/CONTRACTS.md, "Conventions"): world frame, z up, metres. Arrays over voxels are indexed
 [x, y, z] in C order (z fastest). Voxel (i, j, k) covers the half-open box
 origin_m + [i, i+1) * voxel_m (likewise j, k); its centre is origin_m + (ijk + 0.5) * voxel_m.
 Integer indices are called `ijk`, positions `xyz`.

@@ -2,7 +2,7 @@
 
 Definitions from the SemanticKITTI scene-completion benchmark (Behley et al., ICCV 2019, section 4.2;
 SSCNet, Song et al., CVPR 2017, section 5 for the completion IoU), as pinned in
-../shared/FACTS.md section 3:
+docs/facts.md section 3:
 
 - Scored voxels: target != 255 and invalid != 1.
 - Confusion matrix C (num_classes x num_classes), rows = prediction, columns = truth, summed over

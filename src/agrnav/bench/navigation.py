@@ -10,7 +10,7 @@ the keys already in `results.jsonl`, so an interrupted run, resumed, ends with e
 an uninterrupted one, none lost and none twice (a half-written last line is dropped and its trial
 run again).
 
-Robustness (BAD_INPUTS rows 26, 27, the OMPL benchmark convention): a trial that raises is recorded
+Robustness (docs/bad_inputs.md rows 26, 27, the OMPL benchmark convention): a trial that raises is recorded
 with outcome `error` and the message; a trial that runs past `trial_time_limit_s` of wall clock is
 stopped (SIGALRM in the worker's main thread) and recorded as `trial_timeout`; a worker process that
 dies takes its trial with it (recorded as `error` after a second death); the run goes on. A trial
@@ -84,14 +84,14 @@ class BenchConfig:
     checkpoints_dir: str | None = field(default=None, metadata={
         "help": "folder holding sconet/ and opnet/ checkpoints (None = the shipped ones)"})
     perception_dtype: Literal["auto", "fp32", "bf16", "fp16"] = field(default="auto", metadata={
-        "help": "precision of the networks (auto = bf16 on a CPU with native bf16, else fp32; README)"})
+        "help": "precision of the networks (auto = bf16 on a CPU with native bf16, else fp32; docs/decisions.md)"})
     episode: EpisodeConfig = field(default_factory=EpisodeConfig, metadata={"help": "simulation settings"})
     planner: PlannerConfig | None = field(default=None, metadata={
         "help": "PlannerConfig of the kinodynamic methods, not fan (null = the simulator's, sim_planner_config)"})
 
 
 def validate(cfg: BenchConfig) -> BenchConfig:
-    """Raise BadArgumentError naming the field for anything that cannot run (BAD_INPUTS row 27)."""
+    """Raise BadArgumentError naming the field for anything that cannot run (docs/bad_inputs.md row 27)."""
     from agrnav.sim.methods import method_names
     from agrnav.world.generators import world_names
 

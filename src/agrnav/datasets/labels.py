@@ -2,7 +2,7 @@
 
 Source: the SemanticKITTI benchmark definition (Behley et al., ICCV 2019, "SemanticKITTI: A Dataset
 for Semantic Scene Understanding of LiDAR Sequences", section 4 and its scene-completion task), as
-pinned in ../shared/FACTS.md section 3. Raw ids are the uint16 values stored in `.label` files;
+pinned in docs/facts.md section 3. Raw ids are the uint16 values stored in `.label` files;
 learning classes are the 20 classes (0 empty .. 19 traffic-sign) a network predicts; 255 = ignore.
 
 - `LEARNING_MAP`: every raw id of the benchmark -> learning class.
@@ -11,7 +11,7 @@ learning classes are the 20 classes (0 empty .. 19 traffic-sign) a network predi
   class 0 (outlier 1, other-structure 52, other-object 99) become 255 because the benchmark does not
   score them, and so do raw ids the map does not know. Only raw 0 (unlabeled = empty space) stays 0.
 - `CLASS_FREQUENCIES`: voxel counts per learning class over the SemanticKITTI training split
-  (FACTS.md section 2, the numbers behind the class-weighted cross-entropy of LMSCNet / SCONet).
+  (docs/facts.md section 2, the numbers behind the class-weighted cross-entropy of LMSCNet / SCONet).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ LEARNING_MAP_INV: dict[int, int] = {
     10: 44, 11: 48, 12: 49, 13: 50, 14: 51, 15: 70, 16: 71, 17: 72, 18: 80, 19: 81,
 }
 
-#: Voxel counts per learning class 0..19 on the SemanticKITTI training split (FACTS.md section 2).
+#: Voxel counts per learning class 0..19 on the SemanticKITTI training split (docs/facts.md section 2).
 CLASS_FREQUENCIES = np.array([
     5.41773033e9, 1.57835390e7, 1.25136e5, 1.18809e5, 6.46799e5, 8.21951e5, 2.62978e5,
     2.83696e5, 2.0475e5, 6.16887030e7, 4.502961e6, 4.48836500e7, 2.269923e6, 5.68402180e7,
@@ -214,7 +214,7 @@ def learning_to_raw(classes) -> np.ndarray:
 
 
 def class_weights(frequencies=CLASS_FREQUENCIES) -> np.ndarray:
-    """float64 [C]: w_c = 1 / ln(f_c + 0.001), the class weighting of LMSCNet / SCONet (FACTS.md sec. 2).
+    """float64 [C]: w_c = 1 / ln(f_c + 0.001), the class weighting of LMSCNet / SCONet (docs/facts.md section 2).
 
     `f_c` are voxel counts (as in `CLASS_FREQUENCIES`); counts must be > 1 - 0.001 so the log is positive.
     """

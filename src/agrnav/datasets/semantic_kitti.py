@@ -1,7 +1,7 @@
 """SemanticKITTI scene-completion files: bit-packed voxel grids, raw-id labels, splits, a Dataset.
 
 Format (SemanticKITTI semantic scene completion task, Behley et al. ICCV 2019, section 4.2; pinned in
-../shared/FACTS.md section 3):
+docs/facts.md section 3):
 
 - `root/sequences/NN/voxels/XXXXXX.{bin,invalid,occluded}`: one bit per voxel, packed 8 to a byte,
   most significant bit first (numpy `packbits`/`unpackbits` default). `.bin` = input occupancy,
@@ -390,7 +390,7 @@ def read_prediction(out_root: PathLike, sequence, frame_id, shape=DEFAULT_SHAPE)
 # ----- augmentation ------------------------------------------------------------------------------------
 def flip_xy(input, target, flip_x: bool, flip_y: bool) -> tuple[np.ndarray, np.ndarray]:
     """Mirror input and target grids [..., X, Y, Z] along x and/or y (the x-y flip augmentation of
-    LMSCNet / SCONet training, FACTS.md section 1). Returns new contiguous arrays."""
+    LMSCNet / SCONet training, docs/facts.md section 1). Returns new contiguous arrays."""
     a, b = np.asarray(input), np.asarray(target)
     axes = tuple(ax for ax, f in ((-3, flip_x), (-2, flip_y)) if f)
     if axes:

@@ -1,4 +1,4 @@
-"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update (issue 4, section 1).
+"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update.
 
 No torch here. The submodules are imported lazily by attribute so that `import agrnav.mapping`
 stays cheap (numba compiles on first use, from its on-disk cache afterwards).

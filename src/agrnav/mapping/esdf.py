@@ -1,6 +1,6 @@
 """Signed Euclidean distance field (ESDF) over a voxel grid, with trilinear distance and gradient.
 
-The parents (Fast-Planner, TABV, AGRNav; FACTS.md section 4) keep an exact Euclidean distance
+The parents (Fast-Planner, TABV, AGRNav; docs/facts.md section 4) keep an exact Euclidean distance
 transform of the occupancy grid, signed, and read it with trilinear interpolation for the
 B-spline collision cost. The exact transform is computed in numba with the separable
 lower-envelope-of-parabolas algorithm of Felzenszwalb and Huttenlocher 2012 ("Distance transforms
@@ -17,14 +17,14 @@ So a free voxel face-adjacent to an obstacle holds +voxel/2, the occupied voxel 
 holds -voxel/2, and the trilinear interpolant crosses zero exactly on the shared face: the zero
 level approximates the obstacle surface, and the value approximates the distance to it. Values are
 clipped to [-max_distance_m, +max_distance_m]. A grid with no occupied voxel is +max_distance_m
-everywhere; a grid with no free voxel is -max_distance_m everywhere (BAD_INPUTS 13). Voxels outside
+everywhere; a grid with no free voxel is -max_distance_m everywhere (docs/bad_inputs.md row 13). Voxels outside
 the grid are neither: they are no obstacle to measure from and no free space to escape to.
 
 Queries (`EsdfMap.query`, `trilinear`): the field is sampled at voxel centres and interpolated
 trilinearly. A query outside the box of centres is clamped to it on each axis; on a clamped axis
 the returned gradient component is 0 (the exact derivative of the clamped function), on the others
 it is the derivative of the interpolant; at a point exactly on a cell boundary the cell above is
-used, at the last centre the last cell (a one-sided derivative; BAD_INPUTS 15). An axis of size 1
+used, at the last centre the last cell (a one-sided derivative; docs/bad_inputs.md row 15). An axis of size 1
 has no slope. The gradient is thus always finite and matches finite differences of `query` away
 from cell boundaries.
 

@@ -1,6 +1,6 @@
 """Probabilistic occupancy grid fused from depth points by log-odds ray casting.
 
-The map of the parent planners (Fast-Planner's SDF map, kept by TABV and AGRNav; FACTS.md
+The map of the parent planners (Fast-Planner's SDF map, kept by TABV and AGRNav; docs/facts.md
 section 4) with the occupancy update of Thrun, Burgard and Fox, "Probabilistic Robotics" (2005),
 section 9.2, eq. 9.7: every voxel holds the log-odds l = log(p / (1 - p)); a frame adds
 log(p_hit / (1 - p_hit)) to voxels that hold a measured point (hits) and log(p_miss / (1 - p_miss))
@@ -8,7 +8,7 @@ to voxels a ray passes through on its way there (misses, found with the Amanatid
 of `agrnav.traversal`); l is clamped to [logit(p_min), logit(p_max)] so the map stays able
 to change its mind, and a voxel is occupied above logit(p_occupied).
 
-Rules of one `integrate` call (issue 4 section 1; the numbers are the parents' defaults):
+Rules of one `integrate` call (the numbers are the parents' defaults, docs/facts.md, "Map"):
 - each voxel changes at most once per frame; a voxel that is both hit and missed is a hit;
 - a voxel never observed starts at the prior logit(p_prior) = logit(p_min), as in the parents, so
   a new voxel needs ceil((logit(0.80) - logit(0.12)) / logit(0.65)) = 6 hit frames to become
@@ -45,7 +45,7 @@ def logit(p: float) -> float:
 
 @dataclass(frozen=True)
 class OccupancyConfig:
-    """Log-odds fusion parameters (FACTS.md section 4 defaults) and the unknown-space policy."""
+    """Log-odds fusion parameters (docs/facts.md section 4 defaults) and the unknown-space policy."""
 
     p_hit: float = field(default=0.65, metadata={"help": "probability that a voxel holding a point is occupied"})
     p_miss: float = field(default=0.35, metadata={"help": "probability that a voxel a ray passes is occupied"})
@@ -254,7 +254,7 @@ def _as_cloud(points_m) -> np.ndarray:
     return p
 
 
-#: Points converted to float64 at a time: bounds the extra memory of a huge cloud (BAD_INPUTS 7).
+#: Points converted to float64 at a time: bounds the extra memory of a huge cloud (docs/bad_inputs.md row 7).
 CHUNK_POINTS = 1 << 20
 
 

@@ -1,7 +1,7 @@
 """Writing a local scene-completion prediction into the global map: merge (O(N)) versus query (O(M)).
 
 AGRNav paper, section III-B ("query-based map update"): instead of merging the whole predicted
-grid into the map voxel by voxel, as OPNet does (Wang et al. 2021; FACTS.md section 4), only the
+grid into the map voxel by voxel, as OPNet does (Wang et al. 2021; docs/facts.md section 4), only the
 free map voxels inside the prediction window query the predicted-occupied set, so the update costs
 O(M), M the number of predicted-occupied voxels, not O(N) over the map. Both are implemented here
 and give identical layers (tested on random maps):
@@ -16,7 +16,7 @@ and give identical layers (tested on random maps):
 Resampling: a map voxel takes the prediction of the window voxel that contains its centre (GridSpec
 floor rule), so windows of another voxel size (0.2 m window over a 0.1 m map) or not aligned with
 the map work the same way. Predictions live in a `PredictionLayer`, kept apart from the observed
-map. Rules of one update (issue 4, section 1):
+map. Rules of one update (this project's rules, tested):
 1. the new prediction replaces the previous one for every map voxel whose centre lies in the window;
 2. a voxel observed occupied never takes a prediction (it is occupied anyway; "only free voxels
    query"); with `respect_observed_free`, nor does a voxel observed free in the latest frame;
@@ -24,7 +24,7 @@ map. Rules of one update (issue 4, section 1):
    inside an obstacle;
 4. each predicted voxel remembers the map frame it was written in; `combined_occupancy` lets any
    later free observation of the voxel win over it;
-5. NaN/Inf in the prediction or the robot position raise before anything is written (BAD_INPUTS 11).
+5. NaN/Inf in the prediction or the robot position raise before anything is written (docs/bad_inputs.md row 11).
 Semantic classes of predicted voxels are kept (`classes`, 255 = none) and the window's ground layer
 gives a predicted ground class per map column (`ground_class`) for speed compensation.
 """

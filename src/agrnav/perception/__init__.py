@@ -1,6 +1,6 @@
 """Perception: SCONet, its ablations and baselines, checkpoints and the navigation Predictor.
 
-Torch is imported here and in `agrnav.training` only (DESIGN.md section 2).
+Torch is imported here and in `agrnav.training` only (docs/CONTRACTS.md, "Dependencies").
 """
 
 from agrnav.perception.checkpoint import CheckpointConfig, load_checkpoint, save_checkpoint

@@ -134,8 +134,8 @@ class SegmentationHead3d(nn.Module):
 
     def set_channels_last(self, on: bool = True) -> SegmentationHead3d:
         """Run the head on channels-last (N, D, H, W, C) tensors. oneDNN's bf16 3D convolutions with 8
-        channels are ~3x faster in that layout on a CPU with AMX / AVX-512-BF16 (1.9 vs 6.4 ms per
-        8->8 conv at 64 x 64 x 16, one core); in fp32 the layout gains nothing. Same results, other strides."""
+        channels are ~3x faster in that layout on a CPU with AMX / AVX-512-BF16 (docs/decisions.md);
+        in fp32 the layout gains nothing. Same results, other strides."""
         fmt = torch.channels_last_3d if on else torch.contiguous_format
         self.to(memory_format=fmt)
         self.channels_last = on

@@ -1,6 +1,6 @@
 """Checkpoints: `model.safetensors` (weights, never pickle) + `config.yaml` (how to rebuild them).
 
-DESIGN.md section 3 and BAD_INPUTS.md row 12: loading is strict. Missing or unexpected keys and
+docs/CONTRACTS.md ("Conventions") and docs/bad_inputs.md row 12: loading is strict. Missing or unexpected keys and
 shape mismatches raise CheckpointMismatchError listing every one of them; a checkpoint for another
 architecture or another grid than the one asked for, a corrupt weights file (a pickle renamed to
 .safetensors included: it is never unpickled) or a bad config raise a typed error naming the file.

@@ -1,7 +1,7 @@
 """LMSCNet-SS: the single-scale LMSCNet (Roldao et al., "LMSCNet: Lightweight Multiscale 3D
 Semantic Completion", 3DV 2020, section 3, fig. 2), the baseline of AGRNav's table 3.
 
-It is the SCONet layer table (FACTS.md section 2) with plain 3x3 Conv2d (with bias) in the
+It is the SCONet layer table (docs/facts.md section 2) with plain 3x3 Conv2d (with bias) in the
 encoder, no criss-cross attention and no MobileViT-v2 attention; only the full-resolution 3D head
 is kept (the "single-scale" variant). At 256 x 256 x 32 with 20 classes it has 348,044
 parameters: encoder 221,632, decoder 111,384, 3D head 15,028.

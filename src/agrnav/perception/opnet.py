@@ -1,5 +1,5 @@
 """OPNet-style occupancy prediction: a dense 3D-conv encoder-decoder (Wang et al., "Learning to
-Predict Occluded Occupancy", 2021 -- the OPNet baseline of AGRNav's table 1; FACTS.md section 4).
+Predict Occluded Occupancy", 2021 -- the OPNet baseline of AGRNav's table 1; docs/facts.md section 4).
 
 It predicts occupancy only (2 logits per voxel: 0 free, 1 occupied) of the local window, with no
 semantics. The layout is a small 3D U-Net sized for a CPU at the simulator's 64 x 64 x 16 window:

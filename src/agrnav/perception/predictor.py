@@ -1,4 +1,4 @@
-"""Predictor: the navigation stack's handle on a trained scene-completion network (DESIGN.md 3).
+"""Predictor: the navigation stack's handle on a trained scene-completion network (docs/CONTRACTS.md, "Perception").
 
 Built once from a checkpoint (model rebuilt, weights loaded strictly, eval mode); every call runs
 one frame (batch 1) under torch.inference_mode, with no reload. Input and output are numpy grids
@@ -11,7 +11,7 @@ indexed [x, y, z] over the window the checkpoint was trained on (CONTRACTS.md: 6
 Semantic models (C > 2): classes = argmax over the C SemanticKITTI classes; occupied = classes != 0
 (class 0 is empty). Occupancy-only models (C = 2, OPNet): occupied = argmax == 1, and classes is
 0 where free and OCCUPIED_NO_SEMANTICS (255) where occupied -- there is no semantic class to give.
-Bad inputs (BAD_INPUTS rows 9, 11): a grid of the wrong shape or with values other than 0/1 raises
+Bad inputs (docs/bad_inputs.md rows 9, 11): a grid of the wrong shape or with values other than 0/1 raises
 BadArgumentError naming the expected and the found value; NaN/Inf logits raise AgrnavError and
 are never returned.
 """
@@ -69,7 +69,7 @@ def inference_layout(model: nn.Module, device: str | torch.device, dtype: torch.
 
 
 class Predictor:
-    """`dtype` "bf16" (CPU with AMX / AVX-512-BF16: 2-3x faster, the same held-out IoU, README) or "fp16"
+    """`dtype` "bf16" (CPU with AMX / AVX-512-BF16: 2-3x faster, the same held-out IoU, docs/decisions.md) or "fp16"
     (CUDA) run the network in reduced precision, "auto" picks bf16 where the CPU has it in hardware;
     logits are returned as float32 either way and checked for NaN/Inf. `dtype_name` says what ran."""
 

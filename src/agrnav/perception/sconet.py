@@ -4,7 +4,7 @@ A 2D U-Net over the bird's-eye X-Y plane with the height Z as the channel axis (
 layout, Roldao et al. 2020), followed by a small 3D segmentation head. SCONet's changes over the
 single-scale LMSCNet: every encoder conv is depthwise-separable, criss-cross attention (CCNet)
 refines the 1:8 features, and MobileViT-v2 separable self-attention follows the up-sampling at
-the 1:8 and 1:4 decoder levels. The layer table (FACTS.md section 2, f = Z height channels):
+the 1:8 and 1:4 decoder levels. The layer table (docs/facts.md section 2, f = Z height channels):
 
     enc1  conv Z->32, conv 32->32                    skip1 [32, X,   Y  ]
     enc2  pool, conv 32->48, conv 48->48             skip2 [48, X/2, Y/2]

@@ -16,7 +16,7 @@ the curve's velocity and acceleration per axis.
 Fitting (Fast-Planner's parameterisation): the path is sampled at the knot times, and the control
 points solve in least squares the positions at those times plus the start and end velocity and
 acceleration (each boundary row weighted). Ground / air: a point is on the ground when z < 0.1 m
-(FACTS.md section 4).
+(docs/facts.md, "Mode rule").
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 
 from agrnav.errors import BadArgumentError
 
-#: Mode rule of the parent planners (FACTS.md section 4).
+#: Mode rule of the parent planners (docs/facts.md, "Mode rule").
 GROUND_Z_M = 0.1
 
 # Rows: basis weights of Q_s..Q_s+3 at u = 0 for position, velocity * dt, acceleration * dt^2.
@@ -173,7 +173,7 @@ def fit_bspline(times_s, points_m, dt_s: float, start_vel=None, start_acc=None, 
 def allocate_times(points_m, max_vel_mps: float) -> np.ndarray:
     """Times [M] for waypoints at constant speed max_vel_mps; repeated waypoints get the same time.
 
-    Zero-length segments (repeated waypoints, BAD_INPUTS 24) add no time instead of dividing by
+    Zero-length segments (repeated waypoints, docs/bad_inputs.md row 24) add no time instead of dividing by
     zero; callers then drop the duplicates (`np.unique` on the times) before fitting.
     """
     p = np.asarray(points_m, dtype=float)

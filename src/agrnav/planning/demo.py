@@ -2,7 +2,7 @@
 
 A runnable look at the planner (PythonRobotics style, without printing): the map is either the
 full voxelised world or, with `observed_only`, what a few depth frames taken at the start show
-(log-odds fusion, FACTS.md section 4: each pose is integrated `frames_per_pose` times so that
+(log-odds fusion, docs/facts.md section 4: each pose is integrated `frames_per_pose` times so that
 surfaces reach the occupied threshold, about 6 hits). Planning is receding-horizon: plan, follow
 the trajectory for `replan_period_s` (1 s, the parents' replanning rate), plan again from the
 trajectory's state, until the goal is within 0.5 m or a step limit. The map stays fixed (no

@@ -1,7 +1,7 @@
 """Fan et al. 2019 baseline: grid A* with an aerial cost, then greedy motion primitives, no smoothing.
 
 After D. D. Fan, R. Thakker, T. Bartlett et al., "Autonomous Hybrid Ground/Aerial Mobility in
-Unknown Environments", IROS 2019, as summarised in FACTS.md section 4: a global grid A* whose
+Unknown Environments", IROS 2019, as summarised in docs/facts.md section 4: a global grid A* whose
 cells above the ground cost more (so it drives where it can and flies where it must), then, at
 each step, a set of motion primitives is rolled out from the current state and the one that ends
 closest to a local target about 5 m ahead along the A* path, minus a clearance bonus, is executed

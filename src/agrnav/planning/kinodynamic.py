@@ -5,7 +5,7 @@ Trajectory Generation for Fast Autonomous Flight", RA-L 2019, section III), as e
 air-ground robots by TABV (Zhang et al. 2022) and AGRNav (Wang et al. 2024, section IV-C):
 
 * state (p, v) of a double integrator, p'' = u; motion primitives hold one of the 125
-  accelerations {-a, -a/2, 0, a/2, a}^3 for tau = 0.6 s (FACTS.md section 4);
+  accelerations {-a, -a/2, 0, a/2, a}^3 for tau = 0.6 s (docs/facts.md section 4);
 * edge cost (|u|^2 + rho) tau, rho = 10 (the time weight of the "minimum time plus effort" cost);
 * heuristic: the closed-form minimum of  J(T) = rho T + int_0^T |u|^2 dt  over the arrival time T
   of the unconstrained double integrator from (p0, v0) to (p1, v1). Per axis the minimum-effort
@@ -32,13 +32,13 @@ time at the power ratio of flying to driving (Table 2: 987.61 W / 197.52 W = 5.0
 path: an edge that starts or ends airborne costs (|u|^2 + rho * 5.0) tau, a ground edge
 (|u|^2 + rho) tau, so the time term is proportional to the energy spent (the effort term is not
 scaled: it shapes smoothness, not energy). The parents charge instead only the frontier node,
-f = g + h + (10 z + 10) when it is airborne (FACTS.md section 4), so a long flight costs no more
+f = g + h + (10 z + 10) when it is airborne (docs/facts.md section 4), so a long flight costs no more
 than a short one; `parent_frontier_penalty=True` reproduces that for comparison.
 
 The base heuristic charges every second at the ground rate, so on its own it does not see that a
 robot in the air must still come down, nor that one on the ground behind a wall must fly over it:
-the search then ends its horizon in the air and stays there (measured: 9 m of flight past a 1 m
-wall). So the heuristic adds, at the air surcharge (ratio - 1) rho per second, a lower bound on the
+the search then ends its horizon in the air and stays there (docs/decisions.md). So the heuristic
+adds, at the air surcharge (ratio - 1) rho per second, a lower bound on the
 air time still ahead (`air_heuristic="crossing"`): `crossing_heights` gives for every column the least
 height the robot must fly over on its way to the goal's column (a minimax Dijkstra over the 2D
 grid of each column's lowest free height: 0 on the goal's drivable component); an airborne node
@@ -48,7 +48,7 @@ velocity limit and the horizontal motion, so they stay lower bounds (admissible;
 surcharge is added unweighted (f = g + w h + h_air): weighting it would make the search pay the
 unavoidable flight early, i.e. take off at once. On a map that is still being explored (unknown
 space free) this tight bound makes a receding-horizon search drive along a wall towards its unseen
-end rather than fly over it; the simulator therefore defaults to 'none' (sim/methods.py, README).
+end rather than fly over it; the simulator therefore defaults to 'none' (sim/methods.py, docs/decisions.md).
 
 Ground edges also respect the car-like curvature limit |v x a| / |v|^3 <= k_max (checked at the
 sampled points where |v| > `curvature_min_speed_mps`) and an optional per-cell ground speed cap

@@ -1,6 +1,6 @@
 """The planner's view of the map: inflated occupancy for the search, ESDF for the optimiser.
 
-Fast-Planner / TABV / AGRNav (FACTS.md section 4) check the kinodynamic search against the
+Fast-Planner / TABV / AGRNav (docs/facts.md section 4) check the kinodynamic search against the
 occupancy grid inflated by the robot radius, and the B-spline optimiser against the signed
 distance field (ESDF) of the same grid. Unknown space: the parents treat it as free (the optimism
 that occlusion prediction removes). Here the policy is explicit: `from_occupancy(...,
@@ -82,7 +82,7 @@ class PlanningMap:
         """Inflate `occupied` by `inflation_m`, build its ESDF (of the raw, uninflated grid) and wrap both.
 
         `known` (bool [X,Y,Z]) with `unknown_is_occupied=True` marks unknown voxels occupied before
-        inflation (BAD_INPUTS 16); the default keeps the parents' unknown-is-free policy.
+        inflation (docs/bad_inputs.md row 16); the default keeps the parents' unknown-is-free policy.
         """
         occ = grid.with_shape_check(np.asarray(occupied), "occupied").astype(bool)
         if not (isinstance(inflation_m, (int, float)) and math.isfinite(inflation_m) and inflation_m >= 0):

@@ -1,7 +1,7 @@
 """B-spline trajectory optimisation (the planner's back end) and knot-span stretching.
 
 Cost of the control points Q_0 .. Q_{N-1} (Fast-Planner, Zhou et al. RA-L 2019, section IV-B;
-TABV; AGRNav adds the ground curvature term; weights from FACTS.md section 4):
+TABV; AGRNav adds the ground curvature term; weights from docs/facts.md section 4):
 
     J = ls * sum_i |Q_i+3 - 3 Q_i+2 + 3 Q_i+1 - Q_i|^2                 (smoothness: jerk of the control polygon)
       + lc * sum_i (d(Q_i) - d0)^2            for d(Q_i) < d0           (collision: ESDF distance, d0 = 0.4 m)
@@ -15,7 +15,7 @@ The feasibility term is the parents' squared excess of the squared speed per axi
 the Menger curvature of three consecutive ground control points in x-y (the inverse radius of the
 circle through them), k = 2 |a x b| / (|a| |b| |a + b|) with a = Q_i - Q_i-1, b = Q_i+1 - Q_i. Its
 gradient (derived here, checked against finite differences; the parent's curvature gradient
-points uphill, FACTS.md section 4) is, with s = sign(a x b) and N = |a||b||c|, c = a + b:
+points uphill, docs/facts.md section 4) is, with s = sign(a x b) and N = |a||b||c|, c = a + b:
 
     dk/da = 2 s (b_y, -b_x) / N - k (a / |a|^2 + c / |c|^2)
     dk/db = 2 s (-a_y, a_x) / N - k (b / |b|^2 + c / |c|^2)
@@ -315,7 +315,7 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
     opt.set_maxeval(int(cfg.max_evaluations))
     if cfg.time_budget_s > 0:
         # The budget covers the whole call: NLopt gets what the set-up left, less the time the final
-        # cost and the knot stretching take after it (measured ~0.5-1 ms here).
+        # cost and the knot stretching take after it (POST_RESERVE_S, docs/decisions.md).
         left = cfg.time_budget_s - (time.perf_counter() - t0) - POST_RESERVE_S
         opt.set_maxtime(max(left, 0.1 * cfg.time_budget_s))
     opt.set_ftol_rel(1e-6)

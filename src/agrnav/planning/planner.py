@@ -8,7 +8,7 @@ the limits hold. The result is checked against the inflated map at fine spacing;
 curve touches an inflated voxel the un-optimised fit is tried, and then the searched path itself,
 which is collision-checked by construction, so a returned trajectory never enters the inflated map.
 
-Every failure is a `PlanStatus` with a message, never an exception (BAD_INPUTS 17-24):
+Every failure is a `PlanStatus` with a message, never an exception (docs/bad_inputs.md rows 17-24):
 NaN or infinite start / goal / velocity and non-positive limits -> BAD_INPUT; start or goal
 outside the grid -> OUT_OF_BOUNDS; start in the inflated map -> START_OCCUPIED; goal in it ->
 snapped to the nearest free ground cell within `goal_snap_radius_m` (reported in `snapped_goal`)
@@ -248,7 +248,7 @@ class Planner:
         if goal[2] < cfg.ground_z_m:
             goal[2] = 0.0
         p0 = np.array(start.p_m)
-        v0 = np.clip(start.v_mps, -cfg.search.max_vel_mps, cfg.search.max_vel_mps)  # BAD_INPUTS 22: clamp
+        v0 = np.clip(start.v_mps, -cfg.search.max_vel_mps, cfg.search.max_vel_mps)  # docs/bad_inputs.md row 22
         a0 = np.clip(start.a_mps2, -cfg.search.max_acc_mps2, cfg.search.max_acc_mps2)
         # A state below the mode threshold that is not climbing is on the ground: the B-spline's
         # touch-down leaves a small vz, and taking that as airborne would force a new take-off

@@ -20,7 +20,7 @@ The gains are this project's choice (the paper gives none; docs/decisions.md): f
 The default nominal speed is the vehicle limit itself (2.5 m/s), which leaves speed compensation
 no room to act: our search plans ground primitives at the vehicle limit and the back end alone
 slows them, and with a nominal speed below the limit every method then stays airborne far longer
-after a hop (measured in the README). Set `nominal_mps` (YAML `planner: speed: nominal_mps`) to
+after a hop (docs/decisions.md). Set `nominal_mps` (YAML `planner: speed: nominal_mps`) to
 run the paper's rule; the search learning the ground speed is the open step. Flight is not affected (its limit is the
 vehicle limit, 2.5 m/s per axis, for every method). The planner applies the cap in its back end
 (the per-axis velocity limit of each ground control point, then knot stretching);

@@ -3,7 +3,7 @@
 Source: AGRNav paper, Table 2 (powers measured on the real robot: fly 987.61 W, hover 532.07 W,
 ground driving 197.52 W) and the energy definition used for Table 1 ("power" = energy / time of
 the trip, energy = sum over time of the power of the current mode). Mode rule of the parent
-planners (Fast-Planner -> TABV -> AGRNav, ../shared/FACTS.md section 4): the robot is on the
+planners (Fast-Planner -> TABV -> AGRNav, docs/facts.md section 4): the robot is on the
 ground when z < 0.1 m and airborne otherwise. Hover is "airborne with about zero horizontal
 speed"; we make "about zero" a documented threshold, `hover_speed_mps` (default 0.2 m/s):
 airborne and horizontal speed strictly below it -> hover, otherwise fly. A vertical climb or

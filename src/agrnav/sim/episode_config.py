@@ -71,12 +71,12 @@ class EpisodeConfig:
                 "observation (the world is static); False = only observations after the prediction win"})
     prediction_fallback: bool = field(default=True, metadata={
         "help": "methods with a network: when the map with predictions admits no trajectory, plan on the "
-                "observed map alone and follow that until a replan with predictions succeeds (README); "
+                "observed map alone and follow that until a replan with predictions succeeds (docs/decisions.md); "
                 "False = the paper's rule, predictions are obstacles like observations"})
     fallback_keep_m: float = field(default=0.0, metadata={
         "help": "the fallback plan keeps the predictions within this x-y distance of the robot (space it may enter "
-                "before it sees it settled); 0 = the observed map alone (default: 1.5 m lost 26-29 corridor "
-                "trials to planner failures and saved no collision, README), m"})
+                "before it sees it settled); 0 = the observed map alone (default: 1.5 m did worse, "
+                "docs/decisions.md), m"})
     unknown_is_occupied: bool = field(default=False, metadata={
         "help": "plan with unknown space as occupied (parents: False, unknown is free)"})
     occupancy: OccupancyConfig = field(default_factory=OccupancyConfig, metadata={

@@ -1,4 +1,4 @@
-"""The navigation methods of the AGRNav paper's Table 1, as a registry (DESIGN.md section 3).
+"""The navigation methods of the AGRNav paper's Table 1, as a registry (docs/CONTRACTS.md, "Conventions").
 
 A method is the triple the paper varies: (perception, map update rule, planner).
 
@@ -137,10 +137,10 @@ def limit_threads(n: int = 1) -> int | None:
 
 
 #: The search's air-time heuristic in the closed loop (SearchConfig.air_heuristic). "crossing", the
-#: planner's default, saves energy when the map is known (README), but on the simulator's growing,
+#: planner's default, saves energy when the map is known, but on the simulator's growing,
 #: optimistic map (unknown = free) it makes the receding-horizon search drive along a wall towards
-#: its unseen end, and AGRNav's search oscillated between the two ends (0/5 in the room against 4/5):
-#: measured in the README, so the simulator keeps the plain heuristic unless a config asks.
+#: its unseen end and lose episodes, so the simulator keeps the plain heuristic unless a config
+#: asks (docs/decisions.md, "Simulator air-time heuristic: none").
 SIM_AIR_HEURISTIC = "none"
 
 

@@ -1,7 +1,7 @@
 """Scene-completion evaluation of prediction files against SemanticKITTI-format ground truth.
 
 The SemanticKITTI semantic scene completion protocol (Behley et al., ICCV 2019, section 4.2;
-../shared/FACTS.md section 3): predictions are `.label` files of raw ids under
+docs/facts.md section 3): predictions are `.label` files of raw ids under
 `predictions_root/sequences/NN/predictions/XXXXXX.label`; ground truth is
 `data_root/sequences/NN/voxels/XXXXXX.{label,invalid}`; one confusion matrix is summed over every
 labelled frame and the scores come from it (`agrnav.metrics`).

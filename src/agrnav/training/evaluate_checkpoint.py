@@ -1,7 +1,7 @@
 """Evaluation of a trained checkpoint on a SemanticKITTI-format dataset.
 
 Runs the network over every frame (argmax of the logits) and scores it with the SemanticKITTI
-scene-completion metrics (Behley et al. 2019, section 4.2; FACTS.md section 3): one confusion
+scene-completion metrics (Behley et al. 2019, section 4.2; docs/facts.md section 3): one confusion
 matrix over all frames, IoU / precision / recall of the occupied classes 1..19, and mIoU. A
 two-class occupancy checkpoint (OPNet) is scored on occupancy: its targets are mapped to
 empty / occupied, so its IoU, precision and recall compare with the semantic models' and its

@@ -1,4 +1,4 @@
-"""ONNX export of a trained network (issue 3 section 2), e.g. for TensorRT on a Jetson.
+"""ONNX export of a trained network, e.g. for TensorRT on a Jetson.
 
 `export_onnx(source, grid, out_path, opset)` traces the model with the TorchScript-based
 torch.onnx exporter (dynamo=False: it needs no onnxscript and handles the einsum-based criss-cross

@@ -24,7 +24,7 @@ from agrnav.errors import BadArgumentError
 IGNORE_INDEX = 255
 NUM_SSC_CLASSES = 20
 
-#: SemanticKITTI voxel counts per learning class 0..19 (FACTS.md section 2).
+#: SemanticKITTI voxel counts per learning class 0..19 (docs/facts.md section 2).
 SEMANTIC_KITTI_CLASS_COUNTS = np.array([
     5.41773033e9, 1.57835390e7, 1.25136e5, 1.18809e5, 6.46799e5, 8.21951e5, 2.62978e5, 2.83696e5,
     2.0475e5, 6.16887030e7, 4.502961e6, 4.48836500e7, 2.269923e6, 5.68402180e7, 1.57196520e7,

@@ -1,7 +1,7 @@
 """Inference speed of the registered networks: latency, FPS, parameters, MACs, peak memory.
 
-Issue 3 section 2/4. The published SCONet/AGRNav timings were taken without GPU synchronisation
-(FACTS.md section 2); here every CUDA timing brackets the forward pass with
+The published SCONet/AGRNav timings were taken without GPU synchronisation (docs/facts.md
+section 2, "Timings"); here every CUDA timing brackets the forward pass with
 torch.cuda.synchronize(), so the number is the time until the logits exist.
 
 - `measure(model_name, grid, ...)`: one model, warm-up then `iters` timed batch forwards under

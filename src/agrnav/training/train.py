@@ -251,8 +251,7 @@ class SubgridDilatedConv3d(torch.nn.Conv3d):
     2016, section 2): output voxel p only reads inputs p + d k, all of p's residue class mod d.
 
     Same parameters and the same outputs (up to float rounding) as nn.Conv3d; it exists because
-    oneDNN's dilated Conv3d backward on CPU is 10x slower than a plain one (measured: 5-10 s vs
-    0.4-0.9 s for [8, 8, 64, 64, 16]).
+    oneDNN's dilated Conv3d backward on CPU is about 10x slower than a plain one (docs/decisions.md).
     """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

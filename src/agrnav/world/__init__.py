@@ -1,6 +1,6 @@
 """Ground truth for simulation and synthetic data: primitives, worlds, generators, depth camera.
 
-See DESIGN.md section 1: the same world and camera feed the simulator and the synthetic
+See docs/CONTRACTS.md, "Pipeline": the same world and camera feed the simulator and the synthetic
 scene-completion dataset.
 """
 

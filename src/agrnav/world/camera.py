@@ -1,7 +1,7 @@
 """Semantic depth camera: a pinhole model ray-cast exactly against the world.
 
 AGRNav (section IV) perceives with an RGB-D camera; the parent planners simulate a 640 x 480 depth
-camera with fx = fy = 387.23 px and a 0.2-5 m depth range (FACTS.md section 4). Here each pixel
+camera with fx = fy = 387.23 px and a 0.2-5 m depth range (docs/facts.md section 4). Here each pixel
 centre (u, v) = (col + 0.5, row + 0.5) casts the ray with pinhole direction ((u - cx) / fx,
 (v - cy) / fy, 1) in the optical frame (x right, y down, z forward), i.e. (1, -(u-cx)/fx,
 -(v-cy)/fy) in the body frame (x forward, y left, z up). With a pixel stride s, one ray goes

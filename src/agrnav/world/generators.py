@@ -1,7 +1,7 @@
 """Seeded world generators in a registry: `square_room`, `corridor` (AGRNav Table 1) and `street`.
 
 AGRNav section V evaluates in a 20 x 20 x 5 m square room and a 3 x 30 x 5 m corridor. The square
-room follows the parent planners' world (FACTS.md section 4): square pillars 0.8-1.2 m wide and
+room follows the parent planners' world (docs/facts.md section 4): square pillars 0.8-1.2 m wide and
 0.8-1.25 m tall that the robot may fly over, plus a 1 m high wall across the whole room that forces
 one take-off; we add tall pillars (>= 2.5 m) that must be driven or flown around, and occluder
 pairs (an obstacle placed right behind another, seen from the start) so that occlusion prediction
@@ -12,7 +12,7 @@ sidewalk / terrain) used for synthetic SCONet training data in SemanticKITTI's c
 Every generator is deterministic for its seed. A layout that fails a check (start or goal without
 clearance, start and goal disconnected for a robot that may fly over low obstacles but not over
 tall ones) is redrawn from the same Generator, at most MAX_RESAMPLES times; the number of redraws
-is recorded on `World.resample_count` (BAD_INPUTS.md row 25).
+is recorded on `World.resample_count` (docs/bad_inputs.md row 25).
 """
 
 from __future__ import annotations

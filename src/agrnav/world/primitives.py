@@ -1,8 +1,8 @@
 """Ground-truth primitives of the simulated worlds, each carrying a SemanticKITTI learning class.
 
 AGRNav (Wang et al., 2024) evaluates in a 20 x 20 x 5 m room of square pillars and a low wall
-(the parent planners' world, FACTS.md section 4) and trains SCONet on SemanticKITTI; labelling our
-primitives with the 20 SemanticKITTI learning classes (DESIGN.md section 3) lets one model and one
+(the parent planners' world, docs/facts.md section 4) and trains SCONet on SemanticKITTI; labelling our
+primitives with the 20 SemanticKITTI learning classes (docs/CONTRACTS.md, "Conventions") lets one model and one
 metric serve both. Three shapes suffice for those scenes:
 
 * `Box`: an axis-aligned box (walls, pillars, cars, fences, building blocks).
@@ -26,7 +26,7 @@ from agrnav.errors import BadArgumentError
 #: z in [-voxel_m, 0), is occupied by the floor for any voxel size up to this value.
 GROUND_THICKNESS_M = 0.2
 
-#: SemanticKITTI learning classes used by the generators (FACTS.md section 3).
+#: SemanticKITTI learning classes used by the generators (docs/facts.md section 3).
 CLS_EMPTY = 0
 CLS_CAR = 1
 CLS_OTHER_VEHICLE = 5

@@ -49,7 +49,7 @@ class World:
     goal_m: tuple[float, float, float]
     #: Heading the robot starts with (rad, about z; 0 = +x): towards the goal by default.
     start_yaw_rad: float = 0.0
-    #: How many layouts the generator drew and rejected before this one (BAD_INPUTS row 25).
+    #: How many layouts the generator drew and rejected before this one (docs/bad_inputs.md row 25).
     resample_count: int = 0
     #: Indices into `primitives` of obstacles placed to be hidden behind others from the start.
     hidden_indices: tuple[int, ...] = ()
