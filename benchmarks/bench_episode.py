@@ -6,7 +6,8 @@
 Prints, per (env, method): median and p90 wall-clock per episode, the median share of each stage
 (camera, fusion, perception, update, esdf, plan, check, track), the sim time and outcomes; then
 the estimate of 100 trials x methods x envs on this machine with 2 worker processes (sum of
-medians x 100 / 2). The target (issue 5): agrnav in the room <= 4 s per episode, protocol <= 30 min.
+medians x 100 / 2). The target (docs/decisions.md, "Speed targets"): agrnav in the room <= 4 s per
+episode, protocol <= 30 min.
 Worlds are the benchmark's (seed 0 .. episodes-1); each method builds once per episode as the
 benchmark does. The first episode of each method also pays numba compilation; it is excluded.
 """

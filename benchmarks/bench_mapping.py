@@ -1,4 +1,4 @@
-"""Mapping speed on the 20 x 20 x 5 m square room at 0.1 m (issue 4, section 4 targets).
+"""Mapping speed on the 20 x 20 x 5 m square room at 0.1 m (targets: docs/decisions.md, "Speed targets").
 
 Prints median and p90 (milliseconds) over several world seeds and camera poses of:
   fuse   one 640 x 480 depth frame integrated into the OccupancyMap       (target <= 20 ms)

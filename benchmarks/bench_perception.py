@@ -1,4 +1,4 @@
-"""Perception speed benchmark (issue 3 section 4). Prints figures; asserts nothing.
+"""Perception speed benchmark (targets: docs/decisions.md, "Speed targets"). Prints figures; asserts nothing.
 
 1. SCONet forward latency at the simulator's grid 64 x 64 x 16, batch 1 (target <= 50 ms median on CPU),
    in each precision asked for (default fp32 and bf16, interleaved; bf16 is what the simulator runs on a

@@ -1,4 +1,4 @@
-"""Planning speed and energy figures (issue 4 section 4): prints median and p90 over seeds.
+"""Planning speed and energy figures (targets: docs/decisions.md, "Speed targets"): prints median and p90 over seeds.
 
     python benchmarks/bench_planning.py [--seeds 10] [--episodes 5]
 

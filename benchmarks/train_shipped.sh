@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the shipped checkpoints in src/agrnav/checkpoints/ (issue 3, section 3):
+# Reproduces the shipped checkpoints in src/agrnav/checkpoints/ (results: README, "Scene completion, synthetic domain"):
 #   1. synthetic data in the robot's domain at the simulator window (64 x 64 x 16, 0.2 m), outside the repo:
 #      training (sequence 00, seeds TRAIN_SEED_BASE + i) and validation (08, VALID_SEED_BASE + i) frames via
 #      `agrnav data synth`, and held-out test frames (sequence 11, seeds TEST_SEED_BASE + i);

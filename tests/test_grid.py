@@ -13,7 +13,7 @@ def test_index_world_round_trip_and_c_order():
     xyz = g.index_to_world(ijk)
     np.testing.assert_allclose(xyz[0], [-9.95, -9.95, 0.05])
     np.testing.assert_array_equal(g.world_to_index(xyz), ijk)
-    # C order, z fastest: flat = x*Y*Z + y*Z + z (FACTS.md section 3 for 256x256x32)
+    # C order, z fastest: flat = x*Y*Z + y*Z + z (docs/facts.md section 3 for 256x256x32)
     k = GridSpec((0, -25.6, -2), 0.2, (256, 256, 32))
     assert k.flat_index(np.array([1, 2, 3])) == 1 * 8192 + 2 * 32 + 3
     a = np.arange(k.num_voxels).reshape(k.shape)

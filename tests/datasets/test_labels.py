@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from agrnav.datasets import labels as L
 from agrnav.errors import BadArgumentError
 
-# The benchmark's raw ids with their names, grouped by learning class (FACTS.md section 3).
+# The benchmark's raw ids with their names, grouped by learning class (docs/facts.md section 3).
 EXPECTED_GROUPS = {
     0: [0, 1, 52, 99], 1: [10, 252], 2: [11], 3: [15], 4: [18, 258], 5: [13, 16, 20, 256, 257, 259],
     6: [30, 254], 7: [31, 253], 8: [32, 255], 9: [40, 60], 10: [44], 11: [48], 12: [49], 13: [50],

@@ -108,7 +108,7 @@ def test_write_bin_casts_dtypes_without_mutation(tmp_path):
         np.testing.assert_array_equal(sk.read_bin(sk.write_bin(tmp_path / f"{val}.bin", g), SHAPE), g)
 
 
-# ----- bad inputs (BAD_INPUTS rows 9, 10) ------------------------------------------------------------
+# ----- bad inputs (docs/bad_inputs.md rows 9, 10) ----------------------------------------------------
 def test_truncated_bin_names_file_and_sizes(tmp_path):
     p = tmp_path / "000000.bin"
     p.write_bytes(b"\0" * 262_143)

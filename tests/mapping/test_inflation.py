@@ -25,7 +25,7 @@ def test_inflate_matches_ball_brute_force(r_vox):
     np.testing.assert_array_equal(inflate(mask, 0.1, r_vox * 0.1), brute_inflate(mask, r_vox))
 
 
-def test_ball_sizes_at_the_issue_radii():
+def test_ball_sizes_at_the_radii_in_use():
     # 0.35 m at 0.1 m: centres within 3.5 voxels (the rounded-up 4-voxel ball would hold 257)
     assert len(ball_offsets(0.35, 0.1)) == 179
     assert len(ball_offsets(0.4, 0.1)) == 257

@@ -45,7 +45,7 @@ def ijk(p):
 def test_parents_hit_count_to_occupy():
     cfg = OccupancyConfig()
     n = frames_to_occupy(cfg)
-    assert n == 6  # FACTS.md section 4: "a new voxel needs about 6 hit frames"
+    assert n == 6  # docs/facts.md, "Map": about 6 hit frames for a new voxel
     m = OccupancyMap(GRID, cfg)
     target = np.array([[1.05, 1.05, 1.05]])
     for frame in range(1, n + 1):
@@ -60,7 +60,7 @@ def test_parents_hit_count_to_occupy():
 def test_parents_miss_count_to_clear():
     cfg = OccupancyConfig()
     n = frames_to_clear(cfg)
-    assert n == 2  # FACTS.md section 4: "a saturated one 2 miss frames"
+    assert n == 2  # docs/facts.md, "Map": 2 miss frames for a saturated one
     m = OccupancyMap(GRID, cfg)
     wall = np.array([[1.05, 1.05, 1.05]])
     for _ in range(20):
@@ -242,7 +242,7 @@ def test_inflated_uses_policy_and_default_radius():
     assert inf.sum() == 7 and inf[4, 4, 4] and inf[3, 4, 4] and inf[4, 4, 5] and not inf[3, 3, 4]
     assert m.inflated(0.0).sum() == 1
     strict = OccupancyMap(g, OccupancyConfig(unknown_is_free=False))
-    assert strict.blocked().all()  # BAD_INPUTS 16: an unknown map is all blocked under that policy
+    assert strict.blocked().all()  # docs/bad_inputs.md row 16: an unknown map is all blocked under that policy
     assert not OccupancyMap(g).blocked().any()
     with pytest.raises(BadArgumentError, match="radius_m"):
         m.inflated(-1.0)
@@ -298,7 +298,7 @@ def test_chunked_cloud_equals_one_pass(monkeypatch):
 
 
 def test_many_duplicate_and_far_points_bounded():
-    # BAD_INPUTS 7 in small: duplicates collapse to one ray per end voxel; far points are cut.
+    # docs/bad_inputs.md row 7 in small: duplicates collapse to one ray per end voxel; far points are cut.
     pts = np.repeat([[1.05, 1.05, 1.05], [1e6, 2e5, 3e5]], 200_000, axis=0)
     rep = OccupancyMap(GRID).integrate(pts, EYE)
     assert rep.n_rays_cast == 2 and rep.n_clipped_range == 200_000 and rep.n_hit_voxels == 1

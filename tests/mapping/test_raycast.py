@@ -142,7 +142,7 @@ def test_outside_start_is_clipped_not_dropped_and_exit_stops():
     # Passing beside the box misses it.
     flat, off = traverse(g, [-1.0, -1.0, 5.0], np.array([[5.0, -1.0, 5.0]]))
     assert len(flat) == 0
-    # Far end point (BAD_INPUTS 7): bounded by the grid, not by the length.
+    # Far end point (docs/bad_inputs.md row 7): bounded by the grid, not by the length.
     flat, _ = traverse(g, [0.5, 0.5, 0.5], np.array([[1e6, 0.7e6, 0.3e6]]))
     assert 0 < len(flat) <= 12
 

@@ -61,7 +61,7 @@ def test_cca_equals_brute_force(shape):
 def test_cca_identity_at_init_and_param_count():
     m = CrissCrossAttention(80)
     assert float(m.gamma.detach()) == 0.0
-    assert n_params(m) == 8101  # FACTS.md: CCA(80)
+    assert n_params(m) == 8101  # docs/facts.md section 2: CCA(80)
     x = torch.randn(1, 80, 6, 9)
     torch.testing.assert_close(m(x), x)
 
@@ -130,7 +130,7 @@ def test_separable_attention_is_permutation_equivariant():
 
 def test_segmentation_head_params_and_shape():
     head = SegmentationHead3d(20)
-    assert n_params(head) == 15028  # FACTS.md: 3D head
+    assert n_params(head) == 15028  # docs/facts.md section 2: 3D head
     y = head(torch.randn(2, 1, 8, 6, 5))
     assert y.shape == (2, 20, 8, 6, 5)
 

@@ -1,4 +1,4 @@
-"""Checkpoint round trip and every refusal of BAD_INPUTS row 12."""
+"""Checkpoint round trip and every refusal of docs/bad_inputs.md row 12."""
 
 import pickle
 

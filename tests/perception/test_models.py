@@ -1,4 +1,4 @@
-"""Every registered model: shapes, gradients, parameter counts pinned to FACTS.md, bad inputs."""
+"""Every registered model: shapes, gradients, parameter counts pinned to docs/facts.md, bad inputs."""
 
 import numpy as np
 import pytest
@@ -42,7 +42,7 @@ def test_opnet_any_shape():
 
 def test_parameter_counts_at_256x256x32():
     counts = {name: n_params(build_model(name)) for name in model_names() if name != "opnet"}
-    # FACTS.md: LMSCNet-SS 348,044 = encoder 221,632 + decoder 111,384 + head 15,028
+    # docs/facts.md section 2: LMSCNet-SS 348,044 = encoder 221,632 + decoder 111,384 + head 15,028
     assert counts["lmscnet_ss"] == 348_044
     # SCONet = separable encoder 28,176 + decoder 111,384 + head 15,028 + CCA 8,101
     #          + MobileViT-v2 at 4 channels (5 + 3*20 = 65) and at 8 channels (9 + 3*72 = 225)

@@ -1,4 +1,4 @@
-"""Predictor: one load, batch-1 inference, the output contract and BAD_INPUTS rows 9 and 11."""
+"""Predictor: one load, batch-1 inference, the output contract and docs/bad_inputs.md rows 9 and 11."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""ONNX export: onnxruntime and PyTorch agree to 1e-4 on random inputs (issue 3 section 2)."""
+"""ONNX export: onnxruntime and PyTorch agree to 1e-4 on random inputs."""
 
 import pytest
 import torch

@@ -28,8 +28,8 @@ def test_head_macs_and_model_totals():
     m = build_model("lmscnet_ss", grid_z=32)
     macs = count_macs(m, (256, 256, 32))
     head = 256 * 256 * 32 * head_per_voxel
-    assert head < macs < 1.2 * head  # FACTS.md: ~90 % of the compute sits in the 3D head
-    assert 30e9 < macs < 40e9  # FACTS.md: about 34 GMAC per 256x256x32 frame
+    assert head < macs < 1.2 * head  # docs/facts.md section 2: ~90 % of the compute is in the 3D head
+    assert 30e9 < macs < 40e9  # docs/facts.md section 2: about 34 GMAC per 256x256x32 frame
 
 
 def test_measure_fields():

@@ -22,7 +22,7 @@ def test_defaults_match_facts():
     assert (c.width_px, c.height_px, c.fx_px, c.fy_px, c.min_depth_m, c.max_depth_m) == (640, 480, 387.23, 387.23,
                                                                                         0.2, 5.0)
     assert c.principal_point_px == (320.0, 240.0)
-    # Horizontal field of view about 79 degrees (FACTS.md section 4).
+    # Horizontal field of view about 79 degrees (docs/facts.md section 4).
     assert math.degrees(2 * math.atan(320 / 387.23)) == pytest.approx(79.2, abs=0.1)
 
 
