@@ -39,8 +39,8 @@ def _text_files(*tops: Path) -> list[Path]:
     for top in tops:
         paths = [top] if top.is_file() else sorted(p for p in top.rglob("*") if p.is_file())
         for p in paths:
-            if p.resolve() == THIS or "__pycache__" in p.parts:
-                continue
+            if p.resolve() == THIS or "__pycache__" in p.parts or any(q.endswith(".egg-info") for q in p.parts):
+                continue  # build output (pip's egg-info copies the README as it was at install time)
             data = p.read_bytes()
             if b"\0" in data:
                 continue  # binary (checkpoint weights)

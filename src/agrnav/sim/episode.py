@@ -235,6 +235,8 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
         method.predictor.bind_world(world)
         if method.predictor.whole_world:
             prediction.know_world(method.predictor, ep.omap)
+            # known everywhere, so refreshed everywhere: the search's air-time bound reads the whole map
+            ep.maps.refresh(prediction.combined(ep.omap))
     return ep
 
 
