@@ -96,3 +96,15 @@ def test_points_input_is_the_training_rule():
 def test_bad_window_voxel():
     with pytest.raises(BadArgumentError, match="window_voxel_m"):
         window_grid(MAP, (0, 0), 0.25, (8, 8, 5), -0.2)
+
+
+def test_window_blocks_stay_on_one_lattice_as_the_robot_moves():
+    """Every window voxel covers the same k x k block of map voxels wherever the robot is, so a
+    prediction of one place is written on the same map voxels from one call to the next."""
+    k = 2
+    for cx in np.linspace(-1.0, 1.0, 41):  # 5 cm steps: every offset against the 0.1 m map
+        w = window_grid(MAP, (cx, 0.3), 0.2, (8, 8, 5), -0.2)
+        cells = (w.origin[:2] - MAP.origin[:2]) / MAP.voxel_m
+        np.testing.assert_allclose(cells, np.round(cells / k) * k, atol=1e-9)
+        centre = w.origin[:2] + np.asarray(w.shape[:2]) * w.voxel_m / 2
+        assert np.all(np.abs(centre - (cx, 0.3)) <= w.voxel_m / 2 + 1e-9)  # still robot-centred

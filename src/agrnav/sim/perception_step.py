@@ -3,8 +3,9 @@
 AGRNav paper, section III-A and Fig. 2: SCONet completes the scene in a local window around the
 robot from the occupancy it has observed. The window (CONTRACTS.md) is 64 x 64 x 16 voxels of
 0.2 m, x-y centred on the robot, z from -0.2 m (layer 0 = the floor slab) to 3.0 m. The navigation
-map is finer (0.1 m) and starts at z = 0, so we snap the window's x-y origin to the map's lattice:
-every window voxel above layer 0 is then exactly a k x k x k block of map voxels (k = 2), and the
+map is finer (0.1 m) and starts at z = 0, so we snap the window's x-y origin to a lattice of window
+voxels anchored at the map's origin: every window voxel above layer 0 is then exactly a k x k x k
+block of map voxels (k = 2), always the same block for the same place, and the
 resampling both ways is exact (a window voxel is occupied when any voxel of its block is; a
 predicted window voxel occupies its whole block). Layer 0 lies below the map; its input is the
 floor we have seen (the columns whose ground the map knows) and its output is the floor's class,
@@ -58,13 +59,21 @@ def block_factor(map_grid: GridSpec, window_voxel_m: float) -> int:
 
 
 def window_grid(map_grid: GridSpec, center_xy_m, window_voxel_m: float, shape, z_min_m: float) -> GridSpec:
-    """The window around `center_xy_m`, its x-y origin snapped to the map lattice (see module doc)."""
-    block_factor(map_grid, window_voxel_m)  # refuse windows that are not whole blocks of the map
+    """The window around `center_xy_m`, its x-y origin snapped to the lattice of window voxels
+    anchored at the map's origin (see module doc).
+
+    Snapping to the window's own lattice, not the finer map's, keeps every window voxel on the same
+    k x k block of map voxels wherever the robot is: snapped to the map lattice, the blocks shifted by
+    one map voxel as the robot moved, and a predicted obstacle was written one map voxel wider or
+    narrower from one prediction to the next. The robot is then within half a window voxel of the
+    window's centre.
+    """
+    k = block_factor(map_grid, window_voxel_m)  # refuse windows that are not whole blocks of the map
     c = np.asarray(center_xy_m, dtype=float).reshape(-1)[:2]
     shape = tuple(int(n) for n in shape)
     want = c - np.asarray(shape[:2]) * window_voxel_m / 2.0
-    cells = np.round((want - map_grid.origin[:2]) / map_grid.voxel_m).astype(np.int64)
-    origin_xy = map_grid.origin[:2] + cells * map_grid.voxel_m
+    blocks = np.round((want - map_grid.origin[:2]) / window_voxel_m).astype(np.int64)
+    origin_xy = map_grid.origin[:2] + blocks * k * map_grid.voxel_m
     return GridSpec((float(origin_xy[0]), float(origin_xy[1]), float(z_min_m)), window_voxel_m, shape)
 
 
