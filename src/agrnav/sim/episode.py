@@ -236,7 +236,8 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
         if method.predictor.whole_world:
             prediction.know_world(method.predictor, ep.omap)
             # known everywhere, so refreshed everywhere: the search's air-time bound reads the whole map
-            ep.maps.refresh(prediction.combined(ep.omap))
+            ep.maps.refresh(prediction.combined(ep.omap), None,
+                            ep.omap.blocked() if ep.maps.observed is not None else None)
     return ep
 
 
@@ -324,7 +325,8 @@ def _needs_replan(ep: _Episode, changed: bool) -> bool:
     if not changed:
         return False
     t0 = time.perf_counter()
-    hit_rest = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep))
+    observed = ep.omap.blocked() if ep.prediction is not None and ep.maps.observed is not None else None
+    hit_rest = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep), observed)
     ep.wall["check"] += time.perf_counter() - t0
     if hit_rest:
         ep.n.blocked_replans += 1
@@ -374,7 +376,8 @@ def _replan(ep: _Episode) -> None:
     omap, pred = ep.omap, ep.prediction
     t0 = time.perf_counter()
     occ = pred.combined(omap) if pred is not None else omap.blocked()
-    t_esdf = ep.maps.refresh(occ, ep.robot.position_m)
+    observed = omap.blocked() if pred is not None and ep.maps.observed is not None else None
+    t_esdf = ep.maps.refresh(occ, ep.robot.position_m, observed)
     ep.wall["esdf"] += t_esdf
     ground_cls = None
     if ep.method.speed_compensation:

@@ -58,6 +58,9 @@ class EpisodeConfig:
     window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
     inflation_m: float = field(default=0.4, metadata={
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
+    prediction_inflation_m: float | None = field(default=None, metadata={
+        "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m; null = "
+                "inflation_m, predictions are obstacles like observations (docs/decisions.md), m"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
     local_box_half_m: float = field(default=6.0, metadata={
@@ -92,6 +95,11 @@ class EpisodeConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
+        if self.prediction_inflation_m is not None and not (
+                isinstance(self.prediction_inflation_m, (int, float)) and math.isfinite(self.prediction_inflation_m)
+                and 0 <= self.prediction_inflation_m <= self.inflation_m):
+            raise BadArgumentError(f"EpisodeConfig.prediction_inflation_m: expected null or a number in "
+                                   f"[0, inflation_m = {self.inflation_m}], found {self.prediction_inflation_m!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from agrnav.errors import BadArgumentError
-from agrnav.mapping.inflation import ball_offsets, inflated_from_distance
+from agrnav.mapping.inflation import ball_offsets, inflate, inflated_from_distance
 from agrnav.sim.episode_config import EpisodeConfig
 
 
@@ -57,13 +57,24 @@ class PlanningMaps:
         self.inflated = np.zeros(grid.shape, dtype=bool)
         self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
         self.offsets = ball_offsets(cfg.inflation_m, grid.voxel_m)
+        # Predicted voxels may carry a smaller margin than observed ones; then the observed ones are
+        # kept apart (None: one margin for all, the inflation read off the ESDF alone).
+        pm = cfg.inflation_m if cfg.prediction_inflation_m is None else min(cfg.prediction_inflation_m,
+                                                                             cfg.inflation_m)
+        self.prediction_margin_m = pm
+        self.observed = np.zeros(grid.shape, dtype=bool) if pm < cfg.inflation_m else None
+        self.pred_offsets = ball_offsets(pm, grid.voxel_m)
         if not cfg.inflation_m + grid.voxel_m < cfg.esdf_max_distance_m:
             raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
                                    f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
 
-    def refresh(self, occupied: np.ndarray, center_m=None) -> float:
+    def refresh(self, occupied: np.ndarray, center_m=None, observed: np.ndarray | None = None) -> float:
         """Take the new occupancy (only inside the local box around `center_m`, when given; changes
-        outside it wait for a later refresh nearer to them); returns the wall-clock seconds spent."""
+        outside it wait for a later refresh nearer to them); returns the wall-clock seconds spent.
+
+        `occupied` is everything the planner avoids (observed and predicted); `observed` the observed
+        part alone (None: all of it observed). Observed voxels are inflated by `inflation_m`,
+        predicted ones by `prediction_margin_m`."""
         t0 = time.perf_counter()
         shape = np.asarray(self.grid.shape)
         if center_m is None:
@@ -77,6 +88,10 @@ class PlanningMaps:
                 return time.perf_counter() - t0
         box = tuple(slice(a, b) for a, b in zip(b_lo, b_hi))
         diff = occupied[box] != self.occupied[box]
+        if self.observed is not None:
+            obs = occupied if observed is None else observed
+            diff |= obs[box] != self.observed[box]
+            self.observed[box] = obs[box]
         if not diff.any():
             return time.perf_counter() - t0
         ext = np.array([np.flatnonzero(diff.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
@@ -88,15 +103,28 @@ class PlanningMaps:
         # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
         # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
         # the same ball as `offsets`; valid because inflation_m < the ESDF cap (checked in __init__).
-        self.inflated[region] = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m,
-                                                       self.inflation_m)
+        if self.observed is None:
+            self.inflated[region] = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m,
+                                                           self.inflation_m)
+        else:  # the smaller margin from the ESDF of everything, the full one dilated from the observed part
+            near = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m, self.prediction_margin_m)
+            pad = int(math.ceil(self.inflation_m / self.grid.voxel_m)) + 1
+            p_lo = np.maximum(np.asarray(out_lo) - pad, 0)
+            p_hi = np.minimum(np.asarray(out_hi) + pad, shape)
+            grown = inflate(self.observed[tuple(slice(a, b) for a, b in zip(p_lo, p_hi))], self.grid.voxel_m,
+                            self.inflation_m)
+            crop = tuple(slice(a - b, c - b) for a, c, b in zip(out_lo, out_hi, p_lo))
+            self.inflated[region] = near | grown[crop]
         return time.perf_counter() - t0
 
-    def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None) -> bool:
+    def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None,
+                observed: np.ndarray | None = None) -> bool:
         """Whether any point [N, 3] lies within the inflation radius of an occupied voxel.
 
         With `occupied` given, tests against that grid directly (a ball of voxels around each point,
-        no dilation of the map); otherwise against the inflation of the last refresh.
+        no dilation of the map); otherwise against the inflation of the last refresh. With a smaller
+        prediction margin, `observed` (the observed part of `occupied`) gets the full radius and the
+        rest the prediction margin, as in `refresh`.
         """
         if len(points_m) == 0:
             return False
@@ -105,7 +133,14 @@ class PlanningMaps:
         if occupied is None:
             inside = self.grid.contains_index(ijk)
             return bool(self.inflated[tuple(ijk[inside].T)].any())
+        full = occupied if (self.observed is None or observed is None) else observed
         cand = (ijk[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3)
+        cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]
+        if full[tuple(cand.T)].any():
+            return True
+        if full is occupied:
+            return False
+        cand = (ijk[:, None, :] + self.pred_offsets[None, :, :]).reshape(-1, 3)
         cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]
         return bool(occupied[tuple(cand.T)].any())
 

@@ -1,0 +1,52 @@
+"""Predicted voxels with their own (smaller) margin: the incremental planning maps against a
+brute-force oracle, and the point check against the maps."""
+
+import numpy as np
+import pytest
+
+from agrnav.errors import BadArgumentError
+from agrnav.grid import GridSpec
+from agrnav.mapping.inflation import inflate
+from agrnav.sim.episode_config import EpisodeConfig
+from agrnav.sim.planning_maps import PlanningMaps
+
+
+@pytest.mark.parametrize("margin_m", [0.0, 0.2, 0.3])
+def test_predicted_voxels_get_their_own_margin(margin_m):
+    grid = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 36, 12))
+    cfg = EpisodeConfig(inflation_m=0.4, prediction_inflation_m=margin_m, local_box_half_m=1.5)
+    maps = PlanningMaps(grid, cfg)
+    rng = np.random.default_rng(11)
+    observed = np.zeros(grid.shape, bool)
+    predicted = np.zeros(grid.shape, bool)
+    for k in range(6):
+        lo = rng.integers(0, [30, 26, 6])
+        observed = observed.copy()
+        predicted = predicted.copy()
+        observed[lo[0]:lo[0] + 6, lo[1]:lo[1] + 6, lo[2]:lo[2] + 4] ^= rng.random((6, 6, 4)) < 0.15
+        lo = rng.integers(0, [30, 26, 6])
+        predicted[lo[0]:lo[0] + 6, lo[1]:lo[1] + 6, lo[2]:lo[2] + 4] ^= rng.random((6, 6, 4)) < 0.15
+        combined = observed | predicted
+        maps.refresh(combined, None if k % 2 == 0 else (2.0, 1.8, 0.0), observed)
+        if k % 2 == 1:
+            maps.refresh(combined, None, observed)  # settle changes outside the local box
+        want = inflate(observed, 0.1, 0.4) | inflate(combined, 0.1, margin_m)
+        np.testing.assert_array_equal(maps.inflated, want)
+        for p in rng.uniform([0, 0, 0], [4.0, 3.6, 1.2], size=(40, 3)):
+            ijk = tuple(grid.world_to_index(p[None])[0])
+            assert maps.blocked(p[None], combined, observed) == bool(want[ijk])
+    # a predicted voxel alone blocks less than an observed one at the same place
+    only_pred = np.zeros(grid.shape, bool)
+    only_pred[20, 18, 5] = True
+    fresh = PlanningMaps(grid, cfg)
+    fresh.refresh(only_pred, None, np.zeros(grid.shape, bool))
+    full = PlanningMaps(grid, EpisodeConfig(inflation_m=0.4))
+    full.refresh(only_pred)
+    assert fresh.inflated.sum() < full.inflated.sum()
+
+
+def test_prediction_margin_above_the_inflation_is_refused():
+    with pytest.raises(BadArgumentError, match="prediction_inflation_m"):
+        EpisodeConfig(inflation_m=0.4, prediction_inflation_m=0.5)
+    with pytest.raises(BadArgumentError, match="prediction_inflation_m"):
+        EpisodeConfig(prediction_inflation_m=-0.1)
