@@ -119,15 +119,61 @@ class SearchConfig:
 
 #: Values of SearchConfig.air_heuristic (the index is the code the numba loop sees).
 AIR_HEURISTICS = ("none", "crossing")
+AIR_NONE = AIR_HEURISTICS.index("none")
+AIR_CROSSING = AIR_HEURISTICS.index("crossing")
 
 
 class SearchStatus(enum.IntEnum):
+    """Outcome of a search; the numba loop writes these codes into counters[C_STATUS] (RUNNING: not done)."""
+
     RUNNING = 0
     REACHED_GOAL = 1
     REACHED_HORIZON = 2
     NO_PATH = 3
     BUDGET = 4
     TIMEOUT = 5
+
+
+# The numba loop gets its settings as two flat arrays (numba has no cheap frozen dataclass); these are
+# the slots. Module-level ints are compile-time constants inside numba.
+P_VMAX = 0           # velocity limit per axis
+P_AMAX = 1           # acceleration limit per axis
+P_TAU = 2            # primitive duration
+P_RHO = 3            # time weight of the edge cost
+P_HORIZON = 4        # receding horizon (inf: the goal lies inside it)
+P_GOAL_TOL = 5
+P_SHOT_RADIUS = 6
+P_W_HEUR = 7         # heuristic weight
+P_POS_BIN = 8        # closed-set bins
+P_VEL_BIN = 9
+P_GROUND_Z = 10      # mode rule: below this is ground
+P_AIR_RATIO = 11     # air time charged this many times ground time
+P_KMAX = 12          # ground curvature limit
+P_VMIN_CURV = 13     # curvature checked above this speed
+P_CHECK_STEP = 14    # collision sample spacing
+P_PATIENCE = 15      # expansions allowed after the first shot
+P_AIR_TERM = 16      # code of SearchConfig.air_heuristic (AIR_NONE, AIR_CROSSING), as a float
+N_PARAMS = 17
+IP_FRONTIER = 0      # 1: the parent's frontier-only air penalty
+IP_ALLOW_FLIGHT = 1
+IP_N_CHECK = 2       # upper bound on collision samples per primitive of duration tau
+IP_MAX_NODES = 3     # node budget
+N_IPARAMS = 4
+
+# counters: the loop's state that survives between chunks, and its result.
+C_HEAP_SIZE = 0      # entries on the open heap
+C_NODES = 1          # nodes stored
+C_EXPANDED = 2       # nodes expanded
+C_RESULT = 3         # the node the path ends at (-1: none yet)
+C_STATUS = 4         # a SearchStatus code
+C_SHOT_NODE = 5      # the cheapest feasible one-shot goal node so far (-1: none)
+C_FIRST_SHOT_AT = 6  # the expansion count at the first feasible shot (-1: none), for shot_patience
+N_COUNTERS = 7
+
+# Node kinds: how a node was reached from its parent (also Edge.kind).
+NODE_ORDINARY = 0    # a constant acceleration held for tau
+NODE_LANDING = 1     # x-y constant acceleration, z a cubic down to (0, 0)
+NODE_SHOT = 2        # the one-shot cubic to the goal, at rest
 
 
 # ----- one-shot ------------------------------------------------------------------------------------
@@ -185,8 +231,8 @@ def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y
     if on_ground:
         if c <= 0.0:
             return 0.0
-        return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term == 1 else tau)
-    return surcharge * air_time_ahead(z, vz, c, amax) if air_term == 1 else 0.0
+        return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term == AIR_CROSSING else tau)
+    return surcharge * air_time_ahead(z, vz, c, amax) if air_term == AIR_CROSSING else 0.0
 
 
 @numba.njit(cache=True)
@@ -212,11 +258,6 @@ def _slot(tkeys, key):
     while tkeys[h] != -1 and tkeys[h] != key:
         h = (h + 1) & mask
     return h
-
-
-@numba.njit(cache=True, inline="always")
-def nu_tmp(ux, uy, k):
-    return ux if k == 0 else uy
 
 
 @numba.njit(cache=True)
@@ -262,7 +303,7 @@ def _node_f(g, p, v, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surchar
     h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, p[0], p[1], p[2], v[2], on_ground)
     if h_air == np.inf:
         return np.inf
-    return g + w_heur * h + (h_air if air_term == 1 else w_heur * h_air)
+    return g + w_heur * h + (h_air if air_term == AIR_CROSSING else w_heur * h_air)
 
 
 @numba.njit(cache=True, inline="always")
@@ -295,27 +336,27 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
               ground_z, air_ratio, kmax, vmin_curv, check_step, patience, air_term];
     iparams = [frontier_penalty, allow_flight, n_check, max_nodes].
     """
-    vmax = params[0]
-    amax = params[1]
-    tau = params[2]
-    rho = params[3]
-    horizon = params[4]
-    goal_tol = params[5]
-    shot_radius = params[6]
-    w_heur = params[7]
-    inv_pos = 1.0 / params[8]
-    inv_vel = 1.0 / params[9]
-    ground_z = params[10]
-    air_ratio = params[11]
-    kmax = params[12]
-    vmin_curv = params[13]
-    check_step = params[14]
-    patience = params[15]
-    air_term = int(params[16])
-    frontier = iparams[0] != 0
-    allow_flight = iparams[1] != 0
-    n_check = iparams[2]
-    max_nodes = iparams[3]
+    vmax = params[P_VMAX]
+    amax = params[P_AMAX]
+    tau = params[P_TAU]
+    rho = params[P_RHO]
+    horizon = params[P_HORIZON]
+    goal_tol = params[P_GOAL_TOL]
+    shot_radius = params[P_SHOT_RADIUS]
+    w_heur = params[P_W_HEUR]
+    inv_pos = 1.0 / params[P_POS_BIN]
+    inv_vel = 1.0 / params[P_VEL_BIN]
+    ground_z = params[P_GROUND_Z]
+    air_ratio = params[P_AIR_RATIO]
+    kmax = params[P_KMAX]
+    vmin_curv = params[P_VMIN_CURV]
+    check_step = params[P_CHECK_STEP]
+    patience = params[P_PATIENCE]
+    air_term = int(params[P_AIR_TERM])
+    frontier = iparams[IP_FRONTIER] != 0
+    allow_flight = iparams[IP_ALLOW_FLIGHT] != 0
+    n_check = iparams[IP_N_CHECK]
+    max_nodes = iparams[IP_MAX_NODES]
     inv_vox = 1.0 / voxel
     nvb = int(math.ceil(2.0 * vmax * inv_vel)) + 2
     zero3 = np.zeros(3)
@@ -324,20 +365,20 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
     p_end = np.empty(3)
     v_end = np.empty(3)
     air_cost = rho * (1.0 if frontier else air_ratio)
-    size = counters[0]
-    count = counters[1]
+    size = counters[C_HEAP_SIZE]
+    count = counters[C_NODES]
     for _ in range(n_iter):
         if size == 0:
-            counters[0] = size
-            counters[1] = count
-            counters[4] = 3
+            counters[C_HEAP_SIZE] = size
+            counters[C_NODES] = count
+            counters[C_STATUS] = SearchStatus.NO_PATH
             return
         cur, size = heap_pop(hf, hid, size)
-        if nkind[cur] == 2:
-            counters[3] = cur
-            counters[4] = 1
-            counters[0] = size
-            counters[1] = count
+        if nkind[cur] == NODE_SHOT:
+            counters[C_RESULT] = cur
+            counters[C_STATUS] = SearchStatus.REACHED_GOAL
+            counters[C_HEAP_SIZE] = size
+            counters[C_NODES] = count
             return
         p0 = npos[cur]
         v0 = nvel[cur]
@@ -348,22 +389,22 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
         tkeys[slot0] = key0
         tclosed[slot0] = True
         tg[slot0] = ng[cur]
-        counters[2] += 1
+        counters[C_EXPANDED] += 1
         # Patience: a bounded number of expansions after the first shot may find a cheaper one.
-        if counters[6] >= 0 and counters[2] - counters[6] > patience:
-            counters[3] = counters[5]
-            counters[4] = 1
-            counters[0] = size
-            counters[1] = count
+        if counters[C_FIRST_SHOT_AT] >= 0 and counters[C_EXPANDED] - counters[C_FIRST_SHOT_AT] > patience:
+            counters[C_RESULT] = counters[C_SHOT_NODE]
+            counters[C_STATUS] = SearchStatus.REACHED_GOAL
+            counters[C_HEAP_SIZE] = size
+            counters[C_NODES] = count
             return
         dstart = math.sqrt((p0[0] - start_p[0]) ** 2 + (p0[1] - start_p[1]) ** 2 + (p0[2] - start_p[2]) ** 2)
         dgoal = math.sqrt((p0[0] - goal_p[0]) ** 2 + (p0[1] - goal_p[1]) ** 2 + (p0[2] - goal_p[2]) ** 2)
         speed0 = math.sqrt(v0[0] ** 2 + v0[1] ** 2 + v0[2] ** 2)
         if dgoal <= goal_tol and speed0 * tau <= goal_tol and nground[cur]:
-            counters[3] = cur
-            counters[4] = 1
-            counters[0] = size
-            counters[1] = count
+            counters[C_RESULT] = cur
+            counters[C_STATUS] = SearchStatus.REACHED_GOAL
+            counters[C_HEAP_SIZE] = size
+            counters[C_NODES] = count
             return
         if dgoal <= shot_radius and count < max_nodes:
             jopt, topt = time_effort_heuristic(p0, v0, goal_p, zero3, rho)
@@ -390,18 +431,18 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
             if best_t > 0.0 and ng[cur] + best_c < shot_best[0]:
                 shot_best[0] = ng[cur] + best_c
                 n = count
-                counters[5] = n
-                if counters[6] < 0:
-                    counters[6] = counters[2]
+                counters[C_SHOT_NODE] = n
+                if counters[C_FIRST_SHOT_AT] < 0:
+                    counters[C_FIRST_SHOT_AT] = counters[C_EXPANDED]
                 count += 1
                 g_shot = ng[cur] + best_c
                 size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, n, goal_p,
-                                   zero3, g_shot, g_shot, cur, 0.0, 0.0, 0.0, best_t, 2, goal_p[2] < ground_z)
+                                   zero3, g_shot, g_shot, cur, 0.0, 0.0, 0.0, best_t, NODE_SHOT, goal_p[2] < ground_z)
         if dstart >= horizon:
-            counters[3] = cur
-            counters[4] = 2
-            counters[0] = size
-            counters[1] = count
+            counters[C_RESULT] = cur
+            counters[C_STATUS] = SearchStatus.REACHED_HORIZON
+            counters[C_HEAP_SIZE] = size
+            counters[C_NODES] = count
             return
         on_ground = nground[cur]
         for ix in range(5):
@@ -464,9 +505,9 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     if not ok:
                         continue
                     if count >= max_nodes:
-                        counters[0] = size
-                        counters[1] = count
-                        counters[4] = 4
+                        counters[C_HEAP_SIZE] = size
+                        counters[C_NODES] = count
+                        counters[C_STATUS] = SearchStatus.BUDGET
                         return
                     tkeys[slot] = key
                     tg[slot] = g
@@ -477,7 +518,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     if frontier and not child_ground:
                         f += 10.0 * p_end[2] + 10.0
                     size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, count,
-                                       p_end, v_end, g, f, cur, ux, uy, uz, tau, 0, child_ground)
+                                       p_end, v_end, g, f, cur, ux, uy, uz, tau, NODE_ORDINARY, child_ground)
                     count += 1
                 # ----- landing primitives (air only): vertical cubic to (z, vz) = (0, 0) -----
                 if on_ground:
@@ -519,7 +560,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         continue
                     reach = abs(z0) + abs(w0) * tl
                     for k in range(2):
-                        reach += abs(v0[k]) * tl + 0.5 * abs(nu_tmp(ux, uy, k)) * tl * tl
+                        reach += abs(v0[k]) * tl + 0.5 * abs(ux if k == 0 else uy) * tl * tl
                     ns = min(n_check * int(land_mult[il]), max(2, int(math.ceil(reach / check_step))))
                     for s in range(ns, 0, -1):
                         t = tl * s / ns
@@ -533,9 +574,9 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     if not ok:
                         continue
                     if count >= max_nodes:
-                        counters[0] = size
-                        counters[1] = count
-                        counters[4] = 4
+                        counters[C_HEAP_SIZE] = size
+                        counters[C_NODES] = count
+                        counters[C_STATUS] = SearchStatus.BUDGET
                         return
                     tkeys[slot] = key
                     tg[slot] = g
@@ -544,10 +585,10 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                     if f == np.inf:
                         continue
                     size = _store_node(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, size, count,
-                                       p_end, v_end, g, f, cur, ux, uy, 0.0, tl, 1, True)
+                                       p_end, v_end, g, f, cur, ux, uy, 0.0, tl, NODE_LANDING, True)
                     count += 1
-    counters[0] = size
-    counters[1] = count
+    counters[C_HEAP_SIZE] = size
+    counters[C_NODES] = count
 
 
 # ----- Python shell ----------------------------------------------------------------------------------
@@ -649,6 +690,34 @@ def _check_config(cfg: SearchConfig) -> None:
         raise BadArgumentError(f"SearchConfig.max_nodes: expected >= 1, found {cfg.max_nodes}")
 
 
+def _kernel_params(cfg: SearchConfig, horizon: float, n_check: int) -> tuple[np.ndarray, np.ndarray]:
+    """(params float [N_PARAMS], iparams int64 [N_IPARAMS]): the settings of the numba loop, by slot."""
+    params = np.empty(N_PARAMS)
+    params[P_VMAX] = cfg.max_vel_mps
+    params[P_AMAX] = cfg.max_acc_mps2
+    params[P_TAU] = cfg.tau_s
+    params[P_RHO] = cfg.rho
+    params[P_HORIZON] = horizon
+    params[P_GOAL_TOL] = cfg.goal_tolerance_m
+    params[P_SHOT_RADIUS] = cfg.shot_radius_m
+    params[P_W_HEUR] = cfg.heuristic_weight
+    params[P_POS_BIN] = cfg.pos_bin_m
+    params[P_VEL_BIN] = cfg.vel_bin_mps
+    params[P_GROUND_Z] = cfg.ground_z_m
+    params[P_AIR_RATIO] = cfg.air_power_ratio
+    params[P_KMAX] = cfg.max_curvature_1pm
+    params[P_VMIN_CURV] = cfg.curvature_min_speed_mps
+    params[P_CHECK_STEP] = cfg.check_step_m
+    params[P_PATIENCE] = cfg.shot_patience
+    params[P_AIR_TERM] = AIR_HEURISTICS.index(cfg.air_heuristic)
+    iparams = np.empty(N_IPARAMS, dtype=np.int64)
+    iparams[IP_FRONTIER] = int(cfg.parent_frontier_penalty)
+    iparams[IP_ALLOW_FLIGHT] = int(cfg.allow_flight)
+    iparams[IP_N_CHECK] = n_check
+    iparams[IP_MAX_NODES] = cfg.max_nodes
+    return params, iparams
+
+
 def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
     """(cross float [X,Y] m, surcharge): crossing_heights towards the goal's column, and the air
     surcharge per second of the heuristic (0: no air-time term, e.g. a goal in the air)."""
@@ -711,7 +780,14 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     nground[0] = start_ground
     hf[0] = nf[0]
     hid[0] = 0
-    counters = np.array([1, 1, 0, -1, 0, -1, -1], dtype=np.int64)
+    counters = np.zeros(N_COUNTERS, dtype=np.int64)
+    counters[C_HEAP_SIZE] = 1
+    counters[C_NODES] = 1
+    counters[C_EXPANDED] = 0
+    counters[C_RESULT] = -1
+    counters[C_STATUS] = SearchStatus.RUNNING
+    counters[C_SHOT_NODE] = -1
+    counters[C_FIRST_SHOT_AT] = -1
     # Hash table of the closed set and best g per state bin (open addressing, load <= 1/2).
     tsize = 1 << int(math.ceil(math.log2(2 * (cfg.max_nodes + 2))))
     tkeys = np.full(tsize, -1, dtype=np.int64)
@@ -720,12 +796,7 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     shot_best = np.array([np.inf])
     # The horizon only ends the search when the goal lies beyond it; a goal inside it must be reached.
     horizon = cfg.horizon_m if np.linalg.norm(gp - sp) > cfg.horizon_m else math.inf
-    params = np.array([cfg.max_vel_mps, cfg.max_acc_mps2, cfg.tau_s, cfg.rho, horizon, cfg.goal_tolerance_m,
-                       cfg.shot_radius_m, cfg.heuristic_weight, cfg.pos_bin_m, cfg.vel_bin_mps, cfg.ground_z_m,
-                       cfg.air_power_ratio, cfg.max_curvature_1pm, cfg.curvature_min_speed_mps,
-                       cfg.check_step_m, cfg.shot_patience, float(AIR_HEURISTICS.index(cfg.air_heuristic))])
-    iparams = np.array([int(cfg.parent_frontier_penalty), int(cfg.allow_flight), n_check, cfg.max_nodes],
-                       dtype=np.int64)
+    params, iparams = _kernel_params(cfg, horizon, n_check)
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
     status = SearchStatus.RUNNING
     while True:
@@ -733,24 +804,24 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
                       sp, gp, params, iparams,
                       npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid, counters, tkeys, tg, tclosed,
                       shot_best, cfg.chunk_expansions)
-        if counters[4] != 0:
-            status = SearchStatus(int(counters[4]))
+        if counters[C_STATUS] != SearchStatus.RUNNING:
+            status = SearchStatus(int(counters[C_STATUS]))
             break
         if time.perf_counter() - t_begin > budget:
             status = SearchStatus.TIMEOUT
             break
-    if status in (SearchStatus.NO_PATH, SearchStatus.BUDGET, SearchStatus.TIMEOUT) and counters[5] >= 0:
+    if status in (SearchStatus.NO_PATH, SearchStatus.BUDGET, SearchStatus.TIMEOUT) and counters[C_SHOT_NODE] >= 0:
         # A feasible shot was found before the budget ran out: it is a valid (if not best) path.
         status = SearchStatus.REACHED_GOAL
-        counters[3] = counters[5]
+        counters[C_RESULT] = counters[C_SHOT_NODE]
     elapsed = time.perf_counter() - t_begin
-    expanded, stored = int(counters[2]), int(counters[1])
+    expanded, stored = int(counters[C_EXPANDED]), int(counters[C_NODES])
     if status not in (SearchStatus.REACHED_GOAL, SearchStatus.REACHED_HORIZON):
         msg = {SearchStatus.NO_PATH: "open set exhausted: no collision-free path within the limits",
                SearchStatus.BUDGET: f"node budget {cfg.max_nodes} exhausted",
                SearchStatus.TIMEOUT: f"time budget {budget:.4f} s exhausted"}[status]
         return SearchResult(status, (), math.inf, expanded, stored, elapsed, None, msg)
-    end = int(counters[3])
+    end = int(counters[C_RESULT])
     chain = []
     n = end
     while n > 0:
@@ -760,9 +831,9 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     edges = []
     for n in chain:
         par = int(nparent[n])
-        if nkind[n] == 2:
+        if nkind[n] == NODE_SHOT:
             coef = cubic_coeffs(npos[par], nvel[par], gp, np.zeros(3), float(ndur[n]))
-            edges.append(Edge(npos[par].copy(), nvel[par].copy(), np.zeros(3), float(ndur[n]), 2, coef))
+            edges.append(Edge(npos[par].copy(), nvel[par].copy(), np.zeros(3), float(ndur[n]), NODE_SHOT, coef))
         else:
             edges.append(Edge(npos[par].copy(), nvel[par].copy(), nu[n].copy(), float(ndur[n]), int(nkind[n])))
     cost = float(ng[end])
