@@ -5,7 +5,7 @@ Trajectory Generation for Fast Autonomous Flight", RA-L 2019, section III), as e
 air-ground robots by TABV (Zhang et al. 2022) and AGRNav (Wang et al. 2024, section IV-C):
 
 * state (p, v) of a double integrator, p'' = u; motion primitives hold one of the 125
-  accelerations {-a, -a/2, 0, a/2, a}^3 for tau = 0.6 s (FACTS.md section 4);
+  accelerations {-a, -a/2, 0, a/2, a}^3 for tau = 0.6 s (the parent planners' default);
 * edge cost (|u|^2 + rho) tau, rho = 10 (the time weight of the "minimum time plus effort" cost);
 * heuristic: the closed-form minimum of  J(T) = rho T + int_0^T |u|^2 dt  over the arrival time T
   of the unconstrained double integrator from (p0, v0) to (p1, v1). Per axis the minimum-effort
@@ -32,7 +32,7 @@ time at the power ratio of flying to driving (Table 2: 987.61 W / 197.52 W = 5.0
 path: an edge that starts or ends airborne costs (|u|^2 + rho * 5.0) tau, a ground edge
 (|u|^2 + rho) tau, so the time term is proportional to the energy spent (the effort term is not
 scaled: it shapes smoothness, not energy). The parents charge instead only the frontier node,
-f = g + h + (10 z + 10) when it is airborne (FACTS.md section 4), so a long flight costs no more
+f = g + h + (10 z + 10) when it is airborne, so a long flight costs no more
 than a short one; `parent_frontier_penalty=True` reproduces that for comparison.
 
 The base heuristic charges every second at the ground rate, so on its own it does not see that a
@@ -55,7 +55,8 @@ sampled points where |v| > `curvature_min_speed_mps`) and an optional per-cell g
 (semantic speed compensation, see speed_compensation.py).
 
 Failure is a status (NO_PATH, TIMEOUT, BUDGET), never an exception and never a magic cost. The
-search loop runs in numba in chunks of expansions; the wall-clock budget is checked between chunks.
+search loop runs in numba (search_kernel.py) in chunks of expansions; the wall-clock budget is checked
+between chunks.
 """
 
 from __future__ import annotations
