@@ -221,7 +221,7 @@ def _check_config(cfg: SearchConfig) -> None:
 
 def _kernel_params(cfg: SearchConfig, horizon: float, n_check: int) -> tuple[np.ndarray, np.ndarray]:
     """(params float [kernel.N_PARAMS], iparams int64 [kernel.N_IPARAMS]): the settings of the numba loop, by slot."""
-    params = np.empty(kernel.N_PARAMS)
+    params = [0.0] * kernel.N_PARAMS
     params[kernel.P_VMAX] = cfg.max_vel_mps
     params[kernel.P_AMAX] = cfg.max_acc_mps2
     params[kernel.P_TAU] = cfg.tau_s
@@ -239,12 +239,12 @@ def _kernel_params(cfg: SearchConfig, horizon: float, n_check: int) -> tuple[np.
     params[kernel.P_CHECK_STEP] = cfg.check_step_m
     params[kernel.P_PATIENCE] = cfg.shot_patience
     params[kernel.P_AIR_TERM] = AIR_HEURISTICS.index(cfg.air_heuristic)
-    iparams = np.empty(kernel.N_IPARAMS, dtype=np.int64)
+    iparams = [0] * kernel.N_IPARAMS
     iparams[kernel.IP_FRONTIER] = int(cfg.parent_frontier_penalty)
     iparams[kernel.IP_ALLOW_FLIGHT] = int(cfg.allow_flight)
     iparams[kernel.IP_N_CHECK] = n_check
     iparams[kernel.IP_MAX_NODES] = cfg.max_nodes
-    return params, iparams
+    return np.array(params, dtype=np.float64), np.array(iparams, dtype=np.int64)
 
 
 def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
@@ -301,15 +301,15 @@ def _new_nodes(cfg: SearchConfig, sp, sv, gp, start_ground) -> tuple[np.ndarray,
 
 def _new_counters() -> np.ndarray:
     """The kernel's counters for a fresh search: the start node stored and on the heap, nothing found yet."""
-    counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
+    counters = [0] * kernel.N_COUNTERS
     counters[kernel.C_HEAP_SIZE] = 1
     counters[kernel.C_NODES] = 1
     counters[kernel.C_EXPANDED] = 0
     counters[kernel.C_RESULT] = -1
-    counters[kernel.C_STATUS] = SearchStatus.RUNNING
+    counters[kernel.C_STATUS] = SearchStatus.RUNNING.value
     counters[kernel.C_SHOT_NODE] = -1
     counters[kernel.C_FIRST_SHOT_AT] = -1
-    return counters
+    return np.array(counters, dtype=np.int64)
 
 
 def _new_closed_table(max_nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -374,8 +374,9 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     while True:
         _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, cross, surcharge,
                       sp, gp, params, iparams, *nodes, counters, tkeys, tg, tclosed, shot_best, cfg.chunk_expansions)
-        if counters[kernel.C_STATUS] != SearchStatus.RUNNING:
-            status = SearchStatus(int(counters[kernel.C_STATUS]))
+        code = int(counters[kernel.C_STATUS])  # a Python int: numpy compares with an IntEnum slowly (3 us)
+        if code != SearchStatus.RUNNING:
+            status = SearchStatus(code)
             break
         if time.perf_counter() - t_begin > budget:
             status = SearchStatus.TIMEOUT
