@@ -41,7 +41,7 @@ def wall_room():
 
 @pytest.mark.parametrize("vz", [-0.3, -0.05, -0.002])
 def test_sinking_state_below_the_mode_threshold_is_replanned_on_the_ground(open_room, vz):
-    planner = make_method("zhang").planner
+    planner = make_method("agrnav_nopred").planner
     res = planner.plan(State(np.array([-8.0, 0.0, 0.05]), np.array([1.0, 0.0, vz])), np.array([-4.0, 0.0, 0.0]),
                        open_room)
     assert res.status == PlanStatus.OK
@@ -52,7 +52,7 @@ def test_sinking_state_below_the_mode_threshold_is_replanned_on_the_ground(open_
 
 
 def test_climbing_state_below_the_mode_threshold_stays_airborne(open_room):
-    planner = make_method("zhang").planner
+    planner = make_method("agrnav_nopred").planner
     res = planner.plan(State(np.array([-8.0, 0.0, 0.05]), np.array([1.0, 0.0, 0.8])), np.array([-4.0, 0.0, 0.0]),
                        open_room)
     assert res.status == PlanStatus.OK
@@ -61,7 +61,7 @@ def test_climbing_state_below_the_mode_threshold_stays_airborne(open_room):
 
 
 def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_room):
-    planner = make_method("zhang").planner
+    planner = make_method("agrnav_nopred").planner
     run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
     assert run["reached"]
     p = run["p_m"]
@@ -78,7 +78,7 @@ def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_roo
 
 def _crossing_planner(air_heuristic="crossing"):
     base = PlannerConfig()
-    return make_method("zhang", planner_config=replace(base, search=replace(base.search,
+    return make_method("agrnav_nopred", planner_config=replace(base, search=replace(base.search,
                                                                             air_heuristic=air_heuristic))).planner
 
 

@@ -173,6 +173,14 @@ def test_all_occupied_map_and_sealed_goal(open_map):
     assert res.status == PlanStatus.NO_PATH and res.trajectory is None
 
 
+def _budgeted(cfg: PlannerConfig) -> PlannerConfig:
+    """Node and evaluation budgets instead of wall clock (as in the simulator): equal inputs, equal plans."""
+    from agrnav.config import replace
+
+    return replace(cfg, time_budget_s=600.0, search=replace(cfg.search, time_budget_s=600.0),
+                   optimizer=replace(cfg.optimizer, time_budget_s=0.0))
+
+
 def test_speed_compensation_table_and_caps():
     from agrnav.planning.speed_compensation import DEFAULT_CLASS_GAINS, SpeedCompensationConfig
 
@@ -212,9 +220,9 @@ def test_robot_without_semantics_drives_at_nominal_and_road_lets_it_go_faster(op
     road = np.full(ROOM.shape[:2], 9, dtype=np.uint8)
     fast = _pmap(np.zeros(ROOM.shape, dtype=bool), ground_class=road)
     goal = np.array([-2.0, 0.0, 0.0])
-    planner = Planner(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5)))
-    plain = planner.plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
-    on_road = planner.plan(State([-8, 0, 0]), goal, fast, time_budget_s=BUDGET)
+    planner = Planner(_budgeted(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5))))
+    plain = planner.plan(State([-8, 0, 0]), goal, open_map)
+    on_road = planner.plan(State([-8, 0, 0]), goal, fast)
     assert plain.ok and on_road.ok
     _t, _p, v, _a = _samples(plain.trajectory)
     assert np.abs(v[:, :2]).max() <= 1.5 + 1e-6
@@ -229,8 +237,8 @@ def test_terrain_is_never_slower_than_no_semantics(open_map):
     goal = np.array([-4.0, 0.0, 0.0])
     from agrnav.planning.speed_compensation import SpeedCompensationConfig
 
-    planner = Planner(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5)))
-    plain = planner.plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
-    res = planner.plan(State([-8, 0, 0]), goal, on_terrain, time_budget_s=BUDGET)
+    planner = Planner(_budgeted(PlannerConfig(speed=SpeedCompensationConfig(nominal_mps=1.5))))
+    plain = planner.plan(State([-8, 0, 0]), goal, open_map)
+    res = planner.plan(State([-8, 0, 0]), goal, on_terrain)
     assert plain.ok and res.ok
     assert res.trajectory.duration_s == pytest.approx(plain.trajectory.duration_s, rel=1e-6)
