@@ -1,5 +1,6 @@
 """World generators: registry, determinism, the layout properties the benchmark relies on."""
 
+import hashlib
 import math
 
 import numpy as np
@@ -21,6 +22,39 @@ def test_registry_names():
     for bad in (-1, 1.5, "3", True):
         with pytest.raises(BadArgumentError):
             make_world("square_room", bad)
+
+
+def _layout_digest(w) -> str:
+    """A digest of everything a generator draws (primitives, start, goal, heading, bounds, hidden set,
+    redraws), at 1e-9 m so that a last-bit difference of a libm would not break the pin."""
+    rows = []
+    for p in w.primitives:
+        if isinstance(p, Box):
+            tag, parts = "B", (p.min_m, p.max_m)
+        elif isinstance(p, Cylinder):
+            tag, parts = "C", (p.center_xy_m, (p.radius_m, p.z_min_m, p.z_max_m))
+        else:
+            tag, parts = "G", (p.min_xy_m, p.max_xy_m)
+        rows.append(f"{tag} " + " ".join(f"{v:.9f}" for part in parts for v in part) + f" {p.cls}")
+    rows.append(" ".join(f"{v:.9f}" for v in (*w.start_m, *w.goal_m, w.start_yaw_rad, *w.bounds_min_m,
+                                                 *w.bounds_max_m)))
+    rows.append(f"{w.hidden_indices} {w.resample_count}")
+    return hashlib.sha256("\n".join(rows).encode()).hexdigest()[:16]
+
+
+#: Digests of seeds 0..3 of `square_room` and `corridor` as they were before the foresight worlds
+#: (commit b3da8a3), now drawn by `square_room_wall` and `corridor_wall`.
+_OLD_LAYOUTS = {
+    "square_room_wall": ["08fba3f05c27de0d", "310e65cd88248761", "2079f1cb52c29007", "1c764e7b7553c566"],
+    "corridor_wall": ["1c24b7ecb81cef1e", "04936f278fc93b5a", "e81f855afeb59210", "0ffeeadf02012a7d"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(_OLD_LAYOUTS))
+def test_wall_worlds_reproduce_the_old_layouts(name):
+    worlds = [make_world(name, s) for s in range(4)]
+    assert [_layout_digest(w) for w in worlds] == _OLD_LAYOUTS[name]
+    assert all(w.name == name for w in worlds)
 
 
 def test_seed_bands_are_disjoint():

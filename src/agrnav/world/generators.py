@@ -61,7 +61,7 @@ START_CAMERA_HEIGHT_M = 0.3
 
 _REGISTRY: dict[str, Callable[[np.random.Generator], dict]] = {}
 #: Benchmark worlds whose layouts must contain at least one obstacle hidden from the start.
-_NEEDS_HIDDEN = frozenset({"square_room", "corridor"})
+_NEEDS_HIDDEN = frozenset({"square_room", "corridor", "square_room_wall", "corridor_wall"})
 
 
 def register_world(name: str):
@@ -251,8 +251,8 @@ def _tall_height(rng) -> float:
 
 
 # ----- square room ---------------------------------------------------------------------------
-@register_world("square_room")
-def _square_room(rng: np.random.Generator) -> dict:
+@register_world("square_room_wall")
+def _square_room_wall(rng: np.random.Generator) -> dict:
     """20 x 20 x 5 m; pillars low and tall, cars, a 1 m wall across the room (no gap), occluder pairs."""
     half, height, wall_t = 10.0, 5.0, 0.2
     prims: list = _mixed_floor(rng, (-half, -half), (half, half), (4, 4))
@@ -333,8 +333,8 @@ def _square_room(rng: np.random.Generator) -> dict:
 
 
 # ----- corridor ------------------------------------------------------------------------------
-@register_world("corridor")
-def _corridor(rng: np.random.Generator) -> dict:
+@register_world("corridor_wall")
+def _corridor_wall(rng: np.random.Generator) -> dict:
     """3 x 30 x 5 m along y; rows of obstacles that leave a passage (tall) or span it (low)."""
     hx, hy, height, wall_t = 1.5, 15.0, 5.0, 0.2
     prims: list = _mixed_floor(rng, (-hx, -hy), (hx, hy), (1, 10))
@@ -372,6 +372,11 @@ def _corridor(rng: np.random.Generator) -> dict:
     return {"bounds_min_m": (-hx, -hy, 0.0), "bounds_max_m": (hx, hy, height), "primitives": tuple(prims),
             "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal),
             "hidden_indices": hidden_from(prims, start)}
+
+
+# Until the new generators land, the old names still draw the old layouts.
+register_world("square_room")(_square_room_wall)
+register_world("corridor")(_corridor_wall)
 
 
 # ----- street --------------------------------------------------------------------------------
