@@ -1,5 +1,6 @@
 """World generators: registry, determinism, the layout properties the benchmark relies on."""
 
+import dataclasses
 import hashlib
 import math
 
@@ -10,13 +11,20 @@ from scipy import ndimage
 from agrnav.errors import AgrnavError, BadArgumentError
 from agrnav.world import Box, Cylinder, GroundPatch, World, make_world, register_world, world_names
 from agrnav.world import generators as gen
-from agrnav.world.primitives import FLOOR_CLASSES
+from agrnav.world.primitives import (
+    CLS_BUILDING,
+    CLS_CAR,
+    CLS_FENCE,
+    CLS_OTHER_VEHICLE,
+    CLS_POLE,
+    FLOOR_CLASSES,
+)
 
 SEEDS = range(6)
 
 
 def test_registry_names():
-    assert {"square_room", "corridor", "street"} <= set(world_names())
+    assert {"square_room", "corridor", "square_room_wall", "corridor_wall", "street"} <= set(world_names())
     with pytest.raises(BadArgumentError, match="square_room"):
         make_world("no_such_world", 0)
     for bad in (-1, 1.5, "3", True):
@@ -63,7 +71,7 @@ def test_seed_bands_are_disjoint():
     assert gen.TEST_SEED_BASE == 30_000_000
 
 
-@pytest.mark.parametrize("name", ["square_room", "corridor", "street"])
+@pytest.mark.parametrize("name", ["square_room", "corridor", "square_room_wall", "corridor_wall", "street"])
 def test_deterministic_and_seed_dependent(name):
     a, b, c = make_world(name, 7), make_world(name, 7), make_world(name, 8)
     assert a == b
@@ -88,8 +96,8 @@ def _heights(world):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_square_room_layout(seed):
-    w = make_world("square_room", seed)
+def test_square_room_wall_layout(seed):
+    w = make_world("square_room_wall", seed)
     assert w.bounds_min_m == (-10, -10, 0) and w.bounds_max_m == (10, 10, 5)
     s, g = np.asarray(w.start_m), np.asarray(w.goal_m)
     assert s[2] == 0 and g[2] == 0 and np.linalg.norm(s - g) >= 16
@@ -105,9 +113,10 @@ def test_square_room_layout(seed):
     assert np.all(w.floor_class(xy) != 0)  # the floor covers the room
 
 
+@pytest.mark.parametrize("name", ["square_room_wall", "square_room", "corridor"])
 @pytest.mark.parametrize("seed", SEEDS)
-def test_square_room_has_obstacles_hidden_from_start(seed):
-    w = make_world("square_room", seed)
+def test_benchmark_worlds_have_obstacles_hidden_from_start(name, seed):
+    w = make_world(name, seed)
     assert len(w.hidden_indices) >= 1
     eye = np.array([w.start_m[0], w.start_m[1], 0.3])
     for i in w.hidden_indices:
@@ -125,8 +134,8 @@ def test_square_room_has_obstacles_hidden_from_start(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_corridor_layout(seed):
-    w = make_world("corridor", seed)
+def test_corridor_wall_layout(seed):
+    w = make_world("corridor_wall", seed)
     assert w.bounds_min_m == (-1.5, -15, 0) and w.bounds_max_m == (1.5, 15, 5)
     s, g = np.asarray(w.start_m), np.asarray(w.goal_m)
     assert s[2] == 0 and g[2] == 0 and abs(s[1] - g[1]) >= 16
@@ -137,6 +146,202 @@ def test_corridor_layout(seed):
     assert len(inner) >= 4
     assert len(w.hidden_indices) >= 1
     assert len({p.cls for p in w.floors}) >= 2
+
+
+# ----- the foresight worlds: square_room, corridor ------------------------------------------
+FORESIGHT_SEEDS = range(20)
+
+
+def _inner(w):
+    """Obstacles other than the perimeter (the full-height boxes along the world's sides)."""
+    return [p for p in w.obstacles if not (isinstance(p, Box) and p.height_m == w.bounds_max_m[2])]
+
+
+def _rect(p):
+    return (p.min_m[0], p.min_m[1], p.max_m[0], p.max_m[1])
+
+
+def _gap(a, b):
+    dx = max(b[0] - a[2], a[0] - b[2], 0.0)
+    dy = max(b[1] - a[3], a[1] - b[3], 0.0)
+    return math.hypot(dx, dy)
+
+
+def _full_width_fences(w):
+    lo, hi = w.bounds_min_m[0], w.bounds_max_m[0]
+    return [p for p in _inner(w) if isinstance(p, Box) and p.min_m[0] <= lo + 0.2 + 1e-9
+            and p.max_m[0] >= hi - 0.2 - 1e-9]
+
+
+@pytest.mark.parametrize("name", ["square_room", "corridor"])
+def test_foresight_worlds_keep_the_paper_sizes_and_ends(name):
+    for seed in range(6):
+        w = make_world(name, seed)
+        s, g = np.asarray(w.start_m), np.asarray(w.goal_m)
+        assert s[2] == 0 and g[2] == 0
+        if name == "square_room":
+            assert w.bounds_min_m == (-10, -10, 0) and w.bounds_max_m == (10, 10, 5)
+            assert s[0] == -8 and g[0] == 8 and abs(s[1]) <= 2 and abs(g[1]) <= 2
+        else:
+            assert w.bounds_min_m == (-1.5, -15, 0) and w.bounds_max_m == (1.5, 15, 5)
+            assert s[1] == -13 and g[1] == 13 and abs(s[0]) <= 0.4 and abs(g[0]) <= 0.4
+        assert math.isclose(w.start_yaw_rad, math.atan2(g[1] - s[1], g[0] - s[0]))
+        lo, hi = np.asarray(w.bounds_min_m), np.asarray(w.bounds_max_m)
+        for p in w.obstacles:
+            assert np.all(np.asarray(p.min_m) >= lo - 1e-9) and np.all(np.asarray(p.max_m) <= hi + 1e-9)
+        # no obstacle within 1.2 m of start and goal (the corridor's side walls are 0.9-1.7 m away)
+        for e in (s, g):
+            assert min(_gap(_rect(p), (e[0], e[1], e[0], e[1])) for p in _inner(w)) >= 1.2 - 1e-9
+        assert w.clearance_ok(s[:2], 0.6) and w.clearance_ok(g[:2], 0.6)
+        assert len({p.cls for p in w.floors}) >= 2
+
+
+@pytest.mark.parametrize("name", ["square_room", "corridor"])
+def test_foresight_worlds_are_feasible_with_a_ground_way_and_hidden_obstacles(name):
+    fenced = 0
+    for seed in FORESIGHT_SEEDS:
+        w = make_world(name, seed)
+        assert gen.feasible(w, require_hidden=True)
+        assert len(w.hidden_indices) >= 3
+        if _full_width_fences(w):
+            fenced += 1
+            assert name == "corridor"  # the room never has a wall across it
+            assert not gen.connected_on_ground(w)
+        else:
+            # passages of 1.2 m: the 0.3 m robot with the planner's 0.4 m inflation drives through
+            assert gen.connected_on_ground(w, 0.6)
+    assert fenced <= 3  # a full-width barrier is rare
+
+
+def test_connected_on_ground_sees_low_obstacles_that_connected_around_tall_ignores():
+    walls = tuple(gen._perimeter((-5, -5), (5, 5), 0.2, 3.0))
+    wall = Box((-0.1, -4.8, 0), (0.1, 4.8, 1.0), 13)  # a low wall from side wall to side wall
+    w = World("t", 0, (-5, -5, 0), (5, 5, 3), (*walls, wall), (-3, 0, 0), (3, 0, 0))
+    assert gen.connected_around_tall(w) and not gen.connected_on_ground(w)
+    shorter = Box((-0.1, -4.8, 0), (0.1, 3.0, 1.0), 13)  # leaves a 1.8 m opening at the top
+    w2 = World("t", 0, (-5, -5, 0), (5, 5, 3), (*walls, shorter), (-3, 0, 0), (3, 0, 0))
+    assert gen.connected_on_ground(w2) and not gen.connected_on_ground(w2, clearance_m=0.95)
+
+
+@pytest.mark.parametrize("name", ["square_room", "corridor"])
+def test_obstacles_either_touch_or_leave_a_drivable_gap(name):
+    for seed in range(6):
+        w = make_world(name, seed)
+        rects = [_rect(p) for p in w.obstacles]  # the perimeter too: against a wall, or 1.3 m from it
+        for i in range(len(rects)):
+            for j in range(i + 1, len(rects)):
+                g = _gap(rects[i], rects[j])
+                assert g <= 0.3 + 1e-9 or g >= 1.3 - 1e-9, (seed, w.obstacles[i], w.obstacles[j], g)
+
+
+def test_square_room_is_the_parents_pillar_field_without_a_wall_across():
+    for seed in range(6):
+        w = make_world("square_room", seed)
+        pillars = [p for p in _inner(w) if p.cls == CLS_POLE]
+        widths = [p.max_m[0] - p.min_m[0] for p in pillars]
+        assert all(0.8 - 1e-9 <= x <= 1.2 + 1e-9 for x in widths)
+        assert all(math.isclose(p.max_m[0] - p.min_m[0], p.max_m[1] - p.min_m[1]) for p in pillars)  # square
+        low = [p for p in pillars if p.height_m < 3.0]
+        tall = [p for p in pillars if p.height_m >= 3.0]
+        assert len(pillars) >= 55 and len(tall) >= 3 and len(low) >= 40
+        assert all(0.8 <= p.height_m <= 1.25 for p in low) and all(p.height_m <= 4.0 for p in tall)
+        # low walls: some pillars stand against others
+        touching = sum(any(_gap(_rect(a), _rect(b)) <= 0.1 + 1e-9 for b in pillars if b is not a) for a in pillars)
+        assert touching >= 10
+        # the partition: low wall pieces across the room with at least one opening, no full-width wall
+        assert not _full_width_fences(w)
+        part = [p for p in _inner(w) if p.cls == CLS_BUILDING and p.height_m < 3 and p.max_m[0] - p.min_m[0] < 0.3]
+        if part:
+            assert len(part) >= 2 and len({round(p.min_m[0], 6) for p in part}) == 1
+            assert sum(p.max_m[1] - p.min_m[1] for p in part) <= 19.6 - 1.6 + 1e-6
+        assert {p.cls for p in _inner(w)} <= {CLS_POLE, CLS_BUILDING, CLS_CAR, CLS_OTHER_VEHICLE, CLS_FENCE}
+
+
+def test_square_room_occluder_pairs_hide_a_pillar_right_behind_a_pillar():
+    for seed in range(5):
+        w = make_world("square_room", seed)
+        s = np.asarray(w.start_m[:2])
+        poles = [(i, np.add(p.min_m[:2], p.max_m[:2]) / 2) for i, p in enumerate(w.primitives)
+                 if isinstance(p, Box) and p.cls == CLS_POLE]
+        pairs = 0
+        for i, c_back in poles:
+            ray = (c_back - s) / np.linalg.norm(c_back - s)
+            for _j, c_front in poles:
+                along = float(np.dot(c_front - s, ray))
+                off = abs(float(ray[0] * (c_front - s)[1] - ray[1] * (c_front - s)[0]))
+                # a pillar 2.5-7 m out on the very sight line to another one 1.3 m or more behind it
+                if off < 1e-6 and 2.5 - 1e-9 <= along <= 7.0 + 1e-9 and np.linalg.norm(c_back - s) - along > 1.3:
+                    assert i in w.hidden_indices
+                    pairs += 1
+        assert 2 <= pairs <= 4
+
+
+def test_corridor_obstacles_stand_against_the_side_walls():
+    for seed in range(10):
+        w = make_world("corridor", seed)
+        inner = [p for p in _inner(w) if p not in _full_width_fences(w)]
+        assert 8 <= len(inner)
+        for p in inner:
+            assert math.isclose(p.min_m[0], -1.3) or math.isclose(p.max_m[0], 1.3)
+            assert p.max_m[0] - p.min_m[0] <= 1.3 + 1e-9  # >= 1.3 m left beside it
+            assert -11 - 1e-9 <= p.min_m[1] and p.max_m[1] <= 11 + 1e-9
+        assert any(p.height_m >= 3.0 for q in range(3) for p in _inner(make_world("corridor", seed + 10 * q)))
+
+
+def test_screened_cup_is_a_hidden_dead_end_when_enabled():
+    prm = dataclasses.replace(gen.ROOM, cups=(1, 1), partitions=(0, 0))
+    layout = gen._square_room(np.random.default_rng(3), prm)
+    w = World("cup", 3, **layout)
+    fences = [p for p in w.obstacles if p.cls == CLS_FENCE]
+    assert len(fences) == 3
+    x0 = min(p.min_m[0] for p in fences)
+    back = max(fences, key=lambda p: p.min_m[0])
+    assert back.max_m[1] - back.min_m[1] > 3.0  # closed at the far side, open towards the start (x0)
+    # the screen pillar stands in the mouth, and the middle of the back wall is hidden behind it
+    screens = [p for p in w.obstacles if p.cls == CLS_POLE and math.isclose(p.min_m[0], x0)]
+    assert len(screens) == 1
+    assert w.primitives.index(back) in w.hidden_indices
+    assert gen.feasible(w, require_hidden=True) and gen.connected_on_ground(w)
+
+
+def _trip(world, pmap_world):
+    from agrnav.planning.demo import receding_horizon
+    from agrnav.planning.map_view import PlanningMap
+    from agrnav.planning.planner import Planner
+    from agrnav.planning.state import State
+    from agrnav.sim.episode import EpisodeConfig, map_grid
+    from agrnav.sim.methods import sim_planner_config
+
+    cfg = EpisodeConfig()
+    grid = map_grid(pmap_world, cfg)
+    occ, _ = pmap_world.voxelize(grid)
+    pmap = PlanningMap.from_occupancy(grid, occ, cfg.inflation_m, max_distance_m=cfg.esdf_max_distance_m)
+    run = receding_horizon(Planner(sim_planner_config(speed_compensation=False)), State(np.asarray(world.start_m)),
+                           np.asarray(world.goal_m), pmap, max_steps=40)
+    return run["p_m"]
+
+
+def _touches(world, prims, p_m):
+    one = dataclasses.replace(world, primitives=tuple(prims), hidden_indices=())
+    return bool(np.any(one.collides_sphere(p_m + [0, 0, 0.3], 0.3)))
+
+
+@pytest.mark.parametrize("name,seed", [("square_room", 0), ("square_room", 1), ("corridor", 0), ("corridor", 1)])
+def test_hidden_obstacles_change_the_planned_route(name, seed):
+    """The planner on the whole voxelised world against the same planner on the world without its hidden
+    obstacles: the second route runs into hidden obstacles, the first touches nothing, so they differ."""
+    w = make_world(name, seed)
+    hidden = set(w.hidden_indices)
+    unhidden = dataclasses.replace(w, primitives=tuple(p for i, p in enumerate(w.primitives) if i not in hidden),
+                                   hidden_indices=())
+    full, blind = _trip(w, w), _trip(w, unhidden)
+    assert np.linalg.norm(full[-1] - w.goal_m) < 1.0 and np.linalg.norm(blind[-1] - w.goal_m) < 1.0
+    assert not _touches(w, w.obstacles, full)
+    crossed = [i for i in hidden if _touches(w, [w.primitives[i]], blind)]
+    assert len(crossed) >= 1
+    # where the blind route meets a hidden obstacle, the full-map route is somewhere else
+    gap = np.min(np.linalg.norm(blind[:, None, :2] - full[None, :, :2], axis=2), axis=1)
+    assert gap.max() > 0.5
 
 
 @pytest.mark.parametrize("seed", SEEDS)
