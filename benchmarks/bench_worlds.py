@@ -241,15 +241,21 @@ def layout_and_plans(name: str, seeds: int, cfg: EpisodeConfig) -> list[dict]:
 
 
 def print_means(name: str, rows: list[dict]) -> None:
+    """Layout means over all seeds; plan means over the trips that reached the goal (a failed trip stops early,
+    so its energy would pull the mean down)."""
     fin = [r["ratio"] for r in rows if math.isfinite(r["ratio"])]
 
-    def m(key: str, sub: str | None = None) -> float:
-        return float(np.mean([r[key] if sub is None else r[sub][key] for r in rows]))
+    def m(key: str) -> float:
+        return float(np.mean([r[key] for r in rows]))
+
+    def trips(sub: str) -> str:
+        ok = [r[sub] for r in rows if r[sub]["reached"]]
+        return (f"reached {len(ok)}/{len(rows)} E {_fmt(_mean([t['energy_j'] / 1e3 for t in ok]), '.2f', 5)} kJ"
+                f" air {_fmt(_mean([t['air_time_s'] for t in ok]), '.1f', 4)} s")
 
     print(f"{name:18s} obstacles {m('obst'):5.1f}  hidden {m('hidden'):4.1f}  blocked {100 * m('block'):4.1f} %"
           f"  ground path {len(fin)}/{len(rows)}, ground/line {_fmt(_mean(fin), '.3f', 5)}"
-          f"  | full E {m('energy_j', 'full') / 1e3:5.2f} kJ air {m('air_time_s', 'full'):4.1f} s"
-          f"  | unhidden E {m('energy_j', 'unhid') / 1e3:5.2f} kJ air {m('air_time_s', 'unhid'):4.1f} s"
+          f"  | full {trips('full')}  | unhidden {trips('unhid')}"
           f"  | unhidden route meets a hidden obstacle {sum(r['crossed'] > 0 for r in rows)}/{len(rows)}")
 
 

@@ -567,10 +567,11 @@ class RoomParams:
     cup_side_gap_m: tuple[float, float] = (1.3, 1.6)         # screen to either arm
     cup_back_gap_m: tuple[float, float] = (1.3, 1.6)         # screen to the back wall
     cup_y_offset_m: float = 1.5           # cup axis from the start-goal line
-    fence_thickness_m: float = 0.2
+    low_wall_thickness_m: float = 0.2     # the partition and the cups' fences
     vehicles: tuple[int, int] = (2, 4)
     vehicle_size_m: tuple[tuple[float, float], tuple[float, float]] = ((1.4, 2.2), (0.8, 1.1))
-    tries: int = 40                       # rejection tries per obstacle before it is left out
+    tries: int = 40                       # rejection tries per obstacle before it is left out (the field
+    #                                       shares tries x its wanted count among its pillars)
 
 
 ROOM = RoomParams()
@@ -640,7 +641,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
             if any(b - a < 0.2 for a, b in segs):
                 continue
             h = low()
-            ft = prm.fence_thickness_m
+            ft = prm.low_wall_thickness_m
             wall = [Box((xp - ft / 2, a, 0), (xp + ft / 2, b, h), CLS_BUILDING) for a, b in segs]
             if place(wall, margin_m=0.0):
                 break
@@ -654,7 +655,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
             x0 = _uniform(rng, prm.cup_x_m)
             line_y = start[1] + (x0 - start[0]) * math.tan(heading)
             yc = line_y + _uniform(rng, (-prm.cup_y_offset_m, prm.cup_y_offset_m))
-            w_in, d_in, ft, h = ws + 2 * side, ws + back, prm.fence_thickness_m, low()
+            w_in, d_in, ft, h = ws + 2 * side, ws + back, prm.low_wall_thickness_m, low()
             y0, y1 = yc - w_in / 2, yc + w_in / 2
             screen = _square_pillar(x0 + ws / 2, yc, ws, low())
             cup = [Box((x0, y0 - ft, 0), (x0 + d_in + ft, y0, h), CLS_FENCE),
