@@ -16,7 +16,7 @@ one take-off; the start is (-8, 0, 0). Registered worlds:
   then a field of the parent's pillars up to 70-80 in all (0.8-1.2 m wide, 0.8-1.25 m tall; 15 % are
   3-4 m tall and must be driven around), each either standing free or extending an earlier low wall
   of pillars at its end (50 %; turning by 90 degrees 30 % of the time), which grows walls, corners and
-  pockets. How many fit depends on the draw (57-77 pillars over seeds 0-99).
+  pockets. How many fit depends on the draw (58-79 pillars, 5-19 of them 3-4 m tall, over seeds 0-99).
   Screened cups (`RoomParams.cups`: a U of low fence opening towards the start with a pillar in its
   mouth hiding the back wall, a dead end that looks like a way through) are implemented but off by
   default: measured with the simulator's planner, both the full-knowledge and the observed-map
