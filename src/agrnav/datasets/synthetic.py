@@ -60,7 +60,7 @@ class SynthConfig:
 
     grid_shape: tuple[int, int, int] = field(default=(64, 64, 16), metadata={"help": "voxels along x, y, z"})
     voxel_m: float = field(default=0.2, metadata={"help": "voxel edge (m)"})
-    worlds: tuple[str, ...] = field(default=("street", "square_room", "corridor"),
+    worlds: tuple[str, ...] = field(default=("street", "square_room_wall", "corridor_wall"),
                                     metadata={"help": "world generators to draw frames from"})
     world_weights: tuple[float, ...] = field(default=(0.5, 0.3, 0.2),
                                              metadata={"help": "relative frequency of each world"})
