@@ -257,7 +257,7 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
             or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
         return np.zeros((1, 1)), 0.0
     surcharge = (cfg.air_power_ratio - 1.0) * cfg.rho
-    if cfg.air_heuristic == "none":
+    if cfg.air_heuristic in ("none", "landing"):
         return ground_reach(occ, k0, gi, gj), surcharge
     return crossing_heights(occ, k0, float(voxel_m), gi, gj), surcharge
 

@@ -19,9 +19,10 @@ from agrnav.planning.heuristics import air_time_ahead, min_effort, time_effort_h
 from agrnav.planning.minheap import heap_pop, heap_push
 
 #: Values of SearchConfig.air_heuristic (the index is the code the numba loop sees).
-AIR_HEURISTICS = ("none", "crossing")
+AIR_HEURISTICS = ("none", "crossing", "landing")
 AIR_NONE = AIR_HEURISTICS.index("none")
 AIR_CROSSING = AIR_HEURISTICS.index("crossing")
+AIR_LANDING = AIR_HEURISTICS.index("landing")
 
 
 class SearchStatus(enum.IntEnum):
@@ -166,6 +167,10 @@ def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y
         if c <= 0.0:
             return 0.0
         return surcharge * (max(tau, 4.0 * math.sqrt(c / amax)) if air_term == AIR_CROSSING else tau)
+    if air_term == AIR_LANDING:
+        # the goal is on the floor, so every airborne node must still come down: the least time to
+        # rest on the floor, whatever the map (no barrier heights, which the unseen map would make up)
+        return surcharge * air_time_ahead(z, vz, 0.0, amax)
     return surcharge * air_time_ahead(z, vz, c, amax) if air_term == AIR_CROSSING else 0.0
 
 
@@ -182,7 +187,10 @@ def _child_f(g, p, v, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcha
     h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, p[0], p[1], p[2], v[2], on_ground)
     if h_air == np.inf:
         return np.inf
-    f = g + w_heur * h + (h_air if air_term == AIR_CROSSING else w_heur * h_air)
+    # bounds on the air time are added unweighted; the plain take-off edge (ground nodes of 'none' and
+    # 'landing') stays weighted, as before the bounds existed
+    unweighted = air_term == AIR_CROSSING or (air_term == AIR_LANDING and not on_ground)
+    f = g + w_heur * h + (h_air if unweighted else w_heur * h_air)
     if frontier and not on_ground:
         f += 10.0 * p[2] + 10.0
     return f
