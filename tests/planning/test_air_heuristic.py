@@ -136,3 +136,22 @@ def test_ground_reach_is_the_zero_set_of_the_crossing_heights(seed, density):
     lab, _ = ndimage.label(~occ[:, :, 1], structure=np.ones((3, 3), dtype=bool))
     expect = (lab == lab[gi, gj]) & (lab > 0)
     np.testing.assert_array_equal(reach == 0.0, expect)
+
+
+def test_landing_bound_brings_an_airborne_start_down_within_the_horizon():
+    """'landing' charges every airborne node the least time to come down: from 1.5 m up, moving at
+    2 m/s in an empty room, the search lands within its horizon; 'none' (no air-time bound) floods the
+    air states and spends its node budget without a path. Both are admissible (test above)."""
+    sp, sv, gp = np.array([-8.0, 0.0, 1.5]), np.array([2.0, 0.0, 0.0]), np.array([8.0, 0.0, 0.0])
+    plain = search(sp, sv, gp, empty_room(), ROOM.origin, ROOM.voxel_m, SearchConfig(air_heuristic="none"),
+                   time_budget_s=10.0)
+    res = search(sp, sv, gp, empty_room(), ROOM.origin, ROOM.voxel_m, SearchConfig(air_heuristic="landing"),
+                 time_budget_s=10.0)
+    assert res.ok and res.nodes_expanded < plain.nodes_expanded
+    assert not plain.ok
+    ts, ps, _v, _a = res.sample(0.05)
+    down = np.nonzero(ps[:, 2] < 0.1)[0]
+    assert len(down) and ps[-1, 2] == 0.0
+    # no faster than the bang-bang descent from 1.5 m at rest-to-rest (2 sqrt(z / a)), and not much slower
+    amax = SearchConfig().max_acc_mps2
+    assert 2.0 * np.sqrt(1.4 / amax) <= ts[down[0]] <= 2.5 * np.sqrt(1.5 / amax)
