@@ -82,3 +82,18 @@ def test_bad_shapes_raise():
         EnergyModel().trajectory_energy(np.zeros((3, 2)), 0.1)
     with pytest.raises(BadArgumentError, match="velocities_mps"):
         EnergyModel().trajectory_energy(np.zeros((3, 3)), 0.1, velocities_mps=np.zeros((2, 3)))
+
+
+def test_default_model_is_the_papers_table_2_and_the_parents_mode_rule():
+    """The defaults themselves (not passed explicitly): Table 2's powers, ground below 0.1 m, hover
+    below 0.2 m/s horizontally; doubling either threshold or a power must fail here."""
+
+
+    m = EnergyModel()
+    assert [float(m.power_w(k)) for k in (Mode.GROUND, Mode.HOVER, Mode.FLY)] == [197.52, 532.07, 987.61]
+    z = np.array([0.0, 0.099, 0.1, 0.15, 0.19, 1.0, 1.0, 1.0])
+    s = np.array([2.0, 2.0, 2.0, 0.0, 0.0, 0.19, 0.21, 2.5])
+    assert m.mode(z, s).tolist() == [Mode.GROUND, Mode.GROUND, Mode.HOVER, Mode.HOVER, Mode.HOVER,
+                                     Mode.HOVER, Mode.FLY, Mode.FLY]
+    with pytest.raises(BadArgumentError, match="NaN"):
+        m.mode(np.array([np.nan]), np.array([0.0]))

@@ -49,9 +49,9 @@ from agrnav.config import from_dict, load_yaml, save_yaml, to_dict
 from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError
 from agrnav.planning.planner import PlannerConfig
 from agrnav.sim.episode import EpisodeConfig
+from agrnav.world.generators import BENCHMARK_SEED_LIMIT
 
 #: Benchmark worlds use seeds below this (CONTRACTS.md "Seeds"); training data lies above.
-BENCHMARK_SEED_LIMIT = 1_000_000
 #: Fields that may change between a run and its resumption without mixing incompatible rows.
 _RESUMABLE_FIELDS = ("trials", "workers", "out_dir", "resume", "backend", "address", "trial_time_limit_s",
                      "plots", "trace_trials")

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.paper import GROUND_Z_M
 
 #: Mode rule of the parent planners (docs/facts.md, "Mode rule").
-GROUND_Z_M = 0.1
 
 # Rows: basis weights of Q_s..Q_s+3 at u = 0 for position, velocity * dt, acceleration * dt^2.
 _P0 = np.array([1.0, 4.0, 1.0, 0.0]) / 6.0

@@ -21,8 +21,9 @@ import numpy as np
 
 from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
+from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, HOVER_SPEED_MPS
 from agrnav.planning.fan import FanConfig, FanPlanner
-from agrnav.planning.kinodynamic import FLY_POWER_W, GROUND_POWER_W, HOVER_POWER_W, SearchConfig
+from agrnav.planning.kinodynamic import SearchConfig
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.optimizer import OptimizerConfig
 from agrnav.planning.planner import Planner, PlannerConfig
@@ -85,7 +86,7 @@ def build_map(world, voxel_m: float = 0.1, observed_only: bool = False, frames_p
     return PlanningMap.from_occupancy(grid, occupied, voxel_m, ground_class=ground_class), info
 
 
-def energy_of(t_s: np.ndarray, p_m: np.ndarray, hover_speed_mps: float = 0.1) -> dict:
+def energy_of(t_s: np.ndarray, p_m: np.ndarray, hover_speed_mps: float = HOVER_SPEED_MPS) -> dict:
     """Energy (J) of a sampled trip under Table 2's powers: ground when z < 0.1 m, hover when airborne and
     slower than hover_speed_mps horizontally, fly otherwise."""
     t = np.asarray(t_s, dtype=float)
@@ -95,7 +96,7 @@ def energy_of(t_s: np.ndarray, p_m: np.ndarray, hover_speed_mps: float = 0.1) ->
     dt = np.diff(t)
     mid = 0.5 * (p[1:] + p[:-1])
     speed_xy = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1) / np.maximum(dt, 1e-12)
-    air = mid[:, 2] >= 0.1
+    air = mid[:, 2] >= GROUND_Z_M
     power = np.where(air, np.where(speed_xy < hover_speed_mps, HOVER_POWER_W, FLY_POWER_W), GROUND_POWER_W)
     energy = float(np.sum(power * dt))
     total = float(t[-1] - t[0])

@@ -68,6 +68,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W
 from agrnav.planning import search_kernel as kernel
 from agrnav.planning.heuristics import crossing_heights, ground_reach, time_effort_heuristic
 from agrnav.planning.search_kernel import (  # re-exported: the search's public types and the kernel entry
@@ -84,9 +85,6 @@ __all__ = ["AIR_HEURISTICS", "FLY_POWER_W", "GROUND_POWER_W", "HOVER_POWER_W", "
            "NODE_SHOT", "Edge", "SearchConfig", "SearchResult", "SearchStatus", "cubic_coeffs", "search"]
 
 #: Table 2 of the paper (W).
-FLY_POWER_W = 987.61
-HOVER_POWER_W = 532.07
-GROUND_POWER_W = 197.52
 
 
 def _f(default, help_: str):
@@ -106,7 +104,7 @@ class SearchConfig:
     pos_bin_m: float = _f(0.2, "closed-set bin of position")
     vel_bin_mps: float = _f(1.25, "closed-set bin of velocity")
     check_step_m: float = _f(0.05, "spacing of collision checks on a primitive (half a voxel)")
-    ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    ground_z_m: float = _f(GROUND_Z_M, "mode rule: z below this is on the ground")
     air_power_ratio: float = _f(FLY_POWER_W / GROUND_POWER_W,
                                 "air time is charged this many times the ground time (fly / ground power)")
     parent_frontier_penalty: bool = _f(False, "parent's cost: 10 z + 10 on the frontier node only, no accumulation")

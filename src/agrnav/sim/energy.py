@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, HOVER_SPEED_MPS
 
 
 class Mode(enum.IntEnum):
@@ -36,12 +37,13 @@ class Mode(enum.IntEnum):
 class EnergyConfig:
     """Powers of each mode and the thresholds of the mode rule."""
 
-    fly_w: float = field(default=987.61, metadata={"help": "power while flying (paper Table 2), W"})
-    hover_w: float = field(default=532.07, metadata={"help": "power while hovering (paper Table 2), W"})
-    ground_w: float = field(default=197.52, metadata={"help": "power while driving on the ground (paper Table 2), W"})
-    ground_z_m: float = field(default=0.1, metadata={
+    fly_w: float = field(default=FLY_POWER_W, metadata={"help": "power while flying (paper Table 2), W"})
+    hover_w: float = field(default=HOVER_POWER_W, metadata={"help": "power while hovering (paper Table 2), W"})
+    ground_w: float = field(default=GROUND_POWER_W, metadata={
+        "help": "power while driving on the ground (paper Table 2), W"})
+    ground_z_m: float = field(default=GROUND_Z_M, metadata={
         "help": "on the ground when z < this height (parent planners' rule), m"})
-    hover_speed_mps: float = field(default=0.2, metadata={
+    hover_speed_mps: float = field(default=HOVER_SPEED_MPS, metadata={
         "help": "airborne with horizontal speed below this counts as hover, m/s"})
 
     def __post_init__(self) -> None:

@@ -1,0 +1,20 @@
+"""The AGRNav paper's numbers that several layers use, in one home (docs/facts.md section 1).
+
+Table 2 (powers measured on the real robot) and the parent planners' mode rule: on the ground when
+z < 0.1 m, airborne otherwise, hovering when airborne and slower than a small horizontal speed.
+Configs take their defaults from here (sim.energy.EnergyConfig, planning's search / planner / Fan
+configs), so a change of a number is one edit.
+"""
+
+from __future__ import annotations
+
+#: Table 2: power while flying (W).
+FLY_POWER_W = 987.61
+#: Table 2: power while hovering (W).
+HOVER_POWER_W = 532.07
+#: Table 2: power while driving on the ground (W).
+GROUND_POWER_W = 197.52
+#: Mode rule of the parent planners: on the ground when z is below this height (m).
+GROUND_Z_M = 0.1
+#: Airborne and slower than this horizontally counts as hovering (m/s); the paper gives no number.
+HOVER_SPEED_MPS = 0.2
