@@ -93,7 +93,7 @@ def test_default_model_is_the_papers_table_2_and_the_parents_mode_rule():
     assert [float(m.power_w(k)) for k in (Mode.GROUND, Mode.HOVER, Mode.FLY)] == [197.52, 532.07, 987.61]
     z = np.array([0.0, 0.099, 0.1, 0.15, 0.19, 1.0, 1.0, 1.0])
     s = np.array([2.0, 2.0, 2.0, 0.0, 0.0, 0.19, 0.21, 2.5])
-    assert m.mode(z, s).tolist() == [Mode.GROUND, Mode.GROUND, Mode.HOVER, Mode.HOVER, Mode.HOVER,
+    assert m.mode(z, s).tolist() == [Mode.GROUND, Mode.GROUND, Mode.FLY, Mode.HOVER, Mode.HOVER,
                                      Mode.HOVER, Mode.FLY, Mode.FLY]
     with pytest.raises(BadArgumentError, match="NaN"):
         m.mode(np.array([np.nan]), np.array([0.0]))
