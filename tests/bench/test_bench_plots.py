@@ -40,7 +40,9 @@ def test_benchmark_figures(tmp_path):
             rows.append({"env": "square_room", "method": m, "trial": i, "seed": 3 + i, "outcome": "success",
                          "time_s": 10.0 + i, "path_length_m": 20.0, "avg_power_w": 400.0 + 10 * i,
                          "energy_j": 4000.0 + i, "air_time_s": 1.0})
-    paths = plot_benchmark(tmp_path, rows)
+    from agrnav.bench.report import summarize
+
+    paths = plot_benchmark(tmp_path, rows, summarize(rows))
     names = {p.name for p in paths}
     assert names == {"paths_square_room.png", "height_square_room.png", "bars.png"}
     assert all(p.stat().st_size > 5_000 for p in paths)

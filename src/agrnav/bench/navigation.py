@@ -432,7 +432,7 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
             elif cfg.backend == "ray":
                 from agrnav.bench.ray_backend import run_trials_ray
 
-                run_trials_ray(pending, cfg.address, cfg.workers, trial_fn, sink)
+                run_trials_ray(pending, cfg.address, cfg.workers, trial_fn, sink, failure_row)
             elif cfg.workers == 1:
                 for s in pending:
                     sink(*trial_fn(s))
@@ -444,7 +444,7 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
 
     wanted = {(e, m) for e in cfg.envs for m in cfg.methods}
     table_rows = [r for r in rows if (r["env"], r["method"]) in wanted and r["trial"] < cfg.trials]
-    from agrnav.bench.report import write_summary
+    from agrnav.bench.report import summarize, write_summary
 
     write_summary(table_rows, out, cfg.confidence, extra={
         "out_dir": str(out), "seed": cfg.seed, "trials": cfg.trials, "wall_s_this_run": time.perf_counter() - t0,
@@ -452,7 +452,7 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
     if cfg.plots and table_rows:
         from agrnav.viz.bench_plots import plot_benchmark
 
-        plot_benchmark(out, table_rows)
+        plot_benchmark(out, table_rows, summarize(table_rows, cfg.confidence))
     return out
 
 

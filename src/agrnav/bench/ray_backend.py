@@ -32,10 +32,11 @@ def _call(trial_fn: Callable, spec):
     return trial_fn(spec)
 
 
-def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable, sink: Callable) -> None:
-    """Run `trial_fn(spec)` for every spec as Ray tasks; call `sink(row, trace)` as each finishes."""
-    from agrnav.bench.navigation import failure_row
-
+def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable, sink: Callable,
+                   failure_row: Callable) -> None:
+    """Run `trial_fn(spec)` for every spec as Ray tasks; call `sink(row, trace)` as each finishes;
+    a task that fails becomes `failure_row(spec, "error", message)` (the runner's row, passed in so
+    that this module needs nothing from it)."""
     ray = _ray()
     started_here = not ray.is_initialized()
     if started_here:

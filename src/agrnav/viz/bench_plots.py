@@ -116,9 +116,10 @@ def _load_traces(out_dir: Path) -> dict[tuple[str, str, int], dict]:
     return traces
 
 
-def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
-    """All benchmark figures into out_dir/figures; returns their paths."""
-    from agrnav.bench.report import PAPER_TABLE1, summarize
+def plot_benchmark(out_dir, rows: list[dict], summary: dict) -> list[Path]:
+    """All benchmark figures into out_dir/figures; returns their paths. `summary` is the benchmark's
+    (agrnav.bench.report.summarize of the same rows): its entries, in its order, with the paper's
+    values under "paper"; passed in so that drawing needs nothing from the benchmark package."""
     from agrnav.world.generators import make_world
 
     plt = _plt()
@@ -127,10 +128,9 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
     figs.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
     traces = _load_traces(out)
-    from agrnav.bench.report import ENV_ORDER
-
     present = {r["env"] for r in rows}
-    envs = [e for e in ENV_ORDER if e in present] + sorted(present - set(ENV_ORDER))
+    ordered = list(dict.fromkeys(e["env"] for e in summary["rows"]))
+    envs = [e for e in ordered if e in present] + sorted(present - set(ordered))
     methods = [m for m in METHOD_COLOURS if any(r["method"] == m for r in rows)]
     methods += sorted({r["method"] for r in rows} - set(methods))
 
@@ -143,7 +143,10 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
         world = make_world(env, seed)
         # top-down paths of every method on the same world
         n = len(ts)
-        fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.6 if env != "corridor" else 9), squeeze=False)
+        # panel height from the world's own aspect ratio (a 3 x 30 m corridor is tall and narrow)
+        ext = np.asarray(world.bounds_max_m[:2], dtype=float) - np.asarray(world.bounds_min_m[:2], dtype=float)
+        height = float(np.clip(3.8 * ext[1] / ext[0], 3.5, 10.0)) + 0.8
+        fig, axes = plt.subplots(1, n, figsize=(4.2 * n, height), squeeze=False)
         for ax, (m, tr) in zip(axes[0], ts.items()):
             _draw_world(ax, world, tr)
             _draw_path(ax, tr)
@@ -169,7 +172,6 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
         plt.close(fig)
         paths.append(p)
 
-    summary = summarize(rows)
     by = {(e["env"], e["method"]): e for e in summary["rows"]}
     panels = [("success_pct", "success (%)", "success_pct"), ("energy_j", "energy (kJ)", None),
               ("avg_power_w", "average power (W)", "avg_power_w")]
@@ -191,7 +193,7 @@ def plot_benchmark(out_dir, rows: list[dict]) -> list[Path]:
                 # max(0, .): a zero-width interval may sit a rounding error on the wrong side of the mean
                 lo.append(max(0.0, y - ci[0] * scale) if ci[0] is not None else 0.0)
                 hi.append(max(0.0, ci[1] * scale - y) if ci[1] is not None else 0.0)
-                paper = PAPER_TABLE1.get((env, m))
+                paper = e.get("paper")
                 if paper_key and paper:
                     px.append(x)
                     py.append(paper[paper_key])
