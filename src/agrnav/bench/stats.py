@@ -1,8 +1,8 @@
 """Confidence intervals for the benchmark tables.
 
-- Proportions (success rate): the Wilson score interval (Wilson 1927), which stays inside [0, 1]
+- Proportions (success rate): the Wilson score interval (Wilson 1927; scipy.stats.binomtest), which stays inside [0, 1]
   and keeps a sensible width at 0 % and 100 %, unlike the normal approximation.
-- Means (time, length, power, energy): Student's t interval mean +- t_{n-1, 1-a/2} s / sqrt(n), or a
+- Means (time, length, power, energy): Student's t interval (scipy.stats.t.interval), or a
   seeded percentile bootstrap (Efron 1979) for skewed metrics; both return NaN bounds when there
   are too few values to say anything (n < 2), never a misleading zero-width interval.
 """
@@ -29,12 +29,8 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         raise BadArgumentError(f"wilson_interval: expected 0 <= successes <= n, found successes={successes}, n={n}")
     if n == 0:
         return (math.nan, math.nan)
-    z = float(_st.norm.ppf(0.5 + confidence / 2.0))
-    p = successes / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = _st.binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (max(0.0, float(ci.low)), min(1.0, float(ci.high)))
 
 
 def mean_interval(values, confidence: float = 0.95, method: str = "t", seed: int = 0,
@@ -50,8 +46,11 @@ def mean_interval(values, confidence: float = 0.95, method: str = "t", seed: int
     if n < 2:
         return (mean, math.nan, math.nan)
     if method == "t":
-        half = float(_st.t.ppf(0.5 + confidence / 2.0, n - 1)) * float(x.std(ddof=1)) / math.sqrt(n)
-        return (mean, mean - half, mean + half)
+        sem = float(x.std(ddof=1)) / math.sqrt(n)
+        if sem == 0.0:
+            return (mean, mean, mean)
+        lo, hi = _st.t.interval(confidence, n - 1, loc=mean, scale=sem)
+        return (mean, float(lo), float(hi))
     if method == "bootstrap":
         rng = np.random.default_rng(seed)
         means = x[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
