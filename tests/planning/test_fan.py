@@ -206,18 +206,28 @@ def _reference_rollout(fp, p, v, on_ground, pmap):
         elif pe[2] < cfg.ground_z_m:
             if on_ground:
                 continue
-            e = Edge(p.copy(), v.copy(), np.array([uk[0], uk[1], 0.0]), tau, 1)
-            _pp, vv, aa = e.sample(s)
-            if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+            e = None  # the landing over the shortest feasible 1, 2 or 3 steps
+            for mult in (1, 2, 3):
+                cand = Edge(p.copy(), v.copy(), np.array([uk[0], uk[1], 0.0]), mult * tau, 1)
+                sm = np.linspace(0.0, mult * tau, mult * n_s + 1)[1:]
+                pp, vv, aa = cand.sample(sm)
+                # z of the Hermite cubic, unclamped: z(0) = p_z, z'(0) = v_z, z(T) = z'(T) = 0
+                t_, z0, w0 = mult * tau, p[2], v[2]
+                zc = z0 + w0 * sm + (-3 * z0 - 2 * w0 * t_) * (sm / t_) ** 2 + (2 * z0 + w0 * t_) * (sm / t_) ** 3
+                if np.abs(aa[:, 2]).max() <= cfg.max_acc_mps2 + 1e-9 and np.abs(vv).max() <= cfg.max_vel_mps + 1e-9 \
+                        and zc.min() >= -1e-9 and pmap.is_free(pp).all():
+                    e = cand
+                    break
+            if e is None:
                 continue
             ground_end = True
         else:
             e = Edge(p.copy(), v.copy(), uk.copy(), tau, 0)
-        pts, vv, _aa = e.sample(s)
+        pts, vv, _aa = e.sample(s * e.duration_s / tau)
         t_stop = np.abs(vv[-1]).max() / cfg.max_acc_mps2
         brake = pts[-1] + vv[-1][None, :] * (t_stop * np.array([0.25, 0.5]))[:, None]
         if pmap.is_free(np.vstack([pts, brake])).all():
-            out.append((e.kind, pts[-1], vv[-1], ground_end))
+            out.append((e.kind, e.duration_s, pts[-1], vv[-1], ground_end))
     return out
 
 
@@ -225,8 +235,9 @@ def _reference_rollout(fp, p, v, on_ground, pmap):
     ([-8.0, 0.0, 0.0], [0.0, 0.0, 0.0], True),      # at rest on the floor
     ([-6.2, 0.3, 0.0], [1.5, -0.5, 0.0], True),     # driving towards the wall
     ([-5.3, 0.0, 1.4], [0.8, 0.2, 0.0], False),     # above the wall: landings and flights
-    ([-4.0, 1.0, 0.25], [1.0, 0.0, -0.4], False),   # sinking past it: too fast to land within the limit
+    ([-4.0, 1.0, 0.25], [1.0, 0.0, -0.4], False),   # sinking past it: too fast to land in one step, lands in two
     ([-4.0, 1.0, 0.11], [1.0, 0.0, -0.45], False),  # just above the floor: every primitive is a landing
+    ([-7.0, 1.0, 0.12], [0.0, 0.0, 0.0], False),    # hovering at rest just above the mode threshold
 ])
 def test_vectorised_rollout_equals_one_primitive_at_a_time(wall_map, p, v, on_ground):
     fp = FanPlanner()
@@ -234,9 +245,13 @@ def test_vectorised_rollout_equals_one_primitive_at_a_time(wall_map, p, v, on_gr
     got = fp._rollout(p, v, on_ground, wall_map)
     want = _reference_rollout(fp, p, v, on_ground, wall_map)
     assert len(got) == len(want) > 0
-    if p[2] < 0.2 and not on_ground:
+    if p[2] < 0.2 and v[2] < -0.4:
         assert all(e.kind == 1 and ground for e, _pe, _ve, _pts, ground in got)
-    for (e, pe, ve, _pts, ground), (kind, pe_w, ve_w, ground_w) in zip(got, want):
-        assert e.kind == kind and ground == ground_w
+    if p[2] < 0.2 and not on_ground:
+        # Before: only one-step landings, which from rest need 6 z / T^2 = 4.5 m/s^2 at z = 0.12 m,
+        # so a robot hovering there had none (it skimmed the floor or hovered until it stalled).
+        assert any(e.kind == 1 for e, _pe, _ve, _pts, _g in got)
+    for (e, pe, ve, _pts, ground), (kind, dur, pe_w, ve_w, ground_w) in zip(got, want):
+        assert e.kind == kind and ground == ground_w and e.duration_s == dur
         np.testing.assert_allclose(pe, pe_w, atol=1e-12)
         np.testing.assert_allclose(ve, ve_w, atol=1e-12)

@@ -20,7 +20,8 @@ accelerations {-a, -a/2, 0, a/2, a}^3 held `step_s` (0.4 s), rejected when they 
 inflated map (samples at most half a voxel apart) or break the velocity limit; standing still at
 rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on the
 ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
-vertical cubic as the hybrid A*. The local target is the farthest point within `local_target_m`
+vertical cubic as the hybrid A*, over the shortest of 1, 2 or 3 steps that keeps the acceleration
+limit (one step alone cannot land a robot hovering just above the threshold). The local target is the farthest point within `local_target_m`
 along the A* path that the robot sees along a free straight line (a target hidden past a wall or
 a corner rewards driving into the obstacle). Score = |p_end - target| - clearance_weight *
 min(ESDF along it, clearance_cap_m) + path_weight * (distance of p_end from the A* path) + near
@@ -46,6 +47,10 @@ from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
 from agrnav.planning.state import State
+
+
+#: Landing durations, in steps (as the hybrid A*'s landing primitives, agrnav.planning.kinodynamic).
+LANDING_MULTIPLES = (1, 2, 3)
 
 
 def _f(default, help_: str):
@@ -289,11 +294,11 @@ class FanPlanner:
         edges = [None] * idx.size
         keep = np.ones(idx.size, dtype=bool)
         for r in np.flatnonzero(landing):
-            e = Edge(p.copy(), v.copy(), np.array([uu[r, 0], uu[r, 1], 0.0]), tau, 1)  # land
-            pp, vv, aa = e.sample(s)
-            if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+            e = self._landing(p, v, uu[r], n_s, pmap)
+            if e is None:
                 keep[r] = False
                 continue
+            pp, vv, _aa = e.sample(s * (e.duration_s / tau))  # S samples for the score; checked densely already
             pts_all[r], vel_all[r], edges[r] = pp, vv, e
         # Keep a way out: the straight braking path from the end state must be free too.
         v_end = vel_all[:, -1, :]
@@ -308,6 +313,36 @@ class FanPlanner:
                 e = Edge(p.copy(), vv0[r].copy(), uu[r].copy(), tau, 0)
             out.append((e, pts_all[r, -1].copy(), vel_all[r, -1].copy(), pts_all[r], bool(ground_end[r] or landing[r])))
         return out
+
+    def _landing(self, p, v, u, n_s: int, pmap: PlanningMap) -> Edge | None:
+        """The landing that holds the horizontal acceleration u[:2]: the vertical Hermite cubic from
+        (z, vz) to (0, 0) over the shortest T in LANDING_MULTIPLES x step_s whose vertical
+        acceleration stays within the limit, which stays above the floor and within the speed limit,
+        and whose samples (n_s per step_s) are free; None when no T is feasible.
+
+        The hybrid A* lands the same way (docs/facts.md section 4, "Search"). With T = step_s alone
+        a robot hovering at rest just above the mode threshold could not land at all (from rest the
+        cubic needs 6 z / T^2 <= a_max, z <= 5 cm at 0.4 s), and neither could it sink: every
+        descending primitive ends below the threshold and so is a landing. It then skimmed the
+        floor at 0.12 m in flight, or hovered there when a ground-only passage lay ahead, until the
+        episode stalled.
+        """
+        cfg = self.cfg
+        z0, w0 = float(p[2]), float(v[2])
+        for mult in LANDING_MULTIPLES:
+            t = cfg.step_s * mult
+            d = -z0 - w0 * t
+            c2, c3 = (3.0 * d + w0 * t) / t ** 2, (-w0 * t - 2.0 * d) / t ** 3
+            if max(abs(2.0 * c2), abs(2.0 * c2 + 6.0 * c3 * t)) > cfg.max_acc_mps2 + 1e-9:
+                continue
+            e = Edge(p.copy(), v.copy(), np.array([u[0], u[1], 0.0]), t, 1)
+            ss = np.linspace(0.0, t, n_s * mult + 1)[1:]
+            pp, vv, _aa = e.sample(ss)
+            z = z0 + ss * (w0 + ss * (c2 + ss * c3))  # unclamped (sample clamps at the floor)
+            if z.min() < -1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9 or not pmap.is_free(pp).all():
+                continue
+            return e
+        return None
 
     def _reusable_path(self, goal, pmap: PlanningMap) -> np.ndarray | None:
         """The last A* path, when it led to this goal and every point along it (5 cm apart) is still free."""
