@@ -11,7 +11,8 @@ directly. There is no trajectory optimisation: the executed trajectory is the ch
 Choices made here (the paper leaves them open): A* runs on the planning map's own cells
 (`astar_pool` = 1; a coarser max-pooled grid closes every passage one or two free voxels wide)
 with full 26-connectivity, pure vertical moves included (the vehicle takes off and climbs in
-place), and with no margin beyond the map's inflation (`astar_margin_cells` = 0: the inflation is
+place), without corner cutting (a diagonal move needs every cell of the box it spans free, so the
+path's straight segments stay in free cells and can be followed), and with no margin beyond the map's inflation (`astar_margin_cells` = 0: the inflation is
 already the body radius plus a voxel; a margin on top sealed the 3 m corridor, whose 0.9 m gaps
 keep 0.1 m of free space after inflation). A move into a cell whose bottom is above the ground
 layer costs `aerial_cost` times its length plus `height_cost` per metre of height (Euclidean
@@ -122,6 +123,18 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
                     if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or c < k_ground:
                         continue
                     if blocked[a, b, c]:
+                        continue
+                    # No corner cutting: a diagonal move is taken only when every cell of the box it
+                    # spans is free, so the straight segment between the two centres stays in free
+                    # cells. A move past a blocked edge left a path no motion could follow (into a
+                    # passage free only in the ground layer, from the layer above: the robot hovered).
+                    cut = False
+                    for ai in range(0, abs(di) + 1):
+                        for bj in range(0, abs(dj) + 1):
+                            for ck2 in range(0, abs(dk) + 1):
+                                if blocked[ci + ai * di, cj + bj * dj, ck + ck2 * dk]:
+                                    cut = True
+                    if cut:
                         continue
                     nb = (a * ny + b) * nz + c
                     if closed[nb]:
