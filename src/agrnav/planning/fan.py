@@ -12,23 +12,25 @@ Choices made here (the paper leaves them open): A* runs on the planning map's ow
 (`astar_pool` = 1; a coarser max-pooled grid closes every passage one or two free voxels wide)
 with full 26-connectivity, pure vertical moves included (the vehicle takes off and climbs in
 place), without corner cutting (a diagonal move needs every cell of the box it spans free, so the
-path's straight segments stay in free cells and can be followed), and with no margin beyond the map's inflation (`astar_margin_cells` = 0: the inflation is
-already the body radius plus a voxel; a margin on top sealed the 3 m corridor, whose 0.9 m gaps
-keep 0.1 m of free space after inflation). A move into a cell whose bottom is above the ground
-layer costs `aerial_cost` times its length plus `height_cost` per metre of height (Euclidean
-heuristic, admissible since every move costs at least its length). The primitives are the 125
-accelerations {-a, -a/2, 0, a/2, a}^3 held `step_s` (0.4 s), rejected when they collide with the
-inflated map (samples at most half a voxel apart) or break the velocity limit; standing still at
-rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on the
-ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
+path's straight segments stay in free cells and can be followed), and with no margin beyond the
+map's inflation (`astar_margin_cells` = 0: the inflation is already the body radius plus a voxel;
+a margin on top sealed the 3 m corridor, whose 0.9 m gaps keep 0.1 m of free space after
+inflation). A move into a cell whose bottom is above the ground layer costs `aerial_cost` times
+its length plus `height_cost` per metre of height (Euclidean heuristic, admissible since every
+move costs at least its length). The primitives are the 125 accelerations {-a, -a/2, 0, a/2, a}^3
+held `step_s` (0.4 s), rejected when they collide with the inflated map (samples at most half a
+voxel apart; a sample within 1 mm of a free cell's face counts as free on either side, so that a
+state on an accepted trajectory is always a valid start) or break the velocity limit; standing
+still at rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on
+the ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
 vertical cubic as the hybrid A*, over the shortest of 1, 2 or 3 steps that keeps the acceleration
-limit (one step alone cannot land a robot hovering just above the threshold). The local target is the farthest point within `local_target_m`
-along the A* path that the robot sees along a free straight line (a target hidden past a wall or
-a corner rewards driving into the obstacle). Score = |p_end - target| - clearance_weight *
-min(ESDF along it, clearance_cap_m) + path_weight * (distance of p_end from the A* path) + near
-the goal a speed term that makes it brake; within `brake_radius_m` of the goal the minimum-effort
-cubic to the goal at rest (the same one-shot as the hybrid A*) ends the plan once it is feasible
-and collision free.
+limit (one step alone cannot land a robot hovering just above the threshold). The local target is
+the farthest point within `local_target_m` along the A* path that the robot sees along a free
+straight line (a target hidden past a wall or a corner rewards driving into the obstacle). Score =
+|p_end - target| - clearance_weight * min(ESDF along it, clearance_cap_m) + path_weight *
+(distance of p_end from the A* path) + near the goal a speed term that makes it brake; within
+`brake_radius_m` of the goal the minimum-effort cubic to the goal at rest (the same one-shot as the
+hybrid A*) ends the plan once it is feasible and collision free.
 """
 
 from __future__ import annotations
@@ -48,7 +50,6 @@ from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
 from agrnav.planning.state import State
-
 
 #: Landing durations, in steps (as the hybrid A*'s landing primitives, agrnav.planning.kinodynamic).
 LANDING_MULTIPLES = (1, 2, 3)
@@ -180,6 +181,42 @@ def _min_clearance(dist, origin, voxel, pts):
     for n in range(pts.shape[0]):
         out[n] = trilinear(dist, origin, voxel, pts[n])[0]
     return out
+
+
+#: A point this close to the face of a free cell counts as free (see `_free`).
+FACE_TOLERANCE_M = 1e-3
+
+
+def _free(pmap: PlanningMap, pts, tol_m: float = FACE_TOLERANCE_M) -> np.ndarray:
+    """pmap.is_free(pts), except that a point within tol_m of a free cell's face (or edge, or
+    corner) counts as free whichever side of the face rounding puts it on.
+
+    The primitives' positions lie on a lattice aligned with the cells (accelerations in multiples
+    of 1 m/s^2 held 0.4 s, from a start on a cell face), so a chain often runs exactly along a face:
+    through a passage one cell wide, or where it reverses in front of an obstacle. The executor
+    samples the same trajectory at other times and with other rounding, and a point the planner had
+    on the free side fell into the blocked cell: the next plan started "inside the inflated map"
+    and failed with START_OCCUPIED until the episode ended (room seed 7). Used for the start and
+    for every executed primitive, so a state on an accepted trajectory is always a valid start; it
+    concedes at most tol_m of the inflation margin.
+    """
+    pts = np.asarray(pts, dtype=float)
+    shape = pts.shape[:-1]
+    pts = pts.reshape(-1, 3)
+    free = pmap.is_free(pts)
+    g = pmap.grid
+    frac = (pts - g.origin) / g.voxel_m
+    near = np.abs(frac - np.round(frac)) < tol_m / g.voxel_m
+    idx = np.flatnonzero(~free & near.any(axis=1))
+    if idx.size:
+        q, m = pts[idx], near[idx]
+        side = np.zeros(idx.size, dtype=bool)
+        for sx in (-1.0, 1.0):
+            for sy in (-1.0, 1.0):
+                for sz in (-1.0, 1.0):
+                    side |= pmap.is_free(q + tol_m * m * np.array([sx, sy, sz]))
+        free[idx] = side
+    return free.reshape(shape)
 
 
 def _densify(path: np.ndarray, step_m: float) -> np.ndarray:
@@ -318,7 +355,7 @@ class FanPlanner:
         t_stop = np.abs(v_end).max(axis=1) / cfg.max_acc_mps2
         brake = pts_all[:, -1:, :] + v_end[:, None, :] * (t_stop[:, None] * np.array([0.25, 0.5]))[:, :, None]
         every = np.concatenate([pts_all, brake], axis=1)  # [K, S + 2, 3]
-        free = pmap.is_free(every.reshape(-1, 3)).reshape(every.shape[:2]).all(axis=1)
+        free = _free(pmap, every.reshape(-1, 3)).reshape(every.shape[:2]).all(axis=1)
         out = []
         for r in np.flatnonzero(keep & free):
             e = edges[r]
@@ -352,7 +389,7 @@ class FanPlanner:
             ss = np.linspace(0.0, t, n_s * mult + 1)[1:]
             pp, vv, _aa = e.sample(ss)
             z = z0 + ss * (w0 + ss * (c2 + ss * c3))  # unclamped (sample clamps at the floor)
-            if z.min() < -1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9 or not pmap.is_free(pp).all():
+            if z.min() < -1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9 or not _free(pmap, pp).all():
                 continue
             return e
         return None
@@ -377,7 +414,7 @@ class FanPlanner:
             e = Edge(p.copy(), v.copy(), np.zeros(3), t, 2, cubic_coeffs(p, v, goal, np.zeros(3), t))
             pts, vv, aa = e.sample(np.linspace(0.0, t, max(8, int(t / 0.02))))
             if np.abs(vv).max() <= cfg.max_vel_mps + 1e-9 and np.abs(aa).max() <= cfg.max_acc_mps2 + 1e-9 \
-                    and pts[:, 2].min() >= -1e-9 and pmap.is_free(pts).all():
+                    and pts[:, 2].min() >= -1e-9 and _free(pmap, pts).all():
                 return e
         return None
 
@@ -414,7 +451,7 @@ class FanPlanner:
         for name, q in (("start", p), ("goal", goal)):
             if not (g.contains_point(q) and q[2] >= 0.0):
                 return done(PlanStatus.OUT_OF_BOUNDS, msg=f"{name} {q.tolist()} outside the map")
-        if not pmap.is_free(p):
+        if not _free(pmap, p):  # a start on the face of a free cell is free (see _free)
             return done(PlanStatus.START_OCCUPIED, msg=f"start {p.tolist()} is inside the inflated map")
         snapped = None
         if not pmap.is_free(goal):
