@@ -30,7 +30,12 @@ straight line (a target hidden past a wall or a corner rewards driving into the 
 |p_end - target| - clearance_weight * min(ESDF along it, clearance_cap_m) + path_weight *
 (distance of p_end from the A* path) + near the goal a speed term that makes it brake; within
 `brake_radius_m` of the goal the minimum-effort cubic to the goal at rest (the same one-shot as the
-hybrid A*) ends the plan once it is feasible and collision free.
+hybrid A*) ends the plan once it is feasible and collision free. Local minima: a chain that runs
+all `max_steps` primitives and gains less than `stuck_progress_m` along the A* path cannot follow
+it there (typically a passage one cell wide that the primitive lattice cannot line up with); the
+A* then avoids `stuck_avoid_m` of its path ahead of the robot for as long as the goal stays the
+same, and the chain is rolled out again along the new path (marks that would seal every way are
+dropped).
 """
 
 from __future__ import annotations
@@ -78,6 +83,9 @@ class FanConfig:
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    stuck_progress_m: float = _f(0.5, "a chain of max_steps primitives that gains less than this along the A* path "
+                                       "is stuck: the A* then avoids the stretch ahead and is run again (0: off)")
+    stuck_avoid_m: float = _f(0.5, "length of the A* path stretch ahead of a stuck chain that the A* avoids")
     reuse_global_path: bool = _f(True, "keep the last A* path while the goal is the same and the path is still free "
                                        "(A* only when it is blocked); False: A* on every plan")
 
@@ -244,6 +252,9 @@ class FanPlanner:
         levels = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * self.cfg.max_acc_mps2
         self._controls = np.array(np.meshgrid(levels, levels, levels, indexing="ij")).reshape(3, -1).T
         self._last_path: tuple[np.ndarray, np.ndarray] | None = None  # (goal, path) of the last A*
+        # cells the A* avoids (where the primitives could not follow its path), and their goal
+        self._avoid: np.ndarray | None = None
+        self._avoid_goal: np.ndarray | None = None
 
     def global_path(self, p0, goal, pmap: PlanningMap) -> np.ndarray:
         """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), or empty."""
@@ -264,8 +275,17 @@ class FanPlanner:
         t[2] = max(t[2], k_ground)
         blocked[tuple(s)] = False  # the robot's own and the goal's coarse cells may hold a pooled obstacle
         blocked[tuple(t)] = False
-        cells = _astar(blocked, s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground,
-                       int(blocked.size))
+        args = (s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground, int(blocked.size))
+        cells = np.empty((0, 3), dtype=np.int64)
+        if self._avoid is not None and self._avoid.shape == pmap.grid.shape:
+            # the stretches where the primitives could not follow an earlier path (see plan)
+            avoid = _pool(self._avoid, f)
+            avoid[tuple(s)] = avoid[tuple(t)] = False
+            cells = _astar(blocked | avoid, *args)
+            if cells.shape[0] == 0:
+                self._avoid = None  # they seal every way: forget them rather than give up
+        if cells.shape[0] == 0:
+            cells = _astar(blocked, *args)
         if cells.shape[0] == 0:
             return np.zeros((0, 3))
         pts = g.origin + (cells + 0.5) * cell
@@ -394,6 +414,80 @@ class FanPlanner:
             return e
         return None
 
+    def _chain(self, p, v, on_ground, goal, path, pmap, t_begin, budget):
+        """The greedy chain of primitives along `path` from (p, v).
+
+        Returns (kind, edges, p_end, v_end, message, (dense path, arc lengths, best index)), kind
+        "ok", "stuck" (the step limit with less than stuck_progress_m gained along the path) or
+        "fail" (message = (status, text): nothing to execute).
+        """
+        cfg = self.cfg
+        g = pmap.grid
+        dist = pmap.distance
+        origin = g.origin
+        edges: list[Edge] = []
+        start_p = p.copy()
+        status_msg = "step limit"
+        dense = _densify(path, 0.1)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        i0 = best = int(np.argmin(np.linalg.norm(dense - p, axis=1)))
+        for _step in range(cfg.max_steps):
+            shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
+            if shot is not None:
+                edges.append(shot)
+                p, v = goal.copy(), np.zeros(3)
+                status_msg = "goal reached"
+                break
+            if time.perf_counter() - t_begin > budget:
+                if not edges:
+                    return "fail", edges, p, v, (PlanStatus.TIMEOUT, f"time budget {budget:.4f} s exhausted"), None
+                status_msg = "time budget: partial plan"
+                break
+            target = self.local_target(path, p, cfg.local_target_m, pmap)
+            cands = self._rollout(p, v, on_ground, pmap)
+            if not cands:
+                if not edges:
+                    return "fail", edges, p, v, (PlanStatus.NO_PATH, "every motion primitive collides"), None
+                status_msg = "stuck: every primitive collides"
+                break
+            ends = np.array([c[1] for c in cands])
+            clear = np.array([_min_clearance(dist, origin, g.voxel_m, np.ascontiguousarray(c[3])).min()
+                              for c in cands])
+            score = np.linalg.norm(ends - target, axis=1) - cfg.clearance_weight * np.minimum(clear,
+                                                                                              cfg.clearance_cap_m)
+            # Keep to the A* path: without this the greedy choice heads for a target beyond a wall
+            # on the ground and stalls at the wall instead of climbing where the path climbs.
+            d_path = np.linalg.norm(ends[:, None, :] - dense[None, :, :], axis=2)
+            score = score + cfg.path_weight * np.min(d_path, axis=1)
+            dgoal = np.linalg.norm(ends - goal, axis=1)
+            near = dgoal < cfg.brake_radius_m
+            speeds = np.linalg.norm(np.array([c[2] for c in cands]), axis=1)
+            score = score + np.where(near, 0.5 * speeds * (1.0 - dgoal / cfg.brake_radius_m), 0.0)
+            k = int(np.argmin(score))
+            e, p, v, _pts, on_ground = cands[k]
+            best = max(best, int(np.argmin(d_path[k])))
+            if on_ground:
+                p[2], v[2] = 0.0, 0.0
+            edges.append(e)
+            if np.linalg.norm(p - goal) <= cfg.goal_tolerance_m:
+                status_msg = "goal reached"
+                break
+            if np.linalg.norm(p - start_p) >= cfg.horizon_m:
+                status_msg = "horizon reached"
+                break
+        stuck = status_msg == "step limit" and arc[best] - arc[i0] < cfg.stuck_progress_m
+        return ("stuck" if stuck else "ok"), edges, p, v, status_msg, (dense, arc, best)
+
+    def _avoid_ahead(self, where, pmap: PlanningMap) -> None:
+        """Mark the cells of the A* path from its point `best` (the farthest the chain got) to
+        stuck_avoid_m beyond it as cells the A* avoids while the goal stays the same."""
+        dense, arc, best = where
+        ahead = dense[(arc >= arc[best]) & (arc <= arc[best] + self.cfg.stuck_avoid_m)]
+        if self._avoid is None or self._avoid.shape != pmap.grid.shape:
+            self._avoid = np.zeros(pmap.grid.shape, dtype=bool)
+        ijk = pmap.grid.world_to_index(ahead)
+        self._avoid[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+
     def _reusable_path(self, goal, pmap: PlanningMap) -> np.ndarray | None:
         """The last A* path, when it led to this goal and every point along it (5 cm apart) is still free."""
         if not self.cfg.reuse_global_path or self._last_path is None:
@@ -463,6 +557,8 @@ class FanPlanner:
             still = Edge(p.copy(), np.zeros(3), np.zeros(3), cfg.step_s, 0)
             res = SearchResult(SearchStatus.REACHED_GOAL, (still,), 0.0, 0, 0, 0.0, (p.copy(), np.zeros(3)))
             return done(PlanStatus.OK, Trajectory(pieces=res), "within the goal tolerance: stay", snapped)
+        if self._avoid_goal is None or not np.array_equal(self._avoid_goal, goal):
+            self._avoid, self._avoid_goal = None, goal.copy()
         path = self._reusable_path(goal, pmap)
         if path is None:
             path = self.global_path(p, goal, pmap)
@@ -470,55 +566,25 @@ class FanPlanner:
         timings["search"] = time.perf_counter() - t_begin
         if path.shape[0] == 0:
             return done(PlanStatus.NO_PATH, msg="grid A*: the goal is not connected to the start", snapped=snapped)
-        dist = pmap.distance
-        origin = g.origin
-        edges: list[Edge] = []
-        start_p = p.copy()
-        status_msg = "step limit"
-        dense = _densify(path, 0.1)
-        for _step in range(cfg.max_steps):
-            shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
-            if shot is not None:
-                edges.append(shot)
-                p, v = goal.copy(), np.zeros(3)
-                status_msg = "goal reached"
-                break
-            if time.perf_counter() - t_begin > budget:
-                if not edges:
-                    return done(PlanStatus.TIMEOUT, msg=f"time budget {budget:.4f} s exhausted", snapped=snapped)
-                status_msg = "time budget: partial plan"
-                break
-            target = self.local_target(path, p, cfg.local_target_m, pmap)
-            cands = self._rollout(p, v, on_ground, pmap)
-            if not cands:
-                if not edges:
-                    return done(PlanStatus.NO_PATH, msg="every motion primitive collides", snapped=snapped)
-                status_msg = "stuck: every primitive collides"
-                break
-            ends = np.array([c[1] for c in cands])
-            clear = np.array([_min_clearance(dist, origin, g.voxel_m, np.ascontiguousarray(c[3])).min()
-                              for c in cands])
-            score = np.linalg.norm(ends - target, axis=1) - cfg.clearance_weight * np.minimum(clear,
-                                                                                              cfg.clearance_cap_m)
-            # Keep to the A* path: without this the greedy choice heads for a target beyond a wall
-            # on the ground and stalls at the wall instead of climbing where the path climbs.
-            dev = np.min(np.linalg.norm(ends[:, None, :] - dense[None, :, :], axis=2), axis=1)
-            score = score + cfg.path_weight * dev
-            dgoal = np.linalg.norm(ends - goal, axis=1)
-            near = dgoal < cfg.brake_radius_m
-            speeds = np.linalg.norm(np.array([c[2] for c in cands]), axis=1)
-            score = score + np.where(near, 0.5 * speeds * (1.0 - dgoal / cfg.brake_radius_m), 0.0)
-            best = int(np.argmin(score))
-            e, p, v, _pts, on_ground = cands[best]
-            if on_ground:
-                p[2], v[2] = 0.0, 0.0
-            edges.append(e)
-            if np.linalg.norm(p - goal) <= cfg.goal_tolerance_m:
-                status_msg = "goal reached"
-                break
-            if np.linalg.norm(p - start_p) >= cfg.horizon_m:
-                status_msg = "horizon reached"
-                break
+        chain = self._chain(p, v, on_ground, goal, path, pmap, t_begin, budget)
+        rerouted = False
+        if chain[0] == "stuck" and self.cfg.stuck_progress_m > 0:
+            # A local minimum of the greedy choice: in max_steps primitives the robot gained less
+            # than stuck_progress_m along the A* path (a passage one cell wide that the primitive
+            # lattice cannot enter, a target it cannot approach). The A* path is not followable
+            # there, so the A* avoids that stretch from now on (for this goal) and the chain is
+            # rolled out again along the new path: the hierarchical planner's own recovery.
+            self._avoid_ahead(chain[5], pmap)
+            new = self.global_path(p, goal, pmap)
+            if new.shape[0]:
+                self._last_path = (goal.copy(), new)
+                path = new
+                chain = self._chain(p, v, on_ground, goal, path, pmap, t_begin, budget)
+                rerouted = True
+        kind, edges, p, v, status_msg = chain[:5]
+        if kind == "fail":
+            return done(status_msg[0], msg=status_msg[1], snapped=snapped)
         res = SearchResult(SearchStatus.REACHED_GOAL, tuple(edges), 0.0, len(edges), len(edges),
                            time.perf_counter() - t_begin, (p.copy(), v.copy()))
-        return done(PlanStatus.OK, Trajectory(pieces=res), f"fan: {status_msg}", snapped, len(edges))
+        note = " (A* re-routed past a stretch the primitives could not follow)" if rerouted else ""
+        return done(PlanStatus.OK, Trajectory(pieces=res), f"fan: {status_msg}{note}", snapped, len(edges))
