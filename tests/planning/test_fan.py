@@ -255,3 +255,109 @@ def test_vectorised_rollout_equals_one_primitive_at_a_time(wall_map, p, v, on_gr
         assert e.kind == kind and ground == ground_w and e.duration_s == dur
         np.testing.assert_allclose(pe, pe_w, atol=1e-12)
         np.testing.assert_allclose(ve, ve_w, atol=1e-12)
+
+
+# ----- regressions of the closed-loop stalls (benchmark seed 0, 20 trials; see the fan.py docstring) -----
+
+@pytest.fixture(scope="module")
+def free_map():
+    return PlanningMap.from_occupancy(ROOM, np.zeros(ROOM.shape, dtype=bool), 0.1)
+
+
+def test_fan_lands_from_a_hover_just_above_the_mode_threshold(free_map):
+    # Corridor seed 11, room seed 13: airborne at rest at z = 0.12 m, one-step landings need
+    # 6 z / T^2 = 4.5 m/s^2 and every descending primitive is a landing, so the chain skimmed the
+    # floor in flight (the final shot 2 m before the goal was its only way down) or hovered.
+    start, goal = np.array([-7.0, 0.0, 0.12]), np.array([-2.0, 0.0, 0.0])
+    res = FanPlanner().plan(State(start), goal, free_map, time_budget_s=60.0)
+    assert res.status == PlanStatus.OK, res.message
+    tr = res.trajectory
+    landings = [e for e in tr.pieces.edges if e.kind == 1]
+    assert landings and all(abs(e.sample(np.array([e.duration_s]))[2][0, 2]) <= 2.0 + 1e-9 for e in landings)
+    t = np.linspace(0.0, tr.duration_s, 4000)
+    p, _v, a = tr.sample(t)
+    assert np.abs(a).max() <= 2.0 + 1e-6
+    halfway = np.argmax(p[:, 0] >= -4.5)
+    assert p[halfway, 2] == 0.0  # down on the floor before half the way (before: still at 0.12 m)
+    assert np.linalg.norm(p[-1] - goal) <= 0.3
+
+
+def _diagonal_wall_map():
+    """Full-height cells on a diagonal x-y staircase (i, i) with no inflation: 26-connected A* with
+    corner cutting slips through where two blocked cells touch at an edge."""
+    occ = np.zeros(ROOM.shape, dtype=bool)
+    for k in range(80, 121):
+        occ[k, k, :] = True
+    return PlanningMap.from_occupancy(ROOM, occ, 0.0)
+
+
+def test_astar_does_not_cut_corners():
+    # Room seed 16: a diagonal move past a blocked edge led from the layer above into a passage
+    # free only in the ground layer; no primitive could follow it and the robot hovered there.
+    pmap = _diagonal_wall_map()
+    start, goal = np.array([0.55, -0.45, 0.0]), np.array([-0.45, 0.55, 0.0])  # either side of the staircase
+    path = FanPlanner().global_path(start, goal, pmap)
+    assert path.shape[0] > 2
+    steps = np.diff(path[1:-1], axis=0)
+    dense = np.concatenate([path[i] + np.linspace(0, 1, 50, endpoint=False)[:, None] * (path[i + 1] - path[i])
+                            for i in range(len(path) - 1)])
+    # a tube of 2 cm around the path is free: no segment passes a blocked cell's edge
+    offsets = np.array([[dx, dy, 0.0] for dx in (-0.02, 0.0, 0.02) for dy in (-0.02, 0.0, 0.02)])
+    assert pmap.is_free((dense[:, None, :] + offsets[None]).reshape(-1, 3)).all()
+    assert np.abs(steps).max() <= 0.1 + 1e-9
+    # around the end of the staircase (y > 2.05 or x < -2.05 at some point), not through it
+    assert (path[:, 1] > 2.0).any() or (path[:, 0] < -2.0).any()
+
+
+def test_fan_start_on_the_face_of_a_blocked_cell_is_a_valid_start():
+    # Room seed 7: the chain reversed exactly on the face x = -0.6 of an inflated cell; the
+    # executor's state there rounded into the blocked cell ((x + 10) / 0.1 = 94.00000000000001),
+    # and every replan failed with START_OCCUPIED.
+    occ = np.zeros(ROOM.shape, dtype=bool)
+    occ[94:100, 80:120, :10] = True  # x -0.6 .. 0.0
+    pmap = PlanningMap.from_occupancy(ROOM, occ, 0.0)
+    on_face = np.array([-0.5999999999999998, 0.0, 0.0])
+    assert not pmap.is_free(on_face)  # the map alone puts it in the blocked cell
+    res = FanPlanner().plan(State(on_face), [-3.0, 0.0, 0.0], pmap, time_budget_s=60.0)
+    assert res.status == PlanStatus.OK, res.message
+    p = res.trajectory.sample(np.linspace(0.0, res.trajectory.duration_s, 500))[0]
+    assert np.linalg.norm(p[-1] - [-3.0, 0.0, 0.0]) <= 0.3
+    assert p[:, 0].max() <= -0.6 + 1e-9  # it leaves the face, never entering the cell
+    inside = FanPlanner().plan(State([-0.598, 0.0, 0.0]), [-3.0, 0.0, 0.0], pmap)
+    assert inside.status == PlanStatus.START_OCCUPIED  # 2 mm inside is still inside
+
+
+@pytest.fixture(scope="module")
+def channel_map():
+    """Two full-height blocks leaving a ground channel one cell wide (x 0.9 .. 1.0) between them."""
+    occ = np.zeros(ROOM.shape, dtype=bool)
+    occ[90:109, 88:112, :] = True  # x -1.0 .. 0.9, y -1.2 .. 1.2
+    occ[110:130, 88:112, :] = True  # x 1.0 .. 3.0
+    return PlanningMap.from_occupancy(ROOM, occ, 0.0)
+
+
+def test_fan_stuck_at_a_passage_the_primitives_cannot_enter_reroutes(channel_map):
+    # Room seed 5: the A* path ran down a passage one cell wide; from x = 0.8825 every lattice
+    # position at rest is 0.16 m apart in x, none inside [0.9, 1.0), so the greedy chain dithered
+    # beside it for 24 s plans ("step limit") until the episode stalled.
+    start, goal = np.array([0.8825, 1.278, 0.0]), np.array([0.95, -4.0, 0.0])
+    fp = FanPlanner()
+    path = fp.global_path(start, goal, channel_map)
+    assert (np.abs(path[:, 0] - 0.95) < 1e-9).sum() > 20  # the A* goes down the channel
+    res = fp.plan(State(start), goal, channel_map, time_budget_s=60.0)
+    assert res.status == PlanStatus.OK, res.message
+    assert "re-routed" in res.message
+    p = res.trajectory.sample(np.linspace(0.0, res.trajectory.duration_s, 2000))[0]
+    assert channel_map.is_free(p).all()
+    assert np.linalg.norm(p[-1] - start) > 2.0  # it moves on (before: it ended where it started)
+    q = p[-1]
+    for _ in range(8):  # and the receding horizon gets there
+        if np.linalg.norm(q - goal) <= 0.3:
+            break
+        res = fp.plan(State(q), goal, channel_map, time_budget_s=60.0)
+        assert res.status == PlanStatus.OK, res.message
+        q = res.trajectory.sample(np.array([res.trajectory.duration_s]))[0][0]
+    assert np.linalg.norm(q - goal) <= 0.3
+    off = FanPlanner(FanConfig(stuck_progress_m=0.0)).plan(State(start), goal, channel_map, time_budget_s=60.0)
+    end = off.trajectory.sample(np.array([off.trajectory.duration_s]))[0][0]
+    assert off.message == "fan: step limit" and np.linalg.norm(end - start) < 0.5  # the stall it replaces
