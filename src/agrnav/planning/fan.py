@@ -390,7 +390,7 @@ class FanPlanner:
         acceleration stays within the limit, which stays above the floor and within the speed limit,
         and whose samples (n_s per step_s) are free; None when no T is feasible.
 
-        The hybrid A* lands the same way (docs/facts.md section 4, "Search"). With T = step_s alone
+        The hybrid A* lands the same way (agrnav.planning.kinodynamic). With T = step_s alone
         a robot hovering at rest just above the mode threshold could not land at all (from rest the
         cubic needs 6 z / T^2 <= a_max, z <= 5 cm at 0.4 s), and neither could it sink: every
         descending primitive ends below the threshold and so is a landing. It then skimmed the
