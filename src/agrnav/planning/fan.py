@@ -11,22 +11,31 @@ directly. There is no trajectory optimisation: the executed trajectory is the ch
 Choices made here (the paper leaves them open): A* runs on the planning map's own cells
 (`astar_pool` = 1; a coarser max-pooled grid closes every passage one or two free voxels wide)
 with full 26-connectivity, pure vertical moves included (the vehicle takes off and climbs in
-place), and with no margin beyond the map's inflation (`astar_margin_cells` = 0: the inflation is
-already the body radius plus a voxel; a margin on top sealed the 3 m corridor, whose 0.9 m gaps
-keep 0.1 m of free space after inflation). A move into a cell whose bottom is above the ground
-layer costs `aerial_cost` times its length plus `height_cost` per metre of height (Euclidean
-heuristic, admissible since every move costs at least its length). The primitives are the 125
-accelerations {-a, -a/2, 0, a/2, a}^3 held `step_s` (0.4 s), rejected when they collide with the
-inflated map (samples at most half a voxel apart) or break the velocity limit; standing still at
-rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on the
-ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
-vertical cubic as the hybrid A*. The local target is the farthest point within `local_target_m`
-along the A* path that the robot sees along a free straight line (a target hidden past a wall or
-a corner rewards driving into the obstacle). Score = |p_end - target| - clearance_weight *
-min(ESDF along it, clearance_cap_m) + path_weight * (distance of p_end from the A* path) + near
-the goal a speed term that makes it brake; within `brake_radius_m` of the goal the minimum-effort
-cubic to the goal at rest (the same one-shot as the hybrid A*) ends the plan once it is feasible
-and collision free.
+place), without corner cutting (a diagonal move needs every cell of the box it spans free, so the
+path's straight segments stay in free cells and can be followed), and with no margin beyond the
+map's inflation (`astar_margin_cells` = 0: the inflation is already the body radius plus a voxel;
+a margin on top sealed the 3 m corridor, whose 0.9 m gaps keep 0.1 m of free space after
+inflation). A move into a cell whose bottom is above the ground layer costs `aerial_cost` times
+its length plus `height_cost` per metre of height (Euclidean heuristic, admissible since every
+move costs at least its length). The primitives are the 125 accelerations {-a, -a/2, 0, a/2, a}^3
+held `step_s` (0.4 s), rejected when they collide with the inflated map (samples at most half a
+voxel apart; a sample within 1 mm of a free cell's face counts as free on either side, so that a
+state on an accepted trajectory is always a valid start) or break the velocity limit; standing
+still at rest is not a primitive (it would be a fixed point of the deterministic greedy chain); on
+the ground az = 0 or take-off, and an airborne primitive reaching z < 0.1 m lands with the same
+vertical cubic as the hybrid A*, over the shortest of 1, 2 or 3 steps that keeps the acceleration
+limit (one step alone cannot land a robot hovering just above the threshold). The local target is
+the farthest point within `local_target_m` along the A* path that the robot sees along a free
+straight line (a target hidden past a wall or a corner rewards driving into the obstacle). Score =
+|p_end - target| - clearance_weight * min(ESDF along it, clearance_cap_m) + path_weight *
+(distance of p_end from the A* path) + near the goal a speed term that makes it brake; within
+`brake_radius_m` of the goal the minimum-effort cubic to the goal at rest (the same one-shot as the
+hybrid A*) ends the plan once it is feasible and collision free. Local minima: a chain that runs
+all `max_steps` primitives and gains less than `stuck_progress_m` along the A* path cannot follow
+it there (typically a passage one cell wide that the primitive lattice cannot line up with); the
+A* then avoids `stuck_avoid_m` of its path ahead of the robot for as long as the goal stays the
+same, and the chain is rolled out again along the new path (marks that would seal every way are
+dropped).
 """
 
 from __future__ import annotations
@@ -46,6 +55,9 @@ from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
 from agrnav.planning.state import State
+
+#: Landing durations, in steps (as the hybrid A*'s landing primitives, agrnav.planning.kinodynamic).
+LANDING_MULTIPLES = (1, 2, 3)
 
 
 def _f(default, help_: str):
@@ -71,6 +83,9 @@ class FanConfig:
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
     ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    stuck_progress_m: float = _f(0.5, "a chain of max_steps primitives that gains less than this along the A* path "
+                                       "is stuck: the A* then avoids the stretch ahead and is run again (0: off)")
+    stuck_avoid_m: float = _f(0.5, "length of the A* path stretch ahead of a stuck chain that the A* avoids")
     reuse_global_path: bool = _f(True, "keep the last A* path while the goal is the same and the path is still free "
                                        "(A* only when it is blocked); False: A* on every plan")
 
@@ -118,6 +133,18 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
                         continue
                     if blocked[a, b, c]:
                         continue
+                    # No corner cutting: a diagonal move is taken only when every cell of the box it
+                    # spans is free, so the straight segment between the two centres stays in free
+                    # cells. A move past a blocked edge left a path no motion could follow (into a
+                    # passage free only in the ground layer, from the layer above: the robot hovered).
+                    cut = False
+                    for ai in range(0, abs(di) + 1):
+                        for bj in range(0, abs(dj) + 1):
+                            for ck2 in range(0, abs(dk) + 1):
+                                if blocked[ci + ai * di, cj + bj * dj, ck + ck2 * dk]:
+                                    cut = True
+                    if cut:
+                        continue
                     nb = (a * ny + b) * nz + c
                     if closed[nb]:
                         continue
@@ -164,6 +191,42 @@ def _min_clearance(dist, origin, voxel, pts):
     return out
 
 
+#: A point this close to the face of a free cell counts as free (see `_free`).
+FACE_TOLERANCE_M = 1e-3
+
+
+def _free(pmap: PlanningMap, pts, tol_m: float = FACE_TOLERANCE_M) -> np.ndarray:
+    """pmap.is_free(pts), except that a point within tol_m of a free cell's face (or edge, or
+    corner) counts as free whichever side of the face rounding puts it on.
+
+    The primitives' positions lie on a lattice aligned with the cells (accelerations in multiples
+    of 1 m/s^2 held 0.4 s, from a start on a cell face), so a chain often runs exactly along a face:
+    through a passage one cell wide, or where it reverses in front of an obstacle. The executor
+    samples the same trajectory at other times and with other rounding, and a point the planner had
+    on the free side fell into the blocked cell: the next plan started "inside the inflated map"
+    and failed with START_OCCUPIED until the episode ended (room seed 7). Used for the start and
+    for every executed primitive, so a state on an accepted trajectory is always a valid start; it
+    concedes at most tol_m of the inflation margin.
+    """
+    pts = np.asarray(pts, dtype=float)
+    shape = pts.shape[:-1]
+    pts = pts.reshape(-1, 3)
+    free = pmap.is_free(pts)
+    g = pmap.grid
+    frac = (pts - g.origin) / g.voxel_m
+    near = np.abs(frac - np.round(frac)) < tol_m / g.voxel_m
+    idx = np.flatnonzero(~free & near.any(axis=1))
+    if idx.size:
+        q, m = pts[idx], near[idx]
+        side = np.zeros(idx.size, dtype=bool)
+        for sx in (-1.0, 1.0):
+            for sy in (-1.0, 1.0):
+                for sz in (-1.0, 1.0):
+                    side |= pmap.is_free(q + tol_m * m * np.array([sx, sy, sz]))
+        free[idx] = side
+    return free.reshape(shape)
+
+
 def _densify(path: np.ndarray, step_m: float) -> np.ndarray:
     """The polyline `path` [M, 3] resampled with points at most step_m apart (vertices kept)."""
     seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -189,6 +252,9 @@ class FanPlanner:
         levels = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * self.cfg.max_acc_mps2
         self._controls = np.array(np.meshgrid(levels, levels, levels, indexing="ij")).reshape(3, -1).T
         self._last_path: tuple[np.ndarray, np.ndarray] | None = None  # (goal, path) of the last A*
+        # cells the A* avoids (where the primitives could not follow its path), and their goal
+        self._avoid: np.ndarray | None = None
+        self._avoid_goal: np.ndarray | None = None
 
     def global_path(self, p0, goal, pmap: PlanningMap) -> np.ndarray:
         """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), or empty."""
@@ -209,8 +275,17 @@ class FanPlanner:
         t[2] = max(t[2], k_ground)
         blocked[tuple(s)] = False  # the robot's own and the goal's coarse cells may hold a pooled obstacle
         blocked[tuple(t)] = False
-        cells = _astar(blocked, s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground,
-                       int(blocked.size))
+        args = (s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground, int(blocked.size))
+        cells = np.empty((0, 3), dtype=np.int64)
+        if self._avoid is not None and self._avoid.shape == pmap.grid.shape:
+            # the stretches where the primitives could not follow an earlier path (see plan)
+            avoid = _pool(self._avoid, f)
+            avoid[tuple(s)] = avoid[tuple(t)] = False
+            cells = _astar(blocked | avoid, *args)
+            if cells.shape[0] == 0:
+                self._avoid = None  # they seal every way: forget them rather than give up
+        if cells.shape[0] == 0:
+            cells = _astar(blocked, *args)
         if cells.shape[0] == 0:
             return np.zeros((0, 3))
         pts = g.origin + (cells + 0.5) * cell
@@ -289,18 +364,18 @@ class FanPlanner:
         edges = [None] * idx.size
         keep = np.ones(idx.size, dtype=bool)
         for r in np.flatnonzero(landing):
-            e = Edge(p.copy(), v.copy(), np.array([uu[r, 0], uu[r, 1], 0.0]), tau, 1)  # land
-            pp, vv, aa = e.sample(s)
-            if np.abs(aa[:, 2]).max() > cfg.max_acc_mps2 + 1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9:
+            e = self._landing(p, v, uu[r], n_s, pmap)
+            if e is None:
                 keep[r] = False
                 continue
+            pp, vv, _aa = e.sample(s * (e.duration_s / tau))  # S samples for the score; checked densely already
             pts_all[r], vel_all[r], edges[r] = pp, vv, e
         # Keep a way out: the straight braking path from the end state must be free too.
         v_end = vel_all[:, -1, :]
         t_stop = np.abs(v_end).max(axis=1) / cfg.max_acc_mps2
         brake = pts_all[:, -1:, :] + v_end[:, None, :] * (t_stop[:, None] * np.array([0.25, 0.5]))[:, :, None]
         every = np.concatenate([pts_all, brake], axis=1)  # [K, S + 2, 3]
-        free = pmap.is_free(every.reshape(-1, 3)).reshape(every.shape[:2]).all(axis=1)
+        free = _free(pmap, every.reshape(-1, 3)).reshape(every.shape[:2]).all(axis=1)
         out = []
         for r in np.flatnonzero(keep & free):
             e = edges[r]
@@ -308,6 +383,110 @@ class FanPlanner:
                 e = Edge(p.copy(), vv0[r].copy(), uu[r].copy(), tau, 0)
             out.append((e, pts_all[r, -1].copy(), vel_all[r, -1].copy(), pts_all[r], bool(ground_end[r] or landing[r])))
         return out
+
+    def _landing(self, p, v, u, n_s: int, pmap: PlanningMap) -> Edge | None:
+        """The landing that holds the horizontal acceleration u[:2]: the vertical Hermite cubic from
+        (z, vz) to (0, 0) over the shortest T in LANDING_MULTIPLES x step_s whose vertical
+        acceleration stays within the limit, which stays above the floor and within the speed limit,
+        and whose samples (n_s per step_s) are free; None when no T is feasible.
+
+        The hybrid A* lands the same way (agrnav.planning.kinodynamic). With T = step_s alone
+        a robot hovering at rest just above the mode threshold could not land at all (from rest the
+        cubic needs 6 z / T^2 <= a_max, z <= 5 cm at 0.4 s), and neither could it sink: every
+        descending primitive ends below the threshold and so is a landing. It then skimmed the
+        floor at 0.12 m in flight, or hovered there when a ground-only passage lay ahead, until the
+        episode stalled.
+        """
+        cfg = self.cfg
+        z0, w0 = float(p[2]), float(v[2])
+        for mult in LANDING_MULTIPLES:
+            t = cfg.step_s * mult
+            d = -z0 - w0 * t
+            c2, c3 = (3.0 * d + w0 * t) / t ** 2, (-w0 * t - 2.0 * d) / t ** 3
+            if max(abs(2.0 * c2), abs(2.0 * c2 + 6.0 * c3 * t)) > cfg.max_acc_mps2 + 1e-9:
+                continue
+            e = Edge(p.copy(), v.copy(), np.array([u[0], u[1], 0.0]), t, 1)
+            ss = np.linspace(0.0, t, n_s * mult + 1)[1:]
+            pp, vv, _aa = e.sample(ss)
+            z = z0 + ss * (w0 + ss * (c2 + ss * c3))  # unclamped (sample clamps at the floor)
+            if z.min() < -1e-9 or np.abs(vv).max() > cfg.max_vel_mps + 1e-9 or not _free(pmap, pp).all():
+                continue
+            return e
+        return None
+
+    def _chain(self, p, v, on_ground, goal, path, pmap, t_begin, budget):
+        """The greedy chain of primitives along `path` from (p, v).
+
+        Returns (kind, edges, p_end, v_end, message, (dense path, arc lengths, best index)), kind
+        "ok", "stuck" (the step limit with less than stuck_progress_m gained along the path) or
+        "fail" (message = (status, text): nothing to execute).
+        """
+        cfg = self.cfg
+        g = pmap.grid
+        dist = pmap.distance
+        origin = g.origin
+        edges: list[Edge] = []
+        start_p = p.copy()
+        status_msg = "step limit"
+        dense = _densify(path, 0.1)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        i0 = best = int(np.argmin(np.linalg.norm(dense - p, axis=1)))
+        for _step in range(cfg.max_steps):
+            shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
+            if shot is not None:
+                edges.append(shot)
+                p, v = goal.copy(), np.zeros(3)
+                status_msg = "goal reached"
+                break
+            if time.perf_counter() - t_begin > budget:
+                if not edges:
+                    return "fail", edges, p, v, (PlanStatus.TIMEOUT, f"time budget {budget:.4f} s exhausted"), None
+                status_msg = "time budget: partial plan"
+                break
+            target = self.local_target(path, p, cfg.local_target_m, pmap)
+            cands = self._rollout(p, v, on_ground, pmap)
+            if not cands:
+                if not edges:
+                    return "fail", edges, p, v, (PlanStatus.NO_PATH, "every motion primitive collides"), None
+                status_msg = "stuck: every primitive collides"
+                break
+            ends = np.array([c[1] for c in cands])
+            clear = np.array([_min_clearance(dist, origin, g.voxel_m, np.ascontiguousarray(c[3])).min()
+                              for c in cands])
+            score = np.linalg.norm(ends - target, axis=1) - cfg.clearance_weight * np.minimum(clear,
+                                                                                              cfg.clearance_cap_m)
+            # Keep to the A* path: without this the greedy choice heads for a target beyond a wall
+            # on the ground and stalls at the wall instead of climbing where the path climbs.
+            d_path = np.linalg.norm(ends[:, None, :] - dense[None, :, :], axis=2)
+            score = score + cfg.path_weight * np.min(d_path, axis=1)
+            dgoal = np.linalg.norm(ends - goal, axis=1)
+            near = dgoal < cfg.brake_radius_m
+            speeds = np.linalg.norm(np.array([c[2] for c in cands]), axis=1)
+            score = score + np.where(near, 0.5 * speeds * (1.0 - dgoal / cfg.brake_radius_m), 0.0)
+            k = int(np.argmin(score))
+            e, p, v, _pts, on_ground = cands[k]
+            best = max(best, int(np.argmin(d_path[k])))
+            if on_ground:
+                p[2], v[2] = 0.0, 0.0
+            edges.append(e)
+            if np.linalg.norm(p - goal) <= cfg.goal_tolerance_m:
+                status_msg = "goal reached"
+                break
+            if np.linalg.norm(p - start_p) >= cfg.horizon_m:
+                status_msg = "horizon reached"
+                break
+        stuck = status_msg == "step limit" and arc[best] - arc[i0] < cfg.stuck_progress_m
+        return ("stuck" if stuck else "ok"), edges, p, v, status_msg, (dense, arc, best)
+
+    def _avoid_ahead(self, where, pmap: PlanningMap) -> None:
+        """Mark the cells of the A* path from its point `best` (the farthest the chain got) to
+        stuck_avoid_m beyond it as cells the A* avoids while the goal stays the same."""
+        dense, arc, best = where
+        ahead = dense[(arc >= arc[best]) & (arc <= arc[best] + self.cfg.stuck_avoid_m)]
+        if self._avoid is None or self._avoid.shape != pmap.grid.shape:
+            self._avoid = np.zeros(pmap.grid.shape, dtype=bool)
+        ijk = pmap.grid.world_to_index(ahead)
+        self._avoid[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
 
     def _reusable_path(self, goal, pmap: PlanningMap) -> np.ndarray | None:
         """The last A* path, when it led to this goal and every point along it (5 cm apart) is still free."""
@@ -329,7 +508,7 @@ class FanPlanner:
             e = Edge(p.copy(), v.copy(), np.zeros(3), t, 2, cubic_coeffs(p, v, goal, np.zeros(3), t))
             pts, vv, aa = e.sample(np.linspace(0.0, t, max(8, int(t / 0.02))))
             if np.abs(vv).max() <= cfg.max_vel_mps + 1e-9 and np.abs(aa).max() <= cfg.max_acc_mps2 + 1e-9 \
-                    and pts[:, 2].min() >= -1e-9 and pmap.is_free(pts).all():
+                    and pts[:, 2].min() >= -1e-9 and _free(pmap, pts).all():
                 return e
         return None
 
@@ -366,7 +545,7 @@ class FanPlanner:
         for name, q in (("start", p), ("goal", goal)):
             if not (g.contains_point(q) and q[2] >= 0.0):
                 return done(PlanStatus.OUT_OF_BOUNDS, msg=f"{name} {q.tolist()} outside the map")
-        if not pmap.is_free(p):
+        if not _free(pmap, p):  # a start on the face of a free cell is free (see _free)
             return done(PlanStatus.START_OCCUPIED, msg=f"start {p.tolist()} is inside the inflated map")
         snapped = None
         if not pmap.is_free(goal):
@@ -378,6 +557,8 @@ class FanPlanner:
             still = Edge(p.copy(), np.zeros(3), np.zeros(3), cfg.step_s, 0)
             res = SearchResult(SearchStatus.REACHED_GOAL, (still,), 0.0, 0, 0, 0.0, (p.copy(), np.zeros(3)))
             return done(PlanStatus.OK, Trajectory(pieces=res), "within the goal tolerance: stay", snapped)
+        if self._avoid_goal is None or not np.array_equal(self._avoid_goal, goal):
+            self._avoid, self._avoid_goal = None, goal.copy()
         path = self._reusable_path(goal, pmap)
         if path is None:
             path = self.global_path(p, goal, pmap)
@@ -385,55 +566,25 @@ class FanPlanner:
         timings["search"] = time.perf_counter() - t_begin
         if path.shape[0] == 0:
             return done(PlanStatus.NO_PATH, msg="grid A*: the goal is not connected to the start", snapped=snapped)
-        dist = pmap.distance
-        origin = g.origin
-        edges: list[Edge] = []
-        start_p = p.copy()
-        status_msg = "step limit"
-        dense = _densify(path, 0.1)
-        for _step in range(cfg.max_steps):
-            shot = self._final_shot(p, v, goal, pmap) if np.linalg.norm(p - goal) < cfg.brake_radius_m else None
-            if shot is not None:
-                edges.append(shot)
-                p, v = goal.copy(), np.zeros(3)
-                status_msg = "goal reached"
-                break
-            if time.perf_counter() - t_begin > budget:
-                if not edges:
-                    return done(PlanStatus.TIMEOUT, msg=f"time budget {budget:.4f} s exhausted", snapped=snapped)
-                status_msg = "time budget: partial plan"
-                break
-            target = self.local_target(path, p, cfg.local_target_m, pmap)
-            cands = self._rollout(p, v, on_ground, pmap)
-            if not cands:
-                if not edges:
-                    return done(PlanStatus.NO_PATH, msg="every motion primitive collides", snapped=snapped)
-                status_msg = "stuck: every primitive collides"
-                break
-            ends = np.array([c[1] for c in cands])
-            clear = np.array([_min_clearance(dist, origin, g.voxel_m, np.ascontiguousarray(c[3])).min()
-                              for c in cands])
-            score = np.linalg.norm(ends - target, axis=1) - cfg.clearance_weight * np.minimum(clear,
-                                                                                              cfg.clearance_cap_m)
-            # Keep to the A* path: without this the greedy choice heads for a target beyond a wall
-            # on the ground and stalls at the wall instead of climbing where the path climbs.
-            dev = np.min(np.linalg.norm(ends[:, None, :] - dense[None, :, :], axis=2), axis=1)
-            score = score + cfg.path_weight * dev
-            dgoal = np.linalg.norm(ends - goal, axis=1)
-            near = dgoal < cfg.brake_radius_m
-            speeds = np.linalg.norm(np.array([c[2] for c in cands]), axis=1)
-            score = score + np.where(near, 0.5 * speeds * (1.0 - dgoal / cfg.brake_radius_m), 0.0)
-            best = int(np.argmin(score))
-            e, p, v, _pts, on_ground = cands[best]
-            if on_ground:
-                p[2], v[2] = 0.0, 0.0
-            edges.append(e)
-            if np.linalg.norm(p - goal) <= cfg.goal_tolerance_m:
-                status_msg = "goal reached"
-                break
-            if np.linalg.norm(p - start_p) >= cfg.horizon_m:
-                status_msg = "horizon reached"
-                break
+        chain = self._chain(p, v, on_ground, goal, path, pmap, t_begin, budget)
+        rerouted = False
+        if chain[0] == "stuck" and self.cfg.stuck_progress_m > 0:
+            # A local minimum of the greedy choice: in max_steps primitives the robot gained less
+            # than stuck_progress_m along the A* path (a passage one cell wide that the primitive
+            # lattice cannot enter, a target it cannot approach). The A* path is not followable
+            # there, so the A* avoids that stretch from now on (for this goal) and the chain is
+            # rolled out again along the new path: the hierarchical planner's own recovery.
+            self._avoid_ahead(chain[5], pmap)
+            new = self.global_path(p, goal, pmap)
+            if new.shape[0]:
+                self._last_path = (goal.copy(), new)
+                path = new
+                chain = self._chain(p, v, on_ground, goal, path, pmap, t_begin, budget)
+                rerouted = True
+        kind, edges, p, v, status_msg = chain[:5]
+        if kind == "fail":
+            return done(status_msg[0], msg=status_msg[1], snapped=snapped)
         res = SearchResult(SearchStatus.REACHED_GOAL, tuple(edges), 0.0, len(edges), len(edges),
                            time.perf_counter() - t_begin, (p.copy(), v.copy()))
-        return done(PlanStatus.OK, Trajectory(pieces=res), f"fan: {status_msg}", snapped, len(edges))
+        note = " (A* re-routed past a stretch the primitives could not follow)" if rerouted else ""
+        return done(PlanStatus.OK, Trajectory(pieces=res), f"fan: {status_msg}{note}", snapped, len(edges))
