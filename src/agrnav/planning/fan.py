@@ -49,6 +49,7 @@ import numpy as np
 from scipy import ndimage
 
 from agrnav.mapping.esdf import trilinear
+from agrnav.paper import GROUND_Z_M
 from agrnav.planning.heuristics import time_effort_heuristic
 from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs
 from agrnav.planning.map_view import PlanningMap
@@ -82,7 +83,7 @@ class FanConfig:
     horizon_m: float = _f(5.0, "the plan ends after this much travel (receding horizon)")
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
-    ground_z_m: float = _f(0.1, "mode rule: z below this is on the ground")
+    ground_z_m: float = _f(GROUND_Z_M, "mode rule: z below this is on the ground")
     stuck_progress_m: float = _f(0.5, "a chain of max_steps primitives that gains less than this along the A* path "
                                        "is stuck: the A* then avoids the stretch ahead and is run again (0: off)")
     stuck_avoid_m: float = _f(0.5, "length of the A* path stretch ahead of a stuck chain that the A* avoids")
