@@ -92,7 +92,7 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
         entry["paper"] = PAPER_TABLE1.get((env, method))
         out["rows"].append(entry)
     out["power_change_vs_fan"] = _power_change(out["rows"], "fan")
-    # zhang is the same planner without prediction: the cleanest view of what prediction changes
+    # zhang is TABV as published, the paper's reference for AGRNav's power saving
     out["power_change_vs_zhang"] = _power_change(out["rows"], "zhang")
     out["paired_energy"] = paired_energy(rows, PAIRED_REFERENCE, confidence)
     out["world_fitness"] = world_fitness(out["paired_energy"])
@@ -203,7 +203,7 @@ def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
         if p:
             lines.append(f"| {e['env']} | {e['method']} | {p['success_pct']:.1f} | {p['time_s']:.2f} "
                          f"| {p['path_length_m']:.2f} | {p['avg_power_w']:.2f} |")
-    for ref, why in (("fan", "the paper's comparison"), ("zhang", "the same planner without prediction")):
+    for ref, why in (("fan", "the paper's comparison"), ("zhang", "TABV as published, the paper's reference")):
         changes = summary.get(f"power_change_vs_{ref}") or []
         if changes:
             lines += ["", f"Average power against `{ref}` ({why}) in the same environment, over successful "
