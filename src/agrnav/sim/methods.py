@@ -193,47 +193,47 @@ def _zhang(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
                                                         parent_frontier_penalty=True))
 
 
+def _ours(name: str, planner_config, speed_compensation: bool, predictor=None, update_rule: UpdateRule = "none"
+          ) -> Method:
+    """A method on our planner (air time charged over the whole flight); only perception, the update
+    rule and speed compensation vary between these rows."""
+    return Method(name, planner=_kinodynamic_planner(planner_config, speed_compensation=speed_compensation),
+                  predictor=predictor, update_rule=update_rule, speed_compensation=speed_compensation)
+
+
 @register_method("opnet")
 def _opnet(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
     pred = predictor if predictor is not None else load_predictor("opnet", checkpoints_dir, perception_dtype)
-    return Method("opnet", planner=_kinodynamic_planner(planner_config, speed_compensation=False),
-                  predictor=pred, update_rule="merge")
+    return _ours("opnet", planner_config, False, pred, "merge")
 
 
 @register_method("agrnav_nopred")
 def _agrnav_nopred(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
-    return Method("agrnav_nopred", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
-                  speed_compensation=True)
+    return _ours("agrnav_nopred", planner_config, True)
 
 
 @register_method("agrnav")
 def _agrnav(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
     pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
-    return Method("agrnav", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
-                  predictor=pred, update_rule="query", speed_compensation=True)
+    return _ours("agrnav", planner_config, True, pred, "query")
 
 
 @register_method("agrnav_nosc")
 def _agrnav_nosc(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
     pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
-    return Method("agrnav_nosc", planner=_kinodynamic_planner(planner_config, speed_compensation=False),
-                  predictor=pred, update_rule="query")
+    return _ours("agrnav_nosc", planner_config, False, pred, "query")
 
 
+# The oracles: `predictor` replaces a checkpoint, and an oracle has none, so it is always the ground truth.
 @register_method("oracle_window")
 def _oracle_window(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
     from agrnav.sim.oracle import WindowOracle
 
-    # `predictor` replaces a checkpoint; an oracle has none, so it is always the ground truth
-    return Method("oracle_window", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
-                  predictor=WindowOracle(), update_rule="query",
-                  speed_compensation=True)
+    return _ours("oracle_window", planner_config, True, WindowOracle(), "query")
 
 
 @register_method("oracle_world")
 def _oracle_world(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
     from agrnav.sim.oracle import WorldOracle
 
-    return Method("oracle_world", planner=_kinodynamic_planner(planner_config, speed_compensation=True),
-                  predictor=WorldOracle(), update_rule="query",
-                  speed_compensation=True)
+    return _ours("oracle_world", planner_config, True, WorldOracle(), "query")
