@@ -112,3 +112,20 @@ def test_ground_air_split_of_a_hop():
     t_up, t_down = iv[1][0], iv[1][1]
     assert s.evaluate([t_up])[0, 2] == pytest.approx(0.1, abs=1e-6)
     assert s.evaluate([t_down])[0, 2] == pytest.approx(0.1, abs=1e-6)
+
+
+@pytest.mark.parametrize("n,dt", [(4, 0.2), (7, 0.2), (12, 0.35)])
+def test_uniform_bspline_equals_scipys_bspline_and_its_derivatives(n, dt):
+    """Oracle: scipy.interpolate.BSpline with the uniform knot vector (j - 3) dt, degree 3."""
+    from scipy.interpolate import BSpline
+
+
+
+    rng = np.random.default_rng(n)
+    q = rng.normal(size=(n, 3))
+    ours = UniformBspline(q, dt)
+    ref = BSpline((np.arange(n + 4) - 3) * dt, q, 3, extrapolate=False)
+    t = np.linspace(0.0, ours.duration_s, 97)
+    for d in range(4):
+        np.testing.assert_allclose(ours.evaluate(t[:-1], d), ref(t[:-1], nu=d), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(ours.evaluate(t[-1:], 0), ref(t[-1:] - 1e-12), atol=1e-9)
