@@ -1,0 +1,140 @@
+envs:
+- square_room
+- corridor
+methods:
+- zhang
+- agrnav_nopred
+- agrnav
+- oracle_window
+- oracle_world
+trials: 30
+seed: 0
+workers: 1
+out_dir: runs/curv5_new30
+resume: false
+trial_time_limit_s: 300.0
+backend: process
+address: null
+trace_trials: 1
+plots: true
+confidence: 0.95
+checkpoints_dir: null
+perception_dtype: auto
+episode:
+  dt_s: 0.05
+  timeout_s: 60.0
+  stall_time_s: 10.0
+  stall_dist_m: 0.5
+  goal_tolerance_m: 0.5
+  camera_period_s: 0.2
+  camera_stride_px: 8
+  evidence_rate_hz: 30.0
+  camera_height_m: 0.3
+  perception_period_s: 1.0
+  perception_latency_s: 0.05
+  perception_input: map
+  latency_mode: configured
+  replan_period_s: 1.0
+  map_voxel_m: 0.1
+  map_height_m: 3.0
+  window_voxel_m: 0.2
+  window_shape:
+  - 64
+  - 64
+  - 16
+  window_z_min_m: -0.2
+  inflation_m: 0.4
+  prediction_inflation_m: null
+  esdf_max_distance_m: 1.0
+  local_box_half_m: 6.0
+  max_plan_failures: 5
+  plan_retry_s: 0.2
+  observed_free_wins: true
+  prediction_fallback: true
+  fallback_keep_m: 0.0
+  unknown_is_occupied: false
+  occupancy:
+    p_hit: 0.65
+    p_miss: 0.35
+    p_min: 0.12
+    p_max: 0.9
+    p_occupied: 0.8
+    p_prior: null
+    min_range_m: 0.2
+    max_range_m: 5.0
+    local_update_half_m:
+    - 5.5
+    - 5.5
+    - 4.5
+    ground_max_z_m: 0.1
+    inflation_m: null
+    unknown_is_free: true
+  robot:
+    radius_m: 0.3
+    max_speed_mps: 2.5
+    lag_time_constant_s: 0.0
+  energy:
+    fly_w: 987.61
+    hover_w: 532.07
+    ground_w: 197.52
+    ground_z_m: 0.1
+    hover_speed_mps: 0.2
+planner:
+  search:
+    max_vel_mps: 2.5
+    max_acc_mps2: 2.0
+    tau_s: 0.6
+    rho: 10.0
+    horizon_m: 5.0
+    goal_tolerance_m: 0.2
+    shot_radius_m: 3.0
+    heuristic_weight: 2.0
+    pos_bin_m: 0.2
+    vel_bin_mps: 1.25
+    check_step_m: 0.05
+    ground_z_m: 0.1
+    air_power_ratio: 5.000050627784528
+    parent_frontier_penalty: false
+    air_heuristic: none
+    allow_flight: true
+    max_curvature_1pm: 5.0
+    curvature_min_speed_mps: 0.3
+    max_nodes: 30000
+    time_budget_s: 0.05
+    shot_patience: 150
+    chunk_expansions: 64
+  optimizer:
+    lambda_smooth: 10.0
+    lambda_collision: 5.0
+    lambda_feasibility: 1.0e-05
+    lambda_endpoint: 0.01
+    lambda_curvature: 0.005
+    clearance_m: 0.4
+    max_curvature_1pm: 0.5
+    max_vel_mps: 2.5
+    max_acc_mps2: 2.0
+    ground_z_bound_m: 0.01
+    max_evaluations: 300
+    time_budget_s: 0.005
+    max_stretch_ratio: 1.1
+    max_stretch_iterations: 3
+  speed:
+    nominal_mps: 2.5
+    class_gains:
+      9: 1.7
+      10: 1.45
+      11: 1.3
+      12: 1.3
+  use_speed_compensation: true
+  fallback_heuristic_weight: 5.0
+  first_search_share: 0.5
+  speed_compensation_in_search: false
+  optimize: true
+  knot_span_s: 0.2
+  fit_sample_s: 0.05
+  verify_step_s: 0.005
+  snap_goal: true
+  goal_snap_radius_m: 1.0
+  time_budget_s: 0.1
+  ground_z_m: 0.1
+  ground_climb_mps: 0.1
