@@ -62,6 +62,8 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
         run_benchmark(cfg, progress=stop_after_5, trial_fn=FAKE)
     path = tmp_path / "part" / "results.jsonl"
     assert len(read_rows(path)) == 5
+    # the derived CSV is written once, also when the run is interrupted: the rows that finished
+    assert len((tmp_path / "part" / "results.csv").read_text().strip().splitlines()) == 1 + 5
     # a run killed in the middle of writing a row leaves a torn line: it must be redone, not kept
     with open(path, "a") as f:
         f.write('{"env": "corridor", "method": "zhang", "tri')

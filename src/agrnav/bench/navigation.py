@@ -4,8 +4,9 @@ Every (environment, trial) pair fixes one world: world seed = `seed + trial`, ge
 `agrnav.world.generators.make_world(env, seed + trial)`, so all methods meet exactly the same
 worlds, starts and goals, and one `seed` reproduces the whole table. Each trial runs one episode
 (`agrnav.sim.episode.run_episode`) in its own worker and comes back as one flat row (seed, world,
-method, outcome, every metric, wall-clock of each stage) that is appended to `results.jsonl` (and
-`results.csv`) the moment it finishes. The trial key is (env, method, trial): `resume=True` skips
+method, outcome, every metric, wall-clock of each stage) that is appended to `results.jsonl` the
+moment it finishes (`results.csv`, derived from those rows, is written once when the run ends or
+is interrupted). The trial key is (env, method, trial): `resume=True` skips
 the keys already in `results.jsonl`, so an interrupted run, resumed, ends with exactly the rows of
 an uninterrupted one, none lost and none twice (a half-written last line is dropped and its trial
 run again).
@@ -394,7 +395,6 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
     rows = read_rows(results, repair=True)
     done = {tuple(r[k] for k in _KEY) for r in rows}
     pending = [s for s in trial_specs(cfg) if s.key not in done]
-    write_csv(rows, out / "results.csv")
     (out / "traces").mkdir(exist_ok=True)
 
     bar = None
@@ -418,7 +418,6 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
             fh.write(json.dumps(row, allow_nan=False) + "\n")
             fh.flush()
             rows.append(row)
-            write_csv(rows, out / "results.csv")
             counter["n"] += 1
             if bar is not None:
                 bar.update(1)
@@ -441,6 +440,9 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
         finally:
             if bar is not None:
                 bar.close()
+            # the CSV is derived from the rows: written once, also when the run was interrupted (rewriting
+            # it after every trial cost O(trials^2))
+            write_csv(rows, out / "results.csv")
 
     wanted = {(e, m) for e in cfg.envs for m in cfg.methods}
     table_rows = [r for r in rows if (r["env"], r["method"]) in wanted and r["trial"] < cfg.trials]
