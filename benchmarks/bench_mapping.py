@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from agrnav.grid import GridSpec
-from agrnav.mapping.esdf import EsdfMap
+from agrnav.mapping.esdf import EsdfMap, signed_distance
 from agrnav.mapping.occupancy import OccupancyMap
 from agrnav.mapping.prediction_update import PredictionLayer, merge_update, query_update
 from agrnav.world.camera import CameraConfig, CameraPose, DepthCamera
@@ -60,6 +60,8 @@ def main() -> None:
 
     camera = DepthCamera(CameraConfig(stride_px=args.stride))
     t_fuse, t_esdf, t_query, t_merge = Timer(), Timer(), Timer(), Timer()
+    t_ours_box, t_scipy_box = Timer(), Timer()  # the same box, our transform against scipy's EDT
+    max_err = 0.0
     n_pts, n_pred, box_vox = [], [], []
     warm = False
     for seed in range(args.seeds):
@@ -92,6 +94,16 @@ def main() -> None:
             with t_esdf:
                 esdf.update_box(occ, lo, hi)
             box_vox.append(int(np.prod(hi - lo)))
+            # Our exact transform against scipy's on the same box (grown by the ESDF cap, as update_box
+            # reads it): signed = EDT of the free voxels' distance to occupied minus the inside's.
+            m = int(np.ceil(args.esdf_max_m / grid.voxel_m)) + 1
+            blo, bhi = np.maximum(lo - m, 0), np.minimum(hi + m, grid.shape)
+            sub = np.ascontiguousarray(occ[tuple(slice(a, b) for a, b in zip(blo, bhi))])
+            with t_ours_box:
+                ours = signed_distance(sub, grid.voxel_m, args.esdf_max_m)
+            with t_scipy_box:
+                ref = scipy_signed_distance(sub, grid.voxel_m, args.esdf_max_m)
+            max_err = max(max_err, float(np.abs(ours - ref).max()))
             with t_query:
                 query_update(omap, layer_q, window, pred_occ, pred_cls, p)
             with t_merge:
@@ -108,11 +120,31 @@ def main() -> None:
           f"predicted window voxels median {np.median(n_pred):.0f}")
     print(f"fuse one frame        {t_fuse.line()}")
     print(f"local ESDF update     {t_esdf.line()}   update box median {np.median(box_vox):.0f} voxels")
+    print(f"signed EDT, ours      {t_ours_box.line()}   (the update box grown by the cap)")
+    print(f"signed EDT, scipy     {t_scipy_box.line()}   max |ours - scipy| {max_err:.2e} m")
+    for kind in ("wall", "cpu"):
+        ratio = np.asarray(getattr(t_scipy_box, kind)) / np.asarray(getattr(t_ours_box, kind))
+        print(f"scipy / ours ({kind:4s})  median {np.median(ratio):7.2f} x")
     print(f"query update 64x64x16 {t_query.line()}")
     print(f"merge update full map {t_merge.line()}")
     for kind in ("wall", "cpu"):
         ratio = np.asarray(getattr(t_merge, kind)) / np.asarray(getattr(t_query, kind))
         print(f"merge / query ({kind:4s}) median {np.median(ratio):7.1f} x   p10 {np.percentile(ratio, 10):7.1f} x")
+
+def scipy_signed_distance(occupied: np.ndarray, voxel_m: float, max_distance_m: float) -> np.ndarray:
+    """The same signed distance from scipy.ndimage's exact EDT (the reference): outside, the centre
+    distance to the nearest occupied voxel minus half a voxel; inside, minus the distance to the
+    nearest free one minus half a voxel; clipped to +-max_distance_m."""
+    from scipy import ndimage
+
+    occ = np.asarray(occupied, dtype=bool)
+    out = ndimage.distance_transform_edt(~occ) * voxel_m - 0.5 * voxel_m if occ.any() else \
+        np.full(occ.shape, np.inf)
+    if occ.any() and not occ.all():
+        inside = ndimage.distance_transform_edt(occ) * voxel_m - 0.5 * voxel_m
+        out = np.where(occ, -inside, out)
+    return np.clip(out, -max_distance_m, max_distance_m).astype(np.float32)
+
 
 if __name__ == "__main__":
     main()
