@@ -1,0 +1,68 @@
+"""Every subcommand of the one `agrnav` command, run through `main()` on small inputs: exit code 0
+and the files it promises."""
+
+import json
+
+import pytest
+
+from agrnav.cli import main
+
+
+def test_list_names_the_worlds_methods_and_models(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("square_room_wall", "corridor", "agrnav_nopred", "oracle_world", "sconet"):
+        assert name in out
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tiny")
+    assert main(["data", "synth", "--out", str(root), "--frames", "8", "--grid", "16", "16", "8", "--seed", "0"]) == 0
+    return root
+
+
+def test_data_synth_writes_semantickitti_frames_and_an_index(tiny_data):
+    assert (tiny_data / "index.json").is_file()
+    assert len(list((tiny_data / "sequences").glob("*/voxels/*.bin"))) == 8
+
+
+def test_ssc_train_then_evaluate_then_export_a_checkpoint(tiny_data, tmp_path):
+    run = tmp_path / "run"
+    assert main(["ssc", "train", "--config", "tiny", "--override", f"data_root={tiny_data}", f"out_dir={run}"]) == 0
+    assert (run / "best" / "model.safetensors").is_file() and (run / "last" / "model.safetensors").is_file()
+    js = tmp_path / "m.json"
+    assert main(["ssc", "evaluate", "--checkpoint", str(run / "best"), "--data", str(tiny_data), "--split", "valid",
+                 "--grid", "16", "16", "8", "--json", str(js)]) == 0
+    metrics = json.loads(js.read_text())["metrics"]
+    assert 0.0 <= metrics["iou"] <= 1.0 and metrics["frames"] >= 1
+    pytest.importorskip("onnx")
+    onnx_path = tmp_path / "m.onnx"
+    assert main(["ssc", "export", "--checkpoint", str(run / "best"), "--out", str(onnx_path),
+                 "--grid", "16", "16", "8"]) == 0
+    assert onnx_path.stat().st_size > 10_000
+
+
+def test_ssc_speed_times_a_model(tmp_path):
+    js = tmp_path / "speed.json"
+    assert main(["ssc", "speed", "--model", "sconet", "--grid", "16", "16", "8", "--warmup", "1", "--iters", "2",
+                 "--json", str(js)]) == 0
+    assert js.is_file() and js.read_text().strip()
+
+
+def test_plan_writes_a_figure_and_json(tmp_path):
+    assert main(["plan", "--world", "corridor", "--seed", "0", "--method", "zhang", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "plan.png").is_file() and (tmp_path / "plan.json").is_file()
+
+
+def test_bench_writes_rows_and_a_summary(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["bench", "--envs", "corridor", "--methods", "agrnav_nopred,oracle_world", "--trials", "1",
+                 "--workers", "1", "--out", str(out)]) == 0
+    assert len((out / "results.jsonl").read_text().strip().splitlines()) == 2
+    assert "oracle_world" in (out / "summary.md").read_text()
+
+
+def test_demo_writes_a_figure(tmp_path):
+    assert main(["demo", "--out", str(tmp_path), "--seed", "0"]) == 0
+    assert (tmp_path / "demo.png").is_file()
