@@ -58,9 +58,10 @@ class EpisodeConfig:
     window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
     inflation_m: float = field(default=0.4, metadata={
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
-    prediction_inflation_m: float | None = field(default=None, metadata={
-        "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m; null = "
-                "inflation_m, predictions are obstacles like observations (docs/decisions.md), m"})
+    prediction_inflation_m: float | None = field(default=0.3, metadata={
+        "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m (default: the "
+                "body radius; docs/decisions.md); null = inflation_m, predictions are obstacles like "
+                "observations, m"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
     local_box_half_m: float = field(default=6.0, metadata={
