@@ -43,11 +43,17 @@ def test_ssc_train_then_evaluate_then_export_a_checkpoint(tiny_data, tmp_path):
     assert onnx_path.stat().st_size > 10_000
 
 
-def test_ssc_speed_times_a_model(tmp_path):
+def test_ssc_speed_times_a_model(tmp_path, capsys, monkeypatch):
     js = tmp_path / "speed.json"
     assert main(["ssc", "speed", "--model", "sconet", "--grid", "16", "16", "8", "--warmup", "1", "--iters", "2",
                  "--json", str(js)]) == 0
     assert js.is_file() and js.read_text().strip()
+    # `--json -` is standard output (the JSON alone), never a file named "-"
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert main(["ssc", "speed", "--model", "sconet", "--grid", "16", "16", "8", "--warmup", "1", "--iters", "2",
+                 "--json", "-"]) == 0
+    assert json.loads(capsys.readouterr().out) and not (tmp_path / "-").exists()
 
 
 def test_plan_writes_a_figure_and_json(tmp_path):

@@ -81,12 +81,25 @@ def _cmd_ssc_evaluate(args) -> int:
 
         result = evaluate_checkpoint(args.checkpoint, args.data, write_predictions_to=args.write_predictions,
                                      **_sequences_or_split(args))
-    print(format_metrics_table(result))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2, default=float))
-        print(f"wrote {args.json}")
+    if args.json == "-":  # the JSON alone on standard output (for pipes), the table goes to stderr
+        print(format_metrics_table(result), file=sys.stderr)
+    else:
+        print(format_metrics_table(result))
+    _write_json(args.json, result)
     return 0
+
+
+def _write_json(where: str | None, obj) -> None:
+    """`--json FILE` writes FILE (and says so); `--json -` writes the JSON to standard output."""
+    if not where:
+        return
+    text = json.dumps(obj, indent=2, default=float)
+    if where == "-":
+        sys.stdout.write(text + "\n")
+        return
+    Path(where).parent.mkdir(parents=True, exist_ok=True)
+    Path(where).write_text(text)
+    print(f"wrote {where}")
 
 
 def _cmd_ssc_train(args) -> int:
@@ -113,10 +126,8 @@ def _cmd_ssc_speed(args) -> int:
     else:
         results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=dtypes[0],
                                 batch=args.batch, warmup=args.warmup, iters=args.iters)
-    print(format_speed_table(results))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(results, indent=2))
+    print(format_speed_table(results), file=sys.stderr if args.json == "-" else sys.stdout)
+    _write_json(args.json, results)
     return 0
 
 
@@ -226,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--sequences", nargs="+", help="explicit sequence folders, e.g. 08 or 00 01")
     p.add_argument("--grid", type=_positive_int, nargs=3, default=[256, 256, 32], metavar=("X", "Y", "Z"),
                    help="grid shape of the files (default 256 256 32)")
-    p.add_argument("--json", help="write the metrics as JSON to this file")
+    p.add_argument("--json", help="write the metrics as JSON to this file (- = standard output)")
     p.set_defaults(func=_cmd_ssc_evaluate)
 
     p = ssc_sub.add_parser("train", help="train a scene-completion network from a YAML config or preset")
@@ -245,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=_positive_int, default=1)
     p.add_argument("--warmup", type=_positive_int, default=3)
     p.add_argument("--iters", type=_positive_int, default=10)
-    p.add_argument("--json", help="also write the figures as JSON to this file")
+    p.add_argument("--json", help="also write the figures as JSON to this file (- = standard output)")
     p.set_defaults(func=_cmd_ssc_speed)
 
     p = ssc_sub.add_parser("export", help="export a checkpoint to ONNX (for TensorRT on a Jetson)")
