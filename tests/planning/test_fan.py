@@ -361,3 +361,17 @@ def test_fan_stuck_at_a_passage_the_primitives_cannot_enter_reroutes(channel_map
     off = FanPlanner(FanConfig(stuck_progress_m=0.0)).plan(State(start), goal, channel_map, time_budget_s=60.0)
     end = off.trajectory.sample(np.array([off.trajectory.duration_s]))[0][0]
     assert off.message == "fan: step limit" and np.linalg.norm(end - start) < 0.5  # the stall it replaces
+
+
+@pytest.mark.parametrize("goal", ["8,0,0", {"x": 8.0}, [1.0, [2.0, 3.0]], None])
+def test_fan_answers_a_goal_that_is_not_three_numbers_with_bad_input(goal):
+    from agrnav.grid import GridSpec
+    from agrnav.planning import PlanningMap
+    from agrnav.planning.fan import FanPlanner
+    from agrnav.planning.planner import PlanStatus
+    from agrnav.planning.state import State
+
+    g = GridSpec.from_bounds((-2.0, -2.0, 0.0), (2.0, 2.0, 2.0), 0.1)
+    pmap = PlanningMap.from_occupancy(g, np.zeros(g.shape, bool), 0.4)
+    res = FanPlanner().plan(State([0.0, 0.0, 0.0]), goal, pmap)
+    assert res.status == PlanStatus.BAD_INPUT and "goal_m" in res.message

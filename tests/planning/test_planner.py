@@ -242,3 +242,9 @@ def test_terrain_is_never_slower_than_no_semantics(open_map):
     res = planner.plan(State([-8, 0, 0]), goal, on_terrain)
     assert plain.ok and res.ok
     assert res.trajectory.duration_s == pytest.approx(plain.trajectory.duration_s, rel=1e-6)
+
+
+@pytest.mark.parametrize("goal", ["8,0,0", {"x": 8.0}, [1.0, [2.0, 3.0]], None, [1.0, 2.0]])
+def test_a_goal_that_is_not_three_numbers_is_a_bad_input_status(open_map, goal):
+    res = Planner().plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
+    assert res.status == PlanStatus.BAD_INPUT and res.trajectory is None and "goal_m" in res.message

@@ -55,7 +55,7 @@ from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.minheap import heap_pop, heap_push
 from agrnav.planning.planner import PlannerConfig, PlanResult, PlanStatus, Trajectory, snap_to_free_ground
-from agrnav.planning.state import State
+from agrnav.planning.state import State, goal_point
 
 #: Landing durations, in steps (as the hybrid A*'s landing primitives, agrnav.planning.kinodynamic).
 LANDING_MULTIPLES = (1, 2, 3)
@@ -528,8 +528,8 @@ class FanPlanner:
                 return done(PlanStatus.BAD_INPUT, msg=f"FanConfig.{name}: expected a finite number > 0, found {val!r}")
         if not isinstance(start, State) or not start.is_finite():
             return done(PlanStatus.BAD_INPUT, msg="start: expected a State with finite p, v, a")
-        goal = np.asarray(goal_m, dtype=float).reshape(-1)
-        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        goal = goal_point(goal_m)
+        if goal is None:
             return done(PlanStatus.BAD_INPUT, msg=f"goal_m: expected 3 finite numbers, found {goal_m!r}")
         budget = cfg.time_budget_s if time_budget_s is None else float(time_budget_s)
         if not (budget > 0):

@@ -32,7 +32,7 @@ from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.optimizer import OptimizerConfig, optimize, stretch_knots
 from agrnav.planning.speed_compensation import SpeedCompensationConfig, ground_speed_cap, nominal_ground_speed
-from agrnav.planning.state import State
+from agrnav.planning.state import State, goal_point
 
 
 class PlanStatus(enum.Enum):
@@ -238,8 +238,8 @@ class Planner:
         if not start.is_finite():
             return done(PlanStatus.BAD_INPUT, msg=f"start: expected finite p, v, a, found {start.p_m}, "
                                                   f"{start.v_mps}, {start.a_mps2}")
-        goal = np.asarray(goal_m, dtype=float).reshape(-1)
-        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        goal = goal_point(goal_m)
+        if goal is None:
             return done(PlanStatus.BAD_INPUT, msg=f"goal_m: expected 3 finite numbers, found {goal_m!r}")
         budget = cfg.time_budget_s if time_budget_s is None else float(time_budget_s)
         if not (budget > 0):  # also catches NaN

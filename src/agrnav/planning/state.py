@@ -37,3 +37,13 @@ class State:
     def is_finite(self) -> bool:
         return bool(np.all(np.isfinite(self.p_m)) and np.all(np.isfinite(self.v_mps))
                     and np.all(np.isfinite(self.a_mps2)))
+
+
+def goal_point(goal_m) -> np.ndarray | None:
+    """The goal as float64 [3], or None when it is not three finite numbers (a string, a dict, a
+    ragged or short list, NaN): the planners answer that with a BAD_INPUT status, never a raise."""
+    try:
+        g = np.asarray(goal_m, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    return g.copy() if g.shape == (3,) and np.all(np.isfinite(g)) else None
