@@ -223,3 +223,11 @@ def test_perception_dtype_choices_are_the_predictors(tmp_path, capsys):
     assert PERCEPTION_DTYPES == DTYPE_CHOICES
     assert main(["bench", "--perception-dtype", "int8", "--out", str(tmp_path / "b")]) == 2
     assert "perception_dtype" in capsys.readouterr().err
+
+
+def test_a_planner_config_that_cannot_plan_is_refused_before_the_first_trial(tmp_path):
+    cfg_file = tmp_path / "bad.yaml"
+    cfg_file.write_text("planner:\n  search:\n    max_vel_mps: -1\n")
+    with pytest.raises(BadArgumentError, match=r"planner\.SearchConfig\.max_vel_mps.*found -1"):
+        bench_config_from_args(config_file=str(cfg_file), out_dir=str(tmp_path / "out"))
+    assert not (tmp_path / "out").exists()

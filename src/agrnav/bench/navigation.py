@@ -117,6 +117,12 @@ def validate(cfg: BenchConfig) -> BenchConfig:
                                f"found {cfg.perception_dtype!r}")
     if cfg.trace_trials < 0:
         raise BadArgumentError(f"trace_trials: expected >= 0, found {cfg.trace_trials}")
+    if cfg.planner is not None:
+        from agrnav.planning.planner import limits_bad
+
+        bad = limits_bad(cfg.planner)
+        if bad:  # every trial would end as a planner failure: say so before the first one
+            raise BadArgumentError(f"planner.{bad}")
     for name, known in (("envs", world_names()), ("methods", method_names())):
         items = tuple(getattr(cfg, name))
         if not items:

@@ -156,7 +156,9 @@ class PlanResult:
         return self.status == PlanStatus.OK
 
 
-def _limits_bad(cfg: PlannerConfig) -> str | None:
+def limits_bad(cfg: PlannerConfig) -> str | None:
+    """The first vehicle limit or time step of `cfg` that is not a finite number > 0, named; None when
+    all are (the planner answers BAD_INPUT otherwise; the benchmark refuses such a config up front)."""
     for owner, names in ((cfg.search, ("max_vel_mps", "max_acc_mps2", "tau_s", "rho", "horizon_m")),
                          (cfg.optimizer, ("max_vel_mps", "max_acc_mps2")), (cfg, ("knot_span_s", "fit_sample_s",
                                                                                    "verify_step_s"))):
@@ -230,7 +232,7 @@ class Planner:
             timings["total"] = time.perf_counter() - t_begin
             return PlanResult(status, traj, timings, msg, snapped, nodes)
 
-        bad = _limits_bad(cfg)
+        bad = limits_bad(cfg)
         if bad:
             return done(PlanStatus.BAD_INPUT, msg=bad)
         if not isinstance(start, State):
