@@ -40,6 +40,8 @@ METHOD_ORDER = ("fan", "zhang", "agrnav_nopred", "opnet", "agrnav", "agrnav_nosc
 PAIRED_REFERENCE = "agrnav_nopred"
 #: The ceiling that decides whether a world can judge prediction at all.
 CEILING = "oracle_world"
+#: Rows on other planners without prediction: their share of the ceiling's saving means nothing.
+OTHER_PLANNERS = ("fan", "zhang")
 _MEANS = ("time_s", "path_length_m", "avg_power_w", "energy_j", "air_time_share")
 
 
@@ -234,7 +236,8 @@ def _paired_markdown(summary: dict) -> list[str]:
         lines += ["", f"`{f['env']}`: `{f['ceiling']}` saves {saving}"
                       f" % against `{f['reference']}` over {f['pairs']} pairs: {verdict}."]
         if f["fit"]:
-            shares = ", ".join(f"`{m}` {_fmt(v, None, 0)} %" for m, v in f["captured_pct"].items())
+            shares = ", ".join(f"`{m}` {_fmt(v, None, 0)} %" for m, v in f["captured_pct"].items()
+                               if m not in OTHER_PLANNERS)
             lines.append(f"Share of the ceiling's saving captured: {shares}.")
     return lines
 
