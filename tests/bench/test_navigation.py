@@ -231,3 +231,12 @@ def test_a_planner_config_that_cannot_plan_is_refused_before_the_first_trial(tmp
     with pytest.raises(BadArgumentError, match=r"planner\.SearchConfig\.max_vel_mps.*found -1"):
         bench_config_from_args(config_file=str(cfg_file), out_dir=str(tmp_path / "out"))
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("line", ['[1, 2]', '{"note": "hand-written"}', '"text"'])
+def test_a_json_line_that_is_not_a_row_is_a_clear_error_naming_the_line(tmp_path, line):
+    out = run_benchmark(_cfg(tmp_path, "r", trials=1), trial_fn=FAKE)
+    with open(out / "results.jsonl", "a") as f:
+        f.write(line + "\n")
+    with pytest.raises(BadConfigError, match=r"results.jsonl: line 5: expected a trial row"):
+        run_benchmark(_cfg(tmp_path, "r", trials=1, resume=True), trial_fn=FAKE)

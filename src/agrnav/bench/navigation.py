@@ -287,16 +287,20 @@ def read_rows(path: str | Path, repair: bool = False) -> list[dict]:
         return []
     text = p.read_text()
     rows, good_end = [], 0
-    for line in io.StringIO(text):
+    for number, line in enumerate(io.StringIO(text), start=1):
         if not line.endswith("\n"):
             break
         s = line.strip()
         if s:
             try:
-                rows.append(json.loads(s))
+                row = json.loads(s)
             except json.JSONDecodeError:
-                raise BadConfigError(f"{p}: line {len(rows) + 1} is not valid JSON; refusing to resume over it") \
-                    from None
+                raise BadConfigError(f"{p}: line {number} is not valid JSON; refusing to resume over it") from None
+            missing = [k for k in _KEY if not isinstance(row, dict) or k not in row]
+            if missing:  # valid JSON but not a trial row: say which line and what it lacks
+                raise BadConfigError(f"{p}: line {number}: expected a trial row with {list(_KEY)}, found "
+                                     f"{type(row).__name__} without {missing}; refusing to resume over it")
+            rows.append(row)
         good_end += len(line)
     if repair and good_end < len(text):
         with open(p, "r+") as f:
