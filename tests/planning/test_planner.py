@@ -248,3 +248,27 @@ def test_terrain_is_never_slower_than_no_semantics(open_map):
 def test_a_goal_that_is_not_three_numbers_is_a_bad_input_status(open_map, goal):
     res = Planner().plan(State([-8, 0, 0]), goal, open_map, time_budget_s=BUDGET)
     assert res.status == PlanStatus.BAD_INPUT and res.trajectory is None and "goal_m" in res.message
+
+
+@pytest.mark.parametrize("rejected,expect", [(0, "optimised B-spline"), (1, "fitted B-spline (the optimised one "
+                                                                          "was rejected)"),
+                                             (2, "searched path (the B-splines collided")])
+def test_back_end_falls_back_from_the_optimised_spline_to_the_fitted_one_to_the_searched_path(
+        open_map, monkeypatch, rejected, expect):
+    """The back end's chain, forced: the first `rejected` candidates fail the final check, and the
+    next one in the order (optimised -> fitted -> searched path) is what the plan returns."""
+    import agrnav.planning.planner as planner_mod
+
+    real = planner_mod.trajectory_is_free
+    calls = {"n": 0}
+
+    def check(traj, pmap, step_s):
+        calls["n"] += 1
+        return calls["n"] > rejected and real(traj, pmap, step_s)
+
+    monkeypatch.setattr(planner_mod, "trajectory_is_free", check)
+    res = Planner(_budgeted(PlannerConfig())).plan(State([-8, 0, 0]), [-3.0, 0.0, 0.0], open_map)
+    assert res.ok and expect in res.message
+    p = res.trajectory.sample(np.array([0.0, res.trajectory.duration_s]))[0]
+    np.testing.assert_allclose(p[0], [-8, 0, 0], atol=1e-6)
+    assert np.linalg.norm(p[-1] - [-3.0, 0.0, 0.0]) < 0.5
