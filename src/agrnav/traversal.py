@@ -58,7 +58,7 @@ def _entry_index(s, d):
 
 
 @numba.njit(cache=True)
-def _walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
+def walk(ox, oy, oz, ex, ey, ez, org, voxel_m, nx, ny, nz, buf, pos, mode):
     """Walk one segment (world coordinates); count, write flat indices at buf[pos:], or mark buf[flat] = 1."""
     # Voxel coordinates: the grid spans [0, n) on each axis.
     qx = (ox - org[0]) / voxel_m
@@ -170,7 +170,7 @@ def _count_all(o, e, org, voxel_m, nx, ny, nz, counts):
     dummy = np.empty(0, np.int64)
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        counts[r] = _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
+        counts[r] = walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
                           dummy, 0, _MODE_COUNT)
 
 
@@ -178,7 +178,7 @@ def _count_all(o, e, org, voxel_m, nx, ny, nz, counts):
 def _write_all(o, e, org, voxel_m, nx, ny, nz, offsets, out):
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
+        walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
               out, offsets[r], _MODE_WRITE)
 
 
@@ -192,7 +192,7 @@ def mark_all(o, e, org, voxel_m, nx, ny, nz, mask):
     total = 0
     for r in range(e.shape[0]):
         k = r if o.shape[0] > 1 else 0
-        total += _walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
+        total += walk(o[k, 0], o[k, 1], o[k, 2], e[r, 0], e[r, 1], e[r, 2], org, voxel_m, nx, ny, nz,
                        mask, 0, _MODE_MARK)
     return total
 

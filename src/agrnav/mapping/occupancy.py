@@ -35,7 +35,7 @@ import numpy as np
 from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.grid import GridSpec
 from agrnav.mapping.inflation import inflate
-from agrnav.traversal import _walk
+from agrnav.traversal import walk
 
 
 def logit(p: float) -> float:
@@ -234,7 +234,7 @@ def _integrate_kernel(pts, cls, has_cls, o, org, voxel_m, nx, ny, nz, min_r, max
             continue
         ray_stamp[key] = stamp
         counts[_C_RAYS] += 1
-        _walk(o[0], o[1], o[2], x, y, z, org, voxel_m, nx, ny, nz, miss, 0, 2)
+        walk(o[0], o[1], o[2], x, y, z, org, voxel_m, nx, ny, nz, miss, 0, 2)
         # The ray's voxels lie in the box spanned by its clamped end voxels.
         bbox[0] = min(bbox[0], min(oi, ci))
         bbox[1] = min(bbox[1], min(oj, cj))
@@ -368,6 +368,13 @@ class OccupancyMap:
     def ground_class(self) -> np.ndarray:
         """uint8 [X, Y] class of the latest ground point seen in each column; 255 = unknown (read-only)."""
         v = self._ground_class.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def free_stamp(self) -> np.ndarray:
+        """int32 [X, Y, Z]: the frame in which each voxel was last observed free (0 = never; read-only)."""
+        v = self._free_stamp.view()
         v.flags.writeable = False
         return v
 

@@ -369,8 +369,8 @@ def query_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
     n_replaced, n_set = _query_kernel(
         xlo[0], xhi[-1], ylo[0], yhi[-1], zlo[0], zhi[-1], pp.occ, pp.cls, xlo, xhi, ylo, yhi, zlo, zhi,
         pp.d2[0], pp.d2[1], pp.d2[2], pp.r2,
-        occ_map._log_odds.reshape(-1), np.float32(occ_map.cfg.l_occupied),
-        occ_map._free_stamp.reshape(-1), np.int32(pp.frame),
+        occ_map.log_odds.reshape(-1), np.float32(occ_map.cfg.l_occupied),
+        occ_map.free_stamp.reshape(-1), np.int32(pp.frame),
         cfg.respect_observed_free and pp.frame > 0,  # stamps start at 0: frame 0 observed nothing
         layer._occ.reshape(-1), layer._cls.reshape(-1), layer._stamp.reshape(-1), layer._col_count, ny, nz)
     if pp.ground_k >= 0:
@@ -386,11 +386,11 @@ def combined_occupancy(occ_map: OccupancyMap, layer: PredictionLayer) -> np.ndar
     and not observed free since the prediction was written."""
     if layer.grid != occ_map.grid:
         raise BadArgumentError(f"layer.grid: expected the map's grid {occ_map.grid}, found {layer.grid}")
-    later_free = occ_map._free_stamp > layer._stamp
+    later_free = occ_map.free_stamp > layer._stamp
     return occ_map.blocked() | (layer._occ & ~later_free)
 
 
 def combined_ground_class(occ_map: OccupancyMap, layer: PredictionLayer) -> np.ndarray:
     """uint8 [X, Y]: the observed ground class where known, else the predicted one (255 = neither)."""
-    obs = occ_map._ground_class
+    obs = occ_map.ground_class
     return np.where(obs != NO_CLASS, obs, layer._ground).astype(np.uint8)
