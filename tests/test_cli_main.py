@@ -72,3 +72,35 @@ def test_bench_writes_rows_and_a_summary(tmp_path, capsys):
 def test_demo_writes_a_figure(tmp_path):
     assert main(["demo", "--out", str(tmp_path), "--seed", "0"]) == 0
     assert (tmp_path / "demo.png").is_file()
+
+
+def test_every_episode_and_planner_field_is_a_bench_flag_with_its_help(capsys):
+    from agrnav.config import flag_name, leaf_fields
+    from agrnav.planning.planner import PlannerConfig
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = capsys.readouterr().out
+    leaves = leaf_fields(EpisodeConfig, "episode.") + leaf_fields(PlannerConfig, "planner.")
+    assert len(leaves) > 80
+    for dotted, _tp, _default, _help in leaves:
+        assert flag_name(dotted) in text, dotted
+    assert "margin of a predicted (not observed) voxel" in text
+
+
+def test_field_flags_reach_the_config_typed_and_checked(tmp_path):
+    from agrnav.bench.navigation import bench_config_from_args
+    from agrnav.errors import BadConfigError
+
+    cfg = bench_config_from_args(out_dir=str(tmp_path), fields={
+        "episode.prediction_inflation_m": "null", "episode.window_shape": "[32, 32, 16]",
+        "planner.search.max_curvature_1pm": "5", "planner.speed.class_gains": "{9: 1.5}"})
+    assert cfg.episode.prediction_inflation_m is None and cfg.episode.window_shape == (32, 32, 16)
+    assert cfg.planner.search.max_curvature_1pm == 5.0 and cfg.planner.speed.class_gains == {9: 1.5}
+    assert cfg.planner.search.air_heuristic == "none"  # the simulator's base, not the planner's default
+    with pytest.raises(BadConfigError, match="--episode.dt-s"):
+        bench_config_from_args(out_dir=str(tmp_path), fields={"episode.dt_s": "fast"})
+    with pytest.raises(Exception, match="prediction_inflation_m"):
+        bench_config_from_args(out_dir=str(tmp_path), fields={"episode.prediction_inflation_m": "0.9"})
+    assert main(["bench", "--episode.dt-s", "fast", "--out", str(tmp_path / "x")]) == 2

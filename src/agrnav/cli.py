@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from agrnav import __version__
+from agrnav.config import field_flag_values
 from agrnav.errors import AgrnavError, BadArgumentError
 
 
@@ -170,7 +171,7 @@ def _cmd_bench(args) -> int:
     cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
                                  backend=args.backend, address=args.address, config_file=args.config,
-                                 perception_dtype=args.perception_dtype)
+                                 perception_dtype=args.perception_dtype, fields=field_flag_values(args))
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
     if summary.is_file():
@@ -293,6 +294,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
+    # every episode and planner setting as a flag, generated from the dataclasses and their help texts
+    from agrnav.config import add_field_flags
+    from agrnav.planning.planner import PlannerConfig
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    add_field_flags(p, EpisodeConfig, "episode")
+    add_field_flags(p, PlannerConfig, "planner")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("demo", help="one AGRNav episode in the square room: a figure and a short summary")

@@ -192,3 +192,77 @@ def preset_names(cls: type) -> list[str]:
 def field_help(cls: type) -> dict[str, str]:
     """Field name -> help text from `metadata={"help": ...}` (used by the CLI)."""
     return {f.name: f.metadata.get("help", "") for f in dataclasses.fields(cls)}
+
+
+# ----- every field as a command-line flag ------------------------------------------------------
+def leaf_fields(cls: type, prefix: str = "") -> list[tuple[str, Any, Any, str]]:
+    """(dotted name, annotated type, default, help) of every field of dataclass `cls` that is not itself
+    a dataclass; nested dataclass fields are walked (`search.max_nodes`)."""
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        name = f"{prefix}{f.name}"
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            out += leaf_fields(tp, name + ".")
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            default = f.default_factory()  # type: ignore[misc]
+        else:
+            default = None
+        out.append((name, tp, default, f.metadata.get("help", "")))
+    return out
+
+
+def flag_name(dotted: str) -> str:
+    """`episode.dt_s` -> `--episode.dt-s` (the flag of a dotted field)."""
+    return "--" + dotted.replace("_", "-")
+
+
+def add_field_flags(parser, cls: type, prefix: str) -> None:
+    """One `--PREFIX.FIELD` flag per leaf field of `cls`, its help text from the field's metadata; a
+    flag takes a YAML value (`0.3`, `null`, `[64, 64, 16]`, `{9: 1.7}`), checked as the YAML file's
+    value would be. The flags land in `args.config_fields` as {dotted name: text}."""
+    group = parser.add_argument_group(f"{prefix} settings ({cls.__name__}; YAML values)")
+    for dotted, _tp, default, help_ in leaf_fields(cls, prefix + "."):
+        group.add_argument(flag_name(dotted), dest=f"config_field:{dotted}", metavar="V", default=None,
+                           help=f"{help_} (default {default!r})" if help_ else f"(default {default!r})")
+
+
+def field_flag_values(args) -> dict[str, str]:
+    """{dotted name: text} of the field flags given on the command line (see `add_field_flags`)."""
+    return {k.split(":", 1)[1]: v for k, v in vars(args).items() if k.startswith("config_field:") and v is not None}
+
+
+def apply_fields(cfg: T, values: dict[str, str], prefix: str) -> T:
+    """`cfg` with the dotted fields under `prefix` set from their YAML texts (typed and checked as in a
+    YAML file; an unknown name or a wrong type raises BadConfigError naming the flag)."""
+    import yaml
+
+    leaves = {name: tp for name, tp, _d, _h in leaf_fields(type(cfg), prefix + ".")}
+    for dotted, text in values.items():
+        if not dotted.startswith(prefix + "."):
+            continue
+        if dotted not in leaves:
+            raise BadConfigError(f"{flag_name(dotted)}: expected one of {sorted(map(flag_name, leaves))}")
+        try:
+            raw = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise BadConfigError(f"{flag_name(dotted)}: expected a YAML value, found {text!r} ({e})") from None
+        value = _convert(raw, leaves[dotted], flag_name(dotted))
+        cfg = _set_path(cfg, dotted[len(prefix) + 1:].split("."), value, flag_name(dotted))
+    return cfg
+
+
+def _set_path(cfg: Any, path: list[str], value: Any, where: str) -> Any:
+    if len(path) == 1:
+        try:
+            return dataclasses.replace(cfg, **{path[0]: value})
+        except (TypeError, ValueError) as e:
+            raise BadConfigError(f"{where}: {e}") from None
+    inner = _set_path(getattr(cfg, path[0]), path[1:], value, where)
+    return dataclasses.replace(cfg, **{path[0]: inner})

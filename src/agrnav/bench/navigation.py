@@ -138,8 +138,10 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
                            resume=False, backend=None, address=None, config_file=None,
-                           perception_dtype=None) -> BenchConfig:
-    """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values."""
+                           perception_dtype=None, fields: dict[str, str] | None = None) -> BenchConfig:
+    """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
+    by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
+    fields start from the simulator's planner (`sim_planner_config`'s base) when the YAML names none."""
     cfg = load_yaml(BenchConfig, config_file) if config_file else BenchConfig()
     changes: dict[str, Any] = {}
     for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
@@ -151,6 +153,14 @@ def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, work
         changes["resume"] = True
     if changes:
         cfg = dataclasses.replace(cfg, **changes)
+    if fields:
+        from agrnav.config import apply_fields
+        from agrnav.sim.methods import sim_planner_base
+
+        cfg = dataclasses.replace(cfg, episode=apply_fields(cfg.episode, fields, "episode"))
+        if any(k.startswith("planner.") for k in fields):
+            base = cfg.planner if cfg.planner is not None else sim_planner_base()
+            cfg = dataclasses.replace(cfg, planner=apply_fields(base, fields, "planner"))
     return validate(cfg)
 
 

@@ -144,6 +144,15 @@ def limit_threads(n: int = 1) -> int | None:
 SIM_AIR_HEURISTIC = "none"
 
 
+def sim_planner_base():
+    """The PlannerConfig the simulator starts from: the planner's defaults with SIM_AIR_HEURISTIC."""
+    from agrnav.config import replace
+    from agrnav.planning.planner import PlannerConfig
+
+    default = PlannerConfig()
+    return replace(default, search=replace(default.search, air_heuristic=SIM_AIR_HEURISTIC))
+
+
 def sim_planner_config(speed_compensation: bool, planner_config=None):
     """The planner config the simulator uses: budgets in nodes and evaluations, no wall-clock limits.
 
@@ -154,13 +163,8 @@ def sim_planner_config(speed_compensation: bool, planner_config=None):
     `planner_config` the search uses SIM_AIR_HEURISTIC.
     """
     from agrnav.config import replace
-    from agrnav.planning.planner import PlannerConfig
 
-    if planner_config is not None:
-        cfg = planner_config
-    else:
-        default = PlannerConfig()
-        cfg = replace(default, search=replace(default.search, air_heuristic=SIM_AIR_HEURISTIC))
+    cfg = planner_config if planner_config is not None else sim_planner_base()
     return replace(cfg, time_budget_s=_NO_LIMIT_S, use_speed_compensation=speed_compensation,
                    search=replace(cfg.search, time_budget_s=_NO_LIMIT_S),
                    optimizer=replace(cfg.optimizer, time_budget_s=0.0))
