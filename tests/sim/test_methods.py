@@ -71,8 +71,21 @@ def test_registering_a_method_is_one_function():
     try:
         assert "straight_for_test" in method_names()
         assert isinstance(make_method("straight_for_test").planner, StraightPlanner)
-        with pytest.raises(ValueError, match="twice"):
-            register_method("straight_for_test")(_straight)
+        # the same function again (a notebook cell run twice, a plug-in imported in a worker): quietly kept
+        register_method("straight_for_test")(_straight)
+
+        def _straight(checkpoints_dir=None, predictor=None, planner_config=None):  # noqa: F811 - the re-run cell
+            return Method("straight_for_test", planner=StraightPlanner())
+
+        register_method("straight_for_test")(_straight)
+        assert isinstance(make_method("straight_for_test").planner, StraightPlanner)
+
+        # a different function under a taken name: an error naming both
+        def _other(checkpoints_dir=None, predictor=None, planner_config=None):
+            return Method("straight_for_test", planner=StraightPlanner())
+
+        with pytest.raises(BadArgumentError, match=r"'straight_for_test': already registered by .*_straight.*_other"):
+            register_method("straight_for_test")(_other)
     finally:
         from agrnav.sim import methods
 

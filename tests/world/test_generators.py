@@ -396,3 +396,20 @@ def test_bounded_resampling_is_reproducible():
         assert not make_world("_test_flaky", s).primitives  # the accepted layout is the feasible one
     with pytest.raises(AgrnavError, match="no feasible"):
         make_world("_test_never", 0)
+
+
+def test_registering_a_world_twice_is_idempotent_and_a_clash_names_both():
+    from agrnav.errors import BadArgumentError
+    from agrnav.world import generators
+
+    def _tiny(rng):
+        return {}
+
+    try:
+        generators.register_world("tiny_for_test")(_tiny)
+        generators.register_world("tiny_for_test")(_tiny)  # the same function: kept
+        with pytest.raises(BadArgumentError, match=r"'square_room': already registered by .*_square_room.*_tiny"):
+            generators.register_world("square_room")(_tiny)
+        assert generators._REGISTRY["square_room"].__name__ != "_tiny"
+    finally:
+        generators._REGISTRY.pop("tiny_for_test", None)

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from agrnav.errors import BadArgumentError, BadInputFileError
+from agrnav.registry import register
 
 UpdateRule = Literal["none", "merge", "query"]
 
@@ -77,10 +78,8 @@ def register_method(name: str):
     benchmark asks for, passed to `load_predictor`); one without that parameter is never given it.
     """
     def deco(fn):
-        if name in _REGISTRY:
-            raise ValueError(f"method {name!r} registered twice")
         params = inspect.signature(fn).parameters
-        _REGISTRY[name] = fn
+        register(_REGISTRY, "method", name, fn)
         _TAKES_DTYPE[name] = "perception_dtype" in params or any(
             p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
         return fn

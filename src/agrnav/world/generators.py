@@ -60,6 +60,7 @@ import numpy as np
 from scipy import ndimage
 
 from agrnav.errors import AgrnavError, BadArgumentError
+from agrnav.registry import register
 from agrnav.world.primitives import (
     CLS_BUILDING,
     CLS_CAR,
@@ -110,9 +111,7 @@ def register_world(name: str):
     checks it and redraws when it is infeasible. Adding a world is one decorated function.
     """
     def deco(fn):
-        if name in _REGISTRY:
-            raise ValueError(f"world {name!r} registered twice")
-        _REGISTRY[name] = fn
+        register(_REGISTRY, "world", name, fn)
         return fn
     return deco
 
