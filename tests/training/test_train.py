@@ -303,3 +303,24 @@ def test_evaluate_checkpoint_writes_prediction_files(tiny_data, tmp_path):
     from_files = evaluate_prediction_files(tiny_data, pred_root, shape=TINY_GRID, split="valid")
     assert from_files["metrics"]["iou"] == pytest.approx(res["metrics"]["iou"])
     assert from_files["metrics"]["miou"] == pytest.approx(res["metrics"]["miou"])
+
+
+@pytest.mark.parametrize("damage", ["state_truncated", "state_foreign", "weights_garbage"])
+def test_resume_over_a_damaged_last_folder_is_an_error_naming_the_file(tiny_data, tmp_path, damage):
+    from agrnav.errors import BadInputFileError
+
+    out = train(tiny_cfg(tiny_data, tmp_path / "d", "epochs=1", "max_steps_per_epoch=1"))
+    last = out / "last"
+    if damage == "state_truncated":
+        target = last / "trainer_state.pt"
+        target.write_bytes(target.read_bytes()[:100])
+    elif damage == "state_foreign":
+        target = last / "trainer_state.pt"
+        torch.save({"epoch": 1}, target)
+    else:
+        target = last / "model.safetensors"
+        target.write_bytes(b"not a safetensors file")
+    before = target.read_bytes()
+    with pytest.raises(BadInputFileError, match=str(target)):
+        train(tiny_cfg(tiny_data, out, "resume=true", "epochs=2", "max_steps_per_epoch=1"))
+    assert target.read_bytes() == before  # nothing of the previous run was touched

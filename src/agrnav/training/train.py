@@ -37,7 +37,7 @@ import torch
 import yaml
 
 from agrnav.config import from_dict, load_yaml, preset_names, register_preset, save_yaml, to_dict
-from agrnav.errors import BadArgumentError, BadConfigError
+from agrnav.errors import BadArgumentError, BadConfigError, BadInputFileError
 from agrnav.training import ddp
 from agrnav.training.losses import (
     SEMANTIC_KITTI_CLASS_COUNTS,
@@ -327,6 +327,31 @@ def _class_counts(cfg: TrainConfig, train_ds) -> np.ndarray:
     return count_classes(plain.load_numpy(i)[1] for i in range(len(plain))).astype(np.float64)
 
 
+def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler, device):
+    """Load `last/` into the model, optimizer and scheduler; (epoch, step, elapsed s, best value).
+    A damaged or foreign `last/` is an error naming the file and what it lacks, never a raw traceback;
+    nothing of the previous run is changed."""
+    from safetensors.torch import load_file
+
+    weights = last_dir / "model.safetensors"
+    try:
+        model.load_state_dict(load_file(str(weights), device=str(device)), strict=True)
+    except Exception as e:  # noqa: BLE001 - any failure to read the weights is the file's fault
+        raise BadInputFileError(f"{weights}: expected the weights of the run being resumed, found a file that "
+                                f"cannot be loaded ({type(e).__name__}: {e})") from None
+    try:
+        state = torch.load(state_path, map_location=device, weights_only=True)
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        out = (int(state["epoch"]), int(state["global_step"]), float(state["elapsed_s"]),
+               None if state["best_value"] is None else float(state["best_value"]))
+    except Exception as e:  # noqa: BLE001 - a torn, truncated or foreign trainer state
+        raise BadInputFileError(f"{state_path}: expected the trainer state written by this trainer (optimizer, "
+                                f"scheduler, epoch, global_step, elapsed_s, best_value), found a file that cannot be "
+                                f"used ({type(e).__name__}: {e})") from None
+    return out
+
+
 def _check_resume_config(cfg: TrainConfig, saved_path: Path) -> None:
     saved = to_dict(load_yaml(TrainConfig, saved_path))
     now = to_dict(cfg)
@@ -407,15 +432,8 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     start_epoch, global_step, elapsed_before = 0, 0, 0.0
     best_value: float | None = None
     if cfg.resume:
-        from safetensors.torch import load_file
-
-        model.load_state_dict(load_file(str(last_dir / "model.safetensors"), device=str(ctx.device)), strict=True)
-        state = torch.load(state_path, map_location=ctx.device, weights_only=True)
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        start_epoch, global_step = int(state["epoch"]), int(state["global_step"])
-        elapsed_before = float(state["elapsed_s"])
-        best_value = None if state["best_value"] is None else float(state["best_value"])
+        start_epoch, global_step, elapsed_before, best_value = _resume_state(last_dir, state_path, model, optimizer,
+                                                                             scheduler, ctx.device)
 
     net = model
     if ctx.distributed:
