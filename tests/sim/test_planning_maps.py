@@ -50,3 +50,17 @@ def test_prediction_margin_above_the_inflation_is_refused():
         EpisodeConfig(inflation_m=0.4, prediction_inflation_m=0.5)
     with pytest.raises(BadArgumentError, match="prediction_inflation_m"):
         EpisodeConfig(prediction_inflation_m=-0.1)
+
+
+def test_a_map_that_cannot_fit_in_memory_is_refused_up_front():
+    from agrnav.sim.episode_config import MAP_BYTES_PER_VOXEL, map_grid
+    from agrnav.world.world import World
+
+    world = World("huge", 0, (-150.0, -150.0, 0.0), (150.0, 150.0, 5.0), (), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    # 300 x 300 x 3 m at 0.1 m = 2.7e8 voxels (about 16 GiB): refused with 8 GiB, taken with 64 GiB
+    with pytest.raises(BadArgumentError, match=r"'huge'.*2\.7e\+08 voxels.*map_voxel_m"):
+        map_grid(world, EpisodeConfig(), memory_bytes=8 * 2**30)
+    assert 2.7e8 * MAP_BYTES_PER_VOXEL < 64 * 2**30
+    assert map_grid(world, EpisodeConfig(), memory_bytes=64 * 2**30).shape == (3000, 3000, 30)
+    coarse = EpisodeConfig(map_voxel_m=0.5, window_voxel_m=0.5)
+    assert map_grid(world, coarse, memory_bytes=8 * 2**30).shape == (600, 600, 6)

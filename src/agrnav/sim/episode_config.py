@@ -10,6 +10,7 @@ The rules behind the defaults are in docs/decisions.md.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -124,12 +125,39 @@ class EpisodeConfig:
                                    f"({self.map_voxel_m}), found {self.window_voxel_m}")
 
 
-def map_grid(world, cfg: EpisodeConfig):
-    """The navigation map: the world's x-y extent, z from the floor to min(world top, map_height_m)."""
+#: Memory one map voxel costs an episode: the log-odds map, the prediction layer, the planning maps
+#: (occupancy, inflation, ESDF) and the fallback's second set. Measured: 52 bytes per voxel at the
+#: peak of an `oracle_world` room episode (tracemalloc; 1.2 M voxels, 63 MB); 64 leaves room for the
+#: fallback maps of a network method.
+MAP_BYTES_PER_VOXEL = 64
+
+
+def _physical_memory_bytes() -> int | None:
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):  # not a POSIX system: no check
+        return None
+
+
+def map_grid(world, cfg: EpisodeConfig, memory_bytes: int | None = None):
+    """The navigation map: the world's x-y extent, z from the floor to min(world top, map_height_m).
+
+    A map whose episode would need more memory than the machine has (`MAP_BYTES_PER_VOXEL` per voxel
+    against `memory_bytes`, default the physical memory) is refused up front, naming the world's size
+    and the voxel, instead of failing (or swapping) mid-episode."""
     from agrnav.grid import GridSpec
 
     hi = np.asarray(world.bounds_max_m, dtype=float).copy()
     hi[2] = min(hi[2], float(world.bounds_min_m[2]) + cfg.map_height_m)
+    extent = hi - np.asarray(world.bounds_min_m, dtype=float)
+    n = float(np.prod(np.ceil(extent / cfg.map_voxel_m - 1e-9)))
+    limit = _physical_memory_bytes() if memory_bytes is None else int(memory_bytes)
+    if limit is not None and n * MAP_BYTES_PER_VOXEL > limit:
+        raise BadArgumentError(
+            f"world {getattr(world, 'name', '?')!r}: expected a map that fits in memory, found "
+            f"{extent.round(2).tolist()} m at map_voxel_m {cfg.map_voxel_m} = {n:.3g} voxels, about "
+            f"{n * MAP_BYTES_PER_VOXEL / 2**30:.1f} GiB "
+            f"for an episode against {limit / 2**30:.1f} GiB here; use a coarser map_voxel_m or a smaller world")
     return GridSpec.from_bounds(world.bounds_min_m, hi, cfg.map_voxel_m)
 
 
