@@ -45,6 +45,7 @@ from agrnav.sim.episode import EpisodeConfig, map_grid, run_episode
 from agrnav.sim.methods import Method, limit_threads, make_method, sim_planner_config
 from agrnav.sim.robot import RobotConfig, body_centers
 from agrnav.world import Box, World, make_world
+from agrnav.world.layout import footprint_mask
 
 ROBOT_RADIUS_M = RobotConfig().radius_m
 CELL_M = 0.1
@@ -57,33 +58,6 @@ def is_perimeter(world: World, p) -> bool:
         return False
     return (p.min_m[0] <= world.bounds_min_m[0] or p.max_m[0] >= world.bounds_max_m[0]
             or p.min_m[1] <= world.bounds_min_m[1] or p.max_m[1] >= world.bounds_max_m[1])
-
-
-def footprint_mask(world: World, prims, inflate_m: float, cell_m: float = CELL_M) -> np.ndarray:
-    """bool [X, Y]: grid cells (centres) within `inflate_m` of the footprint of any of `prims`."""
-    lo = np.asarray(world.bounds_min_m[:2])
-    n = np.ceil((np.asarray(world.bounds_max_m[:2]) - lo) / cell_m).astype(int)
-    xs = lo[0] + (np.arange(n[0]) + 0.5) * cell_m
-    ys = lo[1] + (np.arange(n[1]) + 0.5) * cell_m
-    out = np.zeros(tuple(n), dtype=bool)
-    for p in prims:
-        if isinstance(p, Box):
-            b_lo, b_hi = np.asarray(p.min_m[:2]), np.asarray(p.max_m[:2])
-        else:
-            b_lo = np.asarray(p.center_xy_m) - p.radius_m
-            b_hi = np.asarray(p.center_xy_m) + p.radius_m
-        i0 = np.clip(np.floor((b_lo - inflate_m - lo) / cell_m).astype(int) - 1, 0, n)
-        i1 = np.clip(np.ceil((b_hi + inflate_m - lo) / cell_m).astype(int) + 1, 0, n)
-        x, y = np.meshgrid(xs[i0[0]:i1[0]], ys[i0[1]:i1[1]], indexing="ij")
-        if isinstance(p, Box):
-            dx = np.maximum(np.maximum(b_lo[0] - x, x - b_hi[0]), 0.0)
-            dy = np.maximum(np.maximum(b_lo[1] - y, y - b_hi[1]), 0.0)
-            # strict for a zero inflation: a cell whose centre lies in the footprint
-            hit = (dx * dx + dy * dy <= inflate_m * inflate_m) if inflate_m > 0 else (dx == 0) & (dy == 0)
-        else:
-            hit = np.hypot(x - p.center_xy_m[0], y - p.center_xy_m[1]) <= p.radius_m + inflate_m
-        out[i0[0]:i1[0], i0[1]:i1[1]] |= hit
-    return out
 
 
 def blocked_floor_fraction(world: World) -> float:
