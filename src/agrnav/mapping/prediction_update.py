@@ -381,13 +381,15 @@ def query_update(occ_map: OccupancyMap, layer: PredictionLayer, window_grid: Gri
 
 # ----- what the planner reads -----------------------------------------------------------------
 
-def combined_occupancy(occ_map: OccupancyMap, layer: PredictionLayer) -> np.ndarray:
+def combined_occupancy(occ_map: OccupancyMap, layer: PredictionLayer, observed: np.ndarray | None = None
+                       ) -> np.ndarray:
     """bool [X, Y, Z] for planning: observed blocked (occupancy policy applied), or predicted occupied
-    and not observed free since the prediction was written."""
+    and not observed free since the prediction was written. `observed`: `occ_map.blocked()` when the
+    caller already has it (not modified)."""
     if layer.grid != occ_map.grid:
         raise BadArgumentError(f"layer.grid: expected the map's grid {occ_map.grid}, found {layer.grid}")
     later_free = occ_map.free_stamp > layer._stamp
-    return occ_map.blocked() | (layer._occ & ~later_free)
+    return (occ_map.blocked() if observed is None else observed) | (layer._occ & ~later_free)
 
 
 def combined_ground_class(occ_map: OccupancyMap, layer: PredictionLayer) -> np.ndarray:

@@ -234,7 +234,7 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
     if getattr(method.predictor, "needs_world", False):  # the ground-truth oracles (agrnav.sim.oracle)
         method.predictor.bind_world(world)
         if method.predictor.whole_world:
-            prediction.know_world(method.predictor, ep.omap)
+            prediction.know_world(method.predictor)
             # known everywhere, so refreshed everywhere: the search's air-time bound reads the whole map
             ep.maps.refresh(prediction.combined(ep.omap), None,
                             ep.omap.blocked() if ep.maps.observed is not None else None)
@@ -303,17 +303,18 @@ def _perceive(ep: _Episode) -> bool:
 
 
 # ----- 3. check --------------------------------------------------------------------------------
-def _occupancy_followed(ep: _Episode) -> np.ndarray:
-    """The occupancy the current trajectory was planned on, as it is now."""
+def _occupancy_followed(ep: _Episode, observed: np.ndarray) -> np.ndarray:
+    """The occupancy the current trajectory was planned on, as it is now (`observed` = the map's
+    blocked voxels, not modified)."""
     omap, pred, cfg = ep.omap, ep.prediction, ep.cfg
     if pred is None:
-        return omap.blocked()
+        return observed
     if ep.on_fallback:  # what the fallback planned on (the predictions only when some are kept)
         if cfg.fallback_keep_m <= 0:
-            return omap.blocked()
-        return fallback_occupancy(ep.grid, omap.blocked(), pred.combined(omap), ep.robot.position_m,
+            return observed
+        return fallback_occupancy(ep.grid, observed.copy(), pred.combined(omap, observed), ep.robot.position_m,
                                   cfg.fallback_keep_m)
-    return pred.combined(omap)
+    return pred.combined(omap, observed)
 
 
 def _needs_replan(ep: _Episode, changed: bool) -> bool:
@@ -325,8 +326,9 @@ def _needs_replan(ep: _Episode, changed: bool) -> bool:
     if not changed:
         return False
     t0 = time.perf_counter()
-    observed = ep.omap.blocked() if ep.prediction is not None and ep.maps.observed is not None else None
-    hit_rest = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep), observed)
+    observed = ep.omap.blocked()
+    split = ep.prediction is not None and ep.maps.observed is not None  # predictions have their own margin
+    hit_rest = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep, observed), observed if split else None)
     ep.wall["check"] += time.perf_counter() - t0
     if hit_rest:
         ep.n.blocked_replans += 1
@@ -345,7 +347,7 @@ def _plan_on(ep: _Episode, start, pmap):
     return res, status
 
 
-def _fallback_plan(ep: _Episode, start, occ: np.ndarray):
+def _fallback_plan(ep: _Episode, start, occ: np.ndarray, observed: np.ndarray):
     """The plan on the observed map alone (plus the predictions within fallback_keep_m), or None."""
     from agrnav.planning.map_view import PlanningMap
 
@@ -355,7 +357,8 @@ def _fallback_plan(ep: _Episode, start, occ: np.ndarray):
     first = ep.maps_obs is None
     if first:
         ep.maps_obs = PlanningMaps(ep.grid, ep.cfg)
-    occ_fb = fallback_occupancy(ep.grid, ep.omap.blocked(), occ, ep.robot.position_m, ep.cfg.fallback_keep_m)
+    keep = ep.cfg.fallback_keep_m
+    occ_fb = fallback_occupancy(ep.grid, observed.copy() if keep > 0 else observed, occ, ep.robot.position_m, keep)
     t_esdf = ep.maps_obs.refresh(occ_fb, None if first else ep.robot.position_m)
     ep.wall["esdf"] += t_esdf
     ground_obs = ep.omap.ground_class if ep.method.speed_compensation else None
@@ -375,9 +378,10 @@ def _replan(ep: _Episode) -> None:
 
     omap, pred = ep.omap, ep.prediction
     t0 = time.perf_counter()
-    occ = pred.combined(omap) if pred is not None else omap.blocked()
-    observed = omap.blocked() if pred is not None and ep.maps.observed is not None else None
-    t_esdf = ep.maps.refresh(occ, ep.robot.position_m, observed)
+    observed = omap.blocked()
+    occ = pred.combined(omap, observed) if pred is not None else observed
+    split = pred is not None and ep.maps.observed is not None  # predictions have their own margin
+    t_esdf = ep.maps.refresh(occ, ep.robot.position_m, observed if split else None)
     ep.wall["esdf"] += t_esdf
     ground_cls = None
     if ep.method.speed_compensation:
@@ -395,7 +399,7 @@ def _replan(ep: _Episode) -> None:
     ep.count_status(status)
     fallback = False
     if status != _OK and pred is not None and ep.cfg.prediction_fallback:
-        out = _fallback_plan(ep, start, occ)
+        out = _fallback_plan(ep, start, occ, observed)
         if out is None:
             return
         if out[0].trajectory is not None and out[1] == _OK:

@@ -18,9 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from agrnav.errors import BadArgumentError
-
-#: The ground class of a column with no floor patch (none known).
-_NO_CLASS = 255
+from agrnav.mapping.prediction_update import NO_CLASS
 
 
 class WindowOracle:
@@ -65,5 +63,5 @@ class WorldOracle(WindowOracle):
         xs, ys = grid.axis_centers_m(0), grid.axis_centers_m(1)
         xy = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
         ground = world.floor_class(xy).reshape(grid.shape[:2])
-        ground = np.where(ground == 0, _NO_CLASS, ground).astype(np.uint8)
+        ground = np.where(ground == 0, NO_CLASS, ground).astype(np.uint8)  # no floor patch: none known
         return occ, cls, ground

@@ -163,15 +163,17 @@ class PredictionState:
         update(omap, self.layer, wp.window, wp.occupied, wp.classes, robot_pos_m=np.asarray(robot_p, dtype=float),
                cfg=self.cfg)
 
-    def know_world(self, oracle, omap) -> None:
+    def know_world(self, oracle) -> None:
         """Fill the layer with the oracle's whole world (WorldOracle), stamped before any observation."""
         occ, cls, ground = oracle.known_world(self.layer.grid)
         self.layer.write_all(occ, cls, ground, frame=0)
 
-    def combined(self, omap) -> np.ndarray:
+    def combined(self, omap, observed: np.ndarray | None = None) -> np.ndarray:
+        """Observed blocked or predicted (see combined_occupancy); `observed` = `omap.blocked()` when
+        the caller has it already."""
         from agrnav.mapping.prediction_update import combined_occupancy
 
-        occ = combined_occupancy(omap, self.layer)
+        occ = combined_occupancy(omap, self.layer, observed)
         if self.observed_free_wins:
             # A network fed only occupied voxels guesses obstacles in space the robot has seen empty;
             # in a static, noise-free world that observation is the truth, whenever it was made.
