@@ -207,7 +207,9 @@ def _cmd_list(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
+    """The `agrnav` parser; `config_flags=False` leaves out the ~100 generated `agrnav bench` setting
+    flags (building them imports the planner), for a command line that is not `bench`."""
     parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
                                      "places: scene completion, map update, planning, benchmark.")
     parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
@@ -294,13 +296,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
-    # every episode and planner setting as a flag, generated from the dataclasses and their help texts
-    from agrnav.config import add_field_flags
-    from agrnav.planning.planner import PlannerConfig
-    from agrnav.sim.episode_config import EpisodeConfig
+    if config_flags:  # every episode and planner setting as a flag, generated from the dataclasses
+        from agrnav.config import add_field_flags
+        from agrnav.planning.planner import PlannerConfig
+        from agrnav.sim.episode_config import EpisodeConfig
 
-    add_field_flags(p, EpisodeConfig, "episode")
-    add_field_flags(p, PlannerConfig, "planner")
+        add_field_flags(p, EpisodeConfig, "episode")
+        add_field_flags(p, PlannerConfig, "planner")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("demo", help="one AGRNav episode in the square room: a figure and a short summary")
@@ -314,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(config_flags=bool(argv) and argv[0] == "bench")
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         # `agrnav`, `agrnav data`, `agrnav ssc`: show the help of the level reached.
