@@ -17,14 +17,22 @@ from agrnav.config import field_flag_values
 from agrnav.errors import AgrnavError, BadArgumentError
 
 
-def _positive_int(text: str) -> int:
+def _whole(text: str, least: int) -> int:
     try:
         n = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, found {text!r}") from None
-    if n <= 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number > 0, found {n}")
+    if n < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, found {n}")
     return n
+
+
+def _positive_int(text: str) -> int:
+    return _whole(text, 1)
+
+
+def _nonnegative_int(text: str) -> int:
+    return _whole(text, 0)
 
 
 def _positive_float(text: str) -> float:
@@ -58,6 +66,28 @@ def _cmd_data_synth(args) -> int:
         out = generate_dataset(args.out, frames=args.frames, grid=tuple(args.grid), voxel_m=args.voxel_m,
                                seed=args.seed, progress=lambda n=1: bar.update(n), overwrite=args.overwrite)
     print(f"wrote {args.frames} frames; index: {out}")
+    return 0
+
+
+# ----- agrnav data loop ------------------------------------------------------------------------
+def _cmd_data_loop(args) -> int:
+    from tqdm import tqdm
+
+    from agrnav.sim.loop_data import LoopDataConfig, episode_specs, generate_loop_dataset
+    from agrnav.sim.methods import limit_threads
+
+    cfg = LoopDataConfig(worlds=tuple(args.worlds), methods=tuple(args.methods), train_episodes=args.train_episodes,
+                         valid_episodes=args.valid_episodes, test_episodes=args.test_episodes, seed=args.seed,
+                         every=args.every, checkpoints_dir=args.checkpoints)
+    limit_threads(1)
+    frames = [0]
+    with tqdm(total=len(episode_specs(cfg)), desc="loop episodes", unit="episode") as bar:
+        def progress(spec, n) -> None:
+            frames[0] += n
+            bar.update(1)
+
+        out = generate_loop_dataset(args.out, cfg, resume=args.resume, progress=progress)
+    print(f"wrote {frames[0]} frames in this run; index: {out}")
     return 0
 
 
@@ -226,6 +256,25 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="dataset seed (frames use disjoint world seeds)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset in --out")
     p.set_defaults(func=_cmd_data_synth)
+    p = data.add_parser("loop", help="scene-completion frames recorded in closed-loop episodes (what the network "
+                                     "is given in the loop), in SemanticKITTI format")
+    p.add_argument("--out", required=True, help="output root (sequences/NN/voxels/ and index.json go here)")
+    p.add_argument("--worlds", type=_csv_list, default=["square_room", "corridor"],
+                   help="comma-separated world names (default square_room,corridor)")
+    p.add_argument("--methods", type=_csv_list, default=["zhang", "agrnav"],
+                   help="comma-separated methods whose episodes are recorded (default zhang,agrnav)")
+    p.add_argument("--train-episodes", type=_nonnegative_int, default=20,
+                   help="training episodes per world and method (sequence 00; default 20)")
+    p.add_argument("--valid-episodes", type=_nonnegative_int, default=2,
+                   help="validation episodes per world and method (sequence 08; default 2)")
+    p.add_argument("--test-episodes", type=_nonnegative_int, default=0,
+                   help="held-out test episodes per world and method (sequence 11; default 0)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="offset of the world seeds in each seed band")
+    p.add_argument("--every", type=_positive_int, default=1, help="keep every n-th perception call (default 1)")
+    p.add_argument("--checkpoints", default=None,
+                   help="folder holding <model>/ checkpoints for the methods' networks (default: the shipped ones)")
+    p.add_argument("--resume", action="store_true", help="continue a stopped run in --out (same settings)")
+    p.set_defaults(func=_cmd_data_loop)
 
     # ssc
     ssc = sub.add_parser("ssc", help="semantic scene completion: train, evaluate, speed, export")

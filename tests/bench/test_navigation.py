@@ -240,3 +240,23 @@ def test_a_json_line_that_is_not_a_row_is_a_clear_error_naming_the_line(tmp_path
         f.write(line + "\n")
     with pytest.raises(BadConfigError, match=r"results.jsonl: line 5: expected a trial row"):
         run_benchmark(_cfg(tmp_path, "r", trials=1, resume=True), trial_fn=FAKE)
+
+
+def test_a_second_run_on_a_folder_being_written_is_refused_and_a_dead_ones_lock_is_taken(tmp_path):
+    import subprocess
+    import sys
+
+    out = run_benchmark(_cfg(tmp_path, trials=1), trial_fn=FAKE)
+    assert not (out / ".lock").exists()
+    writer = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(writer.pid))
+        with pytest.raises(BadArgumentError, match="no other run writing"):
+            run_benchmark(_cfg(tmp_path, trials=2, resume=True), trial_fn=FAKE)
+        assert len(read_rows(out / "results.jsonl")) == 4  # nothing lost, nothing added
+    finally:
+        writer.kill()
+        writer.wait()
+    # the writer is gone now: its lock is stale and the resumed run completes
+    run_benchmark(_cfg(tmp_path, trials=2, resume=True), trial_fn=FAKE)
+    assert len(read_rows(out / "results.jsonl")) == 8 and not (out / ".lock").exists()

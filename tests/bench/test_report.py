@@ -65,3 +65,20 @@ def test_mean_intervals_stay_in_the_metrics_range():
     e = summarize(rows)["rows"][0]
     assert e["air_time_share_ci"][0] == 0.0 and e["air_time_share_ci"][1] == 1.0
     assert e["air_time_share"] == pytest.approx(0.5)
+
+
+def test_perception_scores_pool_counts_over_all_trials():
+    from agrnav.bench.report import perception_scores, summarize, summary_markdown
+
+    rows = [dict(_row("corridor", "agrnav", 0, "success"), perception_calls=3, unobs_tp=6, unobs_fp=2, unobs_fn=4),
+            dict(_row("corridor", "agrnav", 1, "collision"), perception_calls=2, unobs_tp=0, unobs_fp=2, unobs_fn=6),
+            dict(_row("corridor", "zhang", 0, "success"), perception_calls=0, unobs_tp=0, unobs_fp=0, unobs_fn=0)]
+    q = perception_scores(rows[:2])
+    # pooled: tp 6, fp 4, fn 10 (a per-trial mean of precisions would give (0.75 + 0) / 2 instead)
+    assert (q["tp"], q["fp"], q["fn"], q["calls"]) == (6, 4, 10, 5)
+    assert q["precision"] == 0.6 and q["recall"] == 6 / 16 and q["iou"] == 6 / 20
+    assert perception_scores(rows[2:]) is None
+    s = summarize(rows)
+    by = {e["method"]: e for e in s["rows"]}
+    assert by["agrnav"]["perception"] == q and by["zhang"]["perception"] is None
+    assert "| corridor | agrnav | 5 | 0.600 | 0.375 | 0.300 |" in summary_markdown(s)

@@ -253,3 +253,23 @@ def test_bad_episode_settings_are_named(kw):
 
     with pytest.raises(BadArgumentError, match=next(iter(kw))):
         EpisodeConfig(**kw)
+
+
+def test_a_recorder_sees_every_perception_call_and_changes_nothing():
+    from agrnav.sim.methods import make_method
+    from agrnav.world.generators import make_world
+
+    world, cfg = make_world("corridor", 0), EpisodeConfig(timeout_s=5.0)
+    samples = []
+    with_rec = run_episode(world, make_method("zhang"), cfg, recorder=samples.append).metrics
+    without = run_episode(world, make_method("zhang"), cfg).metrics
+    drop = {k for k in with_rec if k.startswith("wall_")}
+    assert {k: v for k, v in with_rec.items() if k not in drop} == {k: v for k, v in without.items() if k not in drop}
+    # zhang has no network: the recorder is still called on the perception schedule, and nothing is scored
+    ticks = [round(s.t_s / cfg.dt_s) for s in samples]
+    lat = int(np.ceil(cfg.perception_latency_s / cfg.dt_s - 1e-9))
+    every = int(round(cfg.perception_period_s / cfg.dt_s))
+    assert len(ticks) >= 4 and all((t + lat) % every == 0 for t in ticks)
+    assert all(s.prediction is None for s in samples)
+    assert without["perception_calls"] == 0 and without["unobs_tp"] == without["unobs_fp"] == 0
+    assert without["unobs_precision"] is None and without["unobs_recall"] is None

@@ -65,3 +65,13 @@ def test_world_oracle_knows_the_whole_world_before_the_first_step(room):
     np.testing.assert_array_equal(ep.prediction.layer.ground_class.reshape(-1), room.floor_class(xy))
     # the planner's occupancy is the world, before any frame was taken
     np.testing.assert_array_equal(ep.prediction.combined(ep.omap), occ)
+
+
+def test_the_window_oracle_scores_perfectly_on_never_observed_space():
+    from agrnav.sim.episode import EpisodeConfig, run_episode
+    from agrnav.sim.methods import make_method
+    from agrnav.world.generators import make_world
+
+    m = run_episode(make_world("square_room", 0), make_method("oracle_window"), EpisodeConfig(timeout_s=4.0)).metrics
+    assert m["unobs_tp"] > 1000 and m["unobs_fp"] == 0 and m["unobs_fn"] == 0
+    assert m["unobs_precision"] == m["unobs_recall"] == m["unobs_iou"] == 1.0

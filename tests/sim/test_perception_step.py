@@ -108,3 +108,74 @@ def test_window_blocks_stay_on_one_lattice_as_the_robot_moves():
         np.testing.assert_allclose(cells, np.round(cells / k) * k, atol=1e-9)
         centre = w.origin[:2] + np.asarray(w.shape[:2]) * w.voxel_m / 2
         assert np.all(np.abs(centre - (cx, 0.3)) <= w.voxel_m / 2 + 1e-9)  # still robot-centred
+
+
+def _brute_block_any(grid3d, floor2d, w):
+    """Reference: window voxel set when any map voxel of its 2x2x2 block (floor layer: 2x2 columns) is."""
+    out = np.zeros(w.shape, bool)
+    centers = w.centers_m()
+    offs2 = [(-0.05, -0.05), (-0.05, 0.05), (0.05, -0.05), (0.05, 0.05)]
+    for i, j, k in np.ndindex(w.shape):
+        c = centers[i, j, k]
+        if k == 0:
+            ij = [MAP.world_to_index(np.array([c[0] + a, c[1] + b, 0.05]))[:2] for a, b in offs2]
+            out[i, j, k] = any(0 <= a < 60 and 0 <= b < 40 and floor2d[a, b] for a, b in ij)
+        else:
+            subs = c + np.array([[dx, dy, dz] for dx in (-.05, .05) for dy in (-.05, .05) for dz in (-.05, .05)])
+            ijk = MAP.world_to_index(subs)
+            ins = MAP.contains_index(ijk)
+            out[i, j, k] = bool(np.any(grid3d[tuple(ijk[ins].T)])) if ins.any() else False
+    return out
+
+
+def test_observed_free_and_inside_against_brute_force():
+    from agrnav.sim.perception_step import window_free, window_inside, window_observed
+
+    rng = np.random.default_rng(1)
+    known = rng.random(MAP.shape) < 0.1
+    occ = known & (rng.random(MAP.shape) < 0.3)
+    floor = rng.random(MAP.shape[:2]) < 0.5
+    w = _window(-2.5, 1.5)  # partly outside the map
+    obs = window_observed(MAP, known, floor, w)
+    assert np.array_equal(obs, _brute_block_any(known, floor, w))
+    x = window_input(MAP, occ, floor, w)
+    free = window_free(x, obs)
+    assert not (free & x).any() and np.array_equal(free | x, obs)  # occupied is a part of observed
+    inside = window_inside(MAP, w)
+    assert np.array_equal(inside, _brute_block_any(np.ones(MAP.shape, bool), np.ones(MAP.shape[:2], bool), w))
+    assert inside.any() and not inside.all()
+
+
+def test_unobserved_scores_hand_computed():
+    from agrnav.sim.perception_step import unobserved_scores
+
+    shape = (2, 2, 3)
+    pred, truth, observed, inside = (np.zeros(shape, bool) for _ in range(4))
+    inside[:] = True
+    pred[0, 0, 1] = truth[0, 0, 1] = True          # TP
+    pred[0, 1, 1] = True                           # FP
+    truth[1, 0, 2] = truth[1, 1, 2] = True         # 2 FN
+    pred[1, 1, 1] = truth[1, 1, 1] = observed[1, 1, 1] = True  # observed: not scored
+    pred[0, 0, 0] = truth[1, 1, 0] = True          # floor layer: not scored
+    truth[0, 1, 2] = True
+    inside[0, 1, 2] = False                        # outside the map: not scored
+    assert unobserved_scores(pred, truth, observed, inside, 1) == (1, 1, 2)
+    assert unobserved_scores(pred, truth, observed, inside, 0) == (1, 2, 3)
+
+
+def test_predict_window_gives_a_two_channel_predictor_its_free_channel():
+    got = []
+
+    class TwoChannel:
+        in_channels = 2
+
+        def predict(self, x, free):
+            got.append((x.copy(), free.copy()))
+            return free, np.zeros(x.shape, np.uint8)
+
+    w = _window()
+    x = np.zeros(w.shape, bool)
+    free = np.zeros(w.shape, bool)
+    free[1, 2, 3] = True
+    p = predict_window(TwoChannel(), w, x, 0.0, free=free)
+    assert len(got) == 1 and np.array_equal(got[0][1], free) and p.occupied[1, 2, 3] and p.free is free

@@ -48,6 +48,7 @@ import numpy as np
 
 from agrnav.config import from_dict, load_yaml, save_yaml, to_dict
 from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError
+from agrnav.folder_lock import FolderLock
 from agrnav.planning.planner import PlannerConfig
 from agrnav.sim.episode import EpisodeConfig
 from agrnav.world.generators import BENCHMARK_SEED_LIMIT
@@ -409,7 +410,12 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
             _check_resume_compatible(out / "config.yaml", cfg)
     else:
         out = _writable_dir(_fresh_dir(out))
-    cfg = dataclasses.replace(cfg, out_dir=str(out))
+    # one run per folder: a second `--resume` on a folder still being written is refused (FolderLock)
+    with FolderLock(out / ".lock"):
+        return _run_in(dataclasses.replace(cfg, out_dir=str(out)), out, progress, trial_fn)
+
+
+def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
     save_yaml(cfg, out / "config.yaml")
     results = out / "results.jsonl"
     rows = read_rows(results, repair=True)

@@ -92,6 +92,7 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
             entry[key] = _num(m)
             entry[key + "_ci"] = _ci(mlo, mhi)
         entry["paper"] = PAPER_TABLE1.get((env, method))
+        entry["perception"] = perception_scores(rs)
         out["rows"].append(entry)
     out["power_change_vs_fan"] = _power_change(out["rows"], "fan")
     # zhang is TABV as published, the paper's reference for AGRNav's power saving
@@ -99,6 +100,21 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
     out["paired_energy"] = paired_energy(rows, PAIRED_REFERENCE, confidence)
     out["world_fitness"] = world_fitness(out["paired_energy"])
     return out
+
+
+def perception_scores(rows: list[dict]) -> dict | None:
+    """In-loop perception over all trials of a method (every trial, failed ones too: the network saw
+    those windows): the predicted occupied voxels on never-observed space against the ground truth,
+    counts pooled over trials; None for a method that made no perception call."""
+    if not any(r.get("perception_calls") for r in rows):
+        return None
+    tp, fp, fn = (sum(int(r.get(k) or 0) for r in rows) for k in ("unobs_tp", "unobs_fp", "unobs_fn"))
+
+    def ratio(a: int, b: int) -> float | None:
+        return a / b if b else None
+
+    return {"tp": tp, "fp": fp, "fn": fn, "precision": ratio(tp, tp + fp), "recall": ratio(tp, tp + fn),
+            "iou": ratio(tp, tp + fp + fn), "calls": sum(int(r.get("perception_calls") or 0) for r in rows)}
 
 
 def paired_energy(rows: list[dict], reference: str = PAIRED_REFERENCE, confidence: float = 0.95) -> list[dict]:
@@ -214,8 +230,23 @@ def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
             for c in changes:
                 lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
                              f"| {_fmt(c['paper_pct'], None, 1)} |")
+    lines += _perception_markdown(summary)
     lines += _paired_markdown(summary)
     return "\n".join(lines) + "\n"
+
+
+def _perception_markdown(summary: dict) -> list[str]:
+    rows = [e for e in summary["rows"] if e.get("perception")]
+    if not rows:
+        return []
+    lines = ["", "In-loop perception: the network's predicted occupied voxels on never-observed space inside its "
+                 "window (above the floor layer, inside the map) against the ground truth, pooled over all "
+                 "trials:", "", "| env | method | calls | precision | recall | IoU |", "|---|---|---|---|---|---|"]
+    for e in rows:
+        q = e["perception"]
+        lines.append(f"| {e['env']} | {e['method']} | {q['calls']} | {_fmt(q['precision'], None, 3)} "
+                     f"| {_fmt(q['recall'], None, 3)} | {_fmt(q['iou'], None, 3)} |")
+    return lines
 
 
 def _paired_markdown(summary: dict) -> list[str]:

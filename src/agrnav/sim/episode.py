@@ -68,7 +68,7 @@ __all__ = ["OUTCOMES", "STAGES", "EpisodeConfig", "EpisodeResult", "map_grid", "
 #: Outcomes of an episode (the runner adds `error` and `trial_timeout`).
 OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash")
 #: Stages whose wall-clock time is reported per episode.
-STAGES = ("camera", "fusion", "perception", "update", "esdf", "plan", "check", "track")
+STAGES = ("camera", "fusion", "perception", "score", "update", "esdf", "plan", "check", "track")
 #: The status name of a usable plan (planners may bring their own enum; its member names count).
 _OK = PlanStatus.OK.name
 
@@ -149,6 +149,10 @@ class _Counters:
     ground_dist_m: float = 0.0
     air_dist_m: float = 0.0
     max_height_m: float = 0.0
+    # the predicted occupied voxels on never-observed space against the ground truth (perceive)
+    unobs_tp: int = 0
+    unobs_fp: int = 0
+    unobs_fn: int = 0
 
 
 @dataclass
@@ -168,6 +172,7 @@ class _Episode:
     robot: object  # RobotState
     yaw: float
     record_trace: bool
+    recorder: object | None  # called with a PerceptionSample at every perception call
     # step counts of the periodic events
     cam_every: int
     perc_every: int
@@ -206,7 +211,7 @@ def _ticks(period_s: float, dt_s: float) -> int:
     return max(1, int(round(period_s / dt_s)))
 
 
-def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
+def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None) -> _Episode:
     from agrnav.mapping.occupancy import OccupancyMap
     from agrnav.sim.energy import EnergyModel, Mode
     from agrnav.sim.robot import RobotState
@@ -225,7 +230,7 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool) -> _Episode:
         camera=DepthCamera(CameraConfig(stride_px=cfg.camera_stride_px)), meter=EnergyModel(cfg.energy),
         maps=PlanningMaps(grid, cfg), prediction=prediction, goal=np.asarray(world.goal_m, dtype=float),
         robot=RobotState(np.asarray(world.start_m, dtype=float), np.zeros(3)), yaw=float(world.start_yaw_rad),
-        record_trace=record_trace, cam_every=_ticks(cfg.camera_period_s, dt),
+        record_trace=record_trace, recorder=recorder, cam_every=_ticks(cfg.camera_period_s, dt),
         perc_every=_ticks(cfg.perception_period_s, dt), replan_every=_ticks(cfg.replan_period_s, dt),
         retry_every=_ticks(cfg.plan_retry_s, dt), max_steps=int(math.ceil(cfg.timeout_s / dt)),
         stall_every=stall_every, stall_n=max(1, int(round(cfg.stall_time_s / (stall_every * dt)))),
@@ -271,28 +276,54 @@ def _sense(ep: _Episode) -> bool:
 
 
 # ----- 2. perceive -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PerceptionSample:
+    """One perception call as a recorder sees it (`run_episode(recorder=...)`): the window's views,
+    its ground truth, the robot's pose, and the prediction (None for a method without a network)."""
+
+    views: object                # agrnav.sim.perception_step.WindowViews
+    truth_occupied: np.ndarray   # bool [window shape]: World.voxelize of the window
+    truth_classes: np.ndarray    # uint8 [window shape] (learning classes, 0 = empty)
+    t_s: float
+    position_m: np.ndarray
+    yaw_rad: float
+    prediction: object | None    # agrnav.sim.perception_step.WindowPrediction
+
+
 def _perceive(ep: _Episode) -> bool:
-    """Start the network on the robot-centred window when due, and write every prediction whose
-    latency has passed through the method's update rule; True when the map changed."""
-    from agrnav.sim.perception_step import points_input, predict_window, window_grid, window_input
+    """Start the network on the robot-centred window when due (and hand the call to the recorder),
+    score its output on never-observed space against the ground truth, and write every prediction
+    whose latency has passed through the method's update rule; True when the map changed."""
+    from agrnav.sim.perception_step import predict_window, unobserved_scores, window_grid, window_views
 
     pred, cfg = ep.prediction, ep.cfg
-    if pred is None or getattr(ep.method.predictor, "whole_world", False):
+    if getattr(ep.method.predictor, "whole_world", False):
         return False
     # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
-    if (ep.step + ep.lat_steps) % ep.perc_every == 0:
+    if (pred is not None or ep.recorder is not None) and (ep.step + ep.lat_steps) % ep.perc_every == 0:
         t0 = time.perf_counter()
         window = window_grid(ep.grid, ep.robot.position_m[:2], cfg.window_voxel_m, cfg.window_shape,
                              cfg.window_z_min_m)
-        if cfg.perception_input == "map":
-            x = window_input(ep.grid, ep.omap.occupied(), ep.omap.ground_class != 255, window)
-        else:
-            x = points_input(window, ep.last_points)
-        wp = predict_window(ep.method.predictor, window, x, started_s=ep.step * ep.dt)
+        views = window_views(ep.grid, ep.omap, window, cfg.perception_input, ep.last_points)
+        wp = None
+        if pred is not None:
+            wp = predict_window(ep.method.predictor, window, views.occupied, started_s=ep.step * ep.dt,
+                                free=views.free)
+            ep.n.perception_calls += 1
+            lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
+            ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))
         ep.wall["perception"] += time.perf_counter() - t0
-        ep.n.perception_calls += 1
-        lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
-        ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))
+        t0 = time.perf_counter()
+        truth, classes = ep.world.voxelize(window)
+        if wp is not None:
+            tp, fp, fn = unobserved_scores(wp.occupied, truth, views.observed, views.inside, views.floor_layers)
+            ep.n.unobs_tp += tp
+            ep.n.unobs_fp += fp
+            ep.n.unobs_fn += fn
+        if ep.recorder is not None:
+            ep.recorder(PerceptionSample(views, truth, classes, ep.step * ep.dt, ep.robot.position_m.copy(),
+                                         ep.yaw, wp))
+        ep.wall["score"] += time.perf_counter() - t0
     if not (ep.pending and ep.pending[0][0] <= ep.step):
         return False
     t0 = time.perf_counter()
@@ -485,15 +516,19 @@ def _track(ep: _Episode) -> None:
 
 # ----- the loop --------------------------------------------------------------------------------
 def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
-                record_trace: bool = False) -> EpisodeResult:
+                record_trace: bool = False, recorder=None) -> EpisodeResult:
     """Drive `method` from `world.start_m` to `world.goal_m`; see the module docstring.
+
+    `recorder`, if given, is called with a `PerceptionSample` at every perception call, also for
+    methods without a network (on the same schedule): the loop's training-data writer
+    (agrnav.datasets.loop). It only reads; the episode is the same with or without it.
 
     `seed` is recorded in the result; the loop itself draws no random numbers (the world and the
     methods are deterministic), so equal inputs give equal results.
     """
     cfg = cfg if cfg is not None else EpisodeConfig()
     t_wall0 = time.perf_counter()
-    ep = _start(world, method, cfg, record_trace)
+    ep = _start(world, method, cfg, record_trace, recorder)
     while ep.outcome is None:
         changed = _sense(ep)
         changed = _perceive(ep) or changed
@@ -505,6 +540,16 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
     metrics = _metrics(ep, seed)
     metrics["wall_total_s"] = time.perf_counter() - t_wall0
     return EpisodeResult(metrics, _trace(ep) if record_trace else None)
+
+
+def unobserved_metrics(tp: int, fp: int, fn: int) -> dict:
+    """The row's in-loop perception numbers: counts, and precision / recall / IoU (None where the
+    denominator is 0: no prediction, or nothing to find)."""
+    def ratio(a: int, b: int) -> float | None:
+        return a / b if b > 0 else None
+
+    return {"unobs_tp": tp, "unobs_fp": fp, "unobs_fn": fn, "unobs_precision": ratio(tp, tp + fp),
+            "unobs_recall": ratio(tp, tp + fn), "unobs_iou": ratio(tp, tp + fp + fn)}
 
 
 def _metrics(ep: _Episode, seed: int) -> dict:
@@ -520,6 +565,7 @@ def _metrics(ep: _Episode, seed: int) -> dict:
         "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans,
         "camera_frames": n.camera_frames,
         "perception_calls": n.perception_calls,
+        **unobserved_metrics(n.unobs_tp, n.unobs_fp, n.unobs_fn),
         "final_goal_dist_m": float(np.linalg.norm(ep.robot.position_m - ep.goal)),
         "start_x_m": float(world.start_m[0]), "start_y_m": float(world.start_m[1]),
         "goal_x_m": float(ep.goal[0]), "goal_y_m": float(ep.goal[1]), "episode_seed": int(seed),

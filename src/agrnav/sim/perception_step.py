@@ -36,6 +36,7 @@ class WindowPrediction:
     input: np.ndarray            # bool [window shape]: what the network was given
     started_s: float             # sim time the input was taken
     wall_s: float                # wall-clock time of the network call
+    free: np.ndarray | None = None  # bool [window shape]: the second input channel, when given
 
 
 @dataclass(frozen=True)
@@ -90,35 +91,136 @@ def _floor_layers(map_grid: GridSpec, window: GridSpec) -> int:
     return max(0, min(n, window.shape[2]))
 
 
-def window_input(map_grid: GridSpec, occupied_map, known_floor_xy, window: GridSpec) -> np.ndarray:
-    """bool window grid: a voxel is occupied when any map voxel of its block is; layer(s) below the
-    map floor are set where the floor under them is known (`known_floor_xy` bool [X, Y] of the map)."""
-    occ = map_grid.with_shape_check(np.asarray(occupied_map, dtype=bool), "occupied_map")
+def _block_any(map_grid: GridSpec, grid3d: np.ndarray, window: GridSpec) -> np.ndarray:
+    """bool [wx, wy, wz - nf]: for each window voxel above the floor layers, whether any map voxel of
+    its k x k x k block is set in `grid3d` (map voxels outside the map count as unset)."""
     k = block_factor(map_grid, window.voxel_m)
     nf = _floor_layers(map_grid, window)
     lo = _map_block(map_grid, window, k, nf)
     wx, wy, wz = window.shape
     full = np.array([wx * k, wy * k, (wz - nf) * k], dtype=np.int64)
-    hi = lo + full
     src_lo = np.maximum(lo, 0)
-    src_hi = np.minimum(hi, np.asarray(map_grid.shape))
+    src_hi = np.minimum(lo + full, np.asarray(map_grid.shape))
     block = np.zeros(tuple(full), dtype=bool)
     if np.all(src_hi > src_lo):
         dst = tuple(slice(a - b, c - b) for a, c, b in zip(src_lo, src_hi, lo))
-        block[dst] = occ[tuple(slice(a, c) for a, c in zip(src_lo, src_hi))]
-    out = np.zeros(window.shape, dtype=bool)
+        block[dst] = grid3d[tuple(slice(a, c) for a, c in zip(src_lo, src_hi))]
     # [wx*k, wy*k, wz'*k] -> [wx, k, wy, k, wz', k] -> any over the k axes
-    out[:, :, nf:] = block.reshape(wx, k, wy, k, wz - nf, k).any(axis=(1, 3, 5))
-    if nf:
-        kf = np.asarray(known_floor_xy, dtype=bool)
-        if kf.shape != map_grid.shape[:2]:
-            raise BadArgumentError(f"known_floor_xy: expected shape {map_grid.shape[:2]}, found {kf.shape}")
-        fb = np.zeros(tuple(full[:2]), dtype=bool)
-        if np.all(src_hi[:2] > src_lo[:2]):
-            fb[src_lo[0] - lo[0]:src_hi[0] - lo[0], src_lo[1] - lo[1]:src_hi[1] - lo[1]] = \
-                kf[src_lo[0]:src_hi[0], src_lo[1]:src_hi[1]]
-        out[:, :, :nf] = fb.reshape(wx, k, wy, k).any(axis=(1, 3))[:, :, None]
+    return block.reshape(wx, k, wy, k, wz - nf, k).any(axis=(1, 3, 5))
+
+
+def _floor_any(map_grid: GridSpec, grid2d: np.ndarray, window: GridSpec) -> np.ndarray:
+    """bool [wx, wy]: whether any map column of a window column's k x k block is set in `grid2d`."""
+    k = block_factor(map_grid, window.voxel_m)
+    lo = _map_block(map_grid, window, k, 0)[:2]
+    wx, wy = window.shape[:2]
+    full = np.array([wx * k, wy * k], dtype=np.int64)
+    src_lo = np.maximum(lo, 0)
+    src_hi = np.minimum(lo + full, np.asarray(map_grid.shape[:2]))
+    fb = np.zeros(tuple(full), dtype=bool)
+    if np.all(src_hi > src_lo):
+        fb[src_lo[0] - lo[0]:src_hi[0] - lo[0], src_lo[1] - lo[1]:src_hi[1] - lo[1]] = \
+            grid2d[src_lo[0]:src_hi[0], src_lo[1]:src_hi[1]]
+    return fb.reshape(wx, k, wy, k).any(axis=(1, 3))
+
+
+def _by_layers(map_grid: GridSpec, window: GridSpec, above: np.ndarray, floor_xy: np.ndarray | None) -> np.ndarray:
+    out = np.zeros(window.shape, dtype=bool)
+    nf = _floor_layers(map_grid, window)
+    out[:, :, nf:] = above
+    if nf and floor_xy is not None:
+        out[:, :, :nf] = floor_xy[:, :, None]
     return out
+
+
+def _known_floor(map_grid: GridSpec, known_floor_xy) -> np.ndarray:
+    kf = np.asarray(known_floor_xy, dtype=bool)
+    if kf.shape != map_grid.shape[:2]:
+        raise BadArgumentError(f"known_floor_xy: expected shape {map_grid.shape[:2]}, found {kf.shape}")
+    return kf
+
+
+def window_input(map_grid: GridSpec, occupied_map, known_floor_xy, window: GridSpec) -> np.ndarray:
+    """bool window grid: a voxel is occupied when any map voxel of its block is; layer(s) below the
+    map floor are set where the floor under them is known (`known_floor_xy` bool [X, Y] of the map)."""
+    occ = map_grid.with_shape_check(np.asarray(occupied_map, dtype=bool), "occupied_map")
+    floor = None
+    if _floor_layers(map_grid, window):
+        floor = _floor_any(map_grid, _known_floor(map_grid, known_floor_xy), window)
+    return _by_layers(map_grid, window, _block_any(map_grid, occ, window), floor)
+
+
+def window_observed(map_grid: GridSpec, known_map, known_floor_xy, window: GridSpec) -> np.ndarray:
+    """bool window grid: the voxels the map has observed at all (any map voxel of the block known,
+    hit or missed); the floor layer(s) where the floor under them is known. Its complement is the
+    never-observed space, where prediction is scored (`unobserved_scores`)."""
+    known = map_grid.with_shape_check(np.asarray(known_map, dtype=bool), "known_map")
+    floor = None
+    if _floor_layers(map_grid, window):
+        floor = _floor_any(map_grid, _known_floor(map_grid, known_floor_xy), window)
+    return _by_layers(map_grid, window, _block_any(map_grid, known, window), floor)
+
+
+def window_free(occupied_w: np.ndarray, observed_w: np.ndarray) -> np.ndarray:
+    """The second input channel of 2-channel networks (our extension, docs/decisions.md): observed
+    and not occupied. With it the network can tell "seen empty" from "never seen"; with the
+    occupancy channel alone both are 0."""
+    return np.asarray(observed_w, dtype=bool) & ~np.asarray(occupied_w, dtype=bool)
+
+
+def window_inside(map_grid: GridSpec, window: GridSpec) -> np.ndarray:
+    """bool window grid: voxels that cover at least one map voxel (predictions elsewhere are dropped)."""
+    inside = _block_any(map_grid, np.ones(map_grid.shape, dtype=bool), window)
+    nf = _floor_layers(map_grid, window)
+    floor = _floor_any(map_grid, np.ones(map_grid.shape[:2], dtype=bool), window) if nf else None
+    return _by_layers(map_grid, window, inside, floor)
+
+
+def floor_layers(map_grid: GridSpec, window: GridSpec) -> int:
+    """How many bottom layers of `window` lie below the map (the floor slab; 1 for the simulator's window)."""
+    return _floor_layers(map_grid, window)
+
+
+def unobserved_scores(predicted_w, truth_w, observed_w, inside_w, nf: int) -> tuple[int, int, int]:
+    """(true positives, false positives, false negatives) of the predicted occupied voxels against the
+    ground truth, counted on never-observed voxels inside the map and above the `nf` floor layers:
+    the space where only prediction can tell the planner anything (issue: in-loop perception metrics)."""
+    score = ~np.asarray(observed_w, dtype=bool) & np.asarray(inside_w, dtype=bool)
+    score[:, :, :nf] = False
+    p = np.asarray(predicted_w, dtype=bool) & score
+    t = np.asarray(truth_w, dtype=bool) & score
+    tp = int(np.count_nonzero(p & t))
+    return tp, int(np.count_nonzero(p)) - tp, int(np.count_nonzero(t)) - tp
+
+
+@dataclass(frozen=True)
+class WindowViews:
+    """What the robot knows of one window when the network is called (all bool [window shape])."""
+
+    window: GridSpec
+    occupied: np.ndarray         # input channel 0 (window_input, or the last frame's points)
+    free: np.ndarray             # input channel 1 of 2-channel networks (window_free)
+    observed: np.ndarray         # observed by the map at all; its complement is never-observed space
+    inside: np.ndarray           # covers the map (predictions elsewhere are dropped)
+    floor_layers: int            # bottom layers below the map (the floor slab)
+
+
+def window_views(map_grid: GridSpec, omap, window: GridSpec, source: str = "map", last_points=None) -> WindowViews:
+    """The network's input channels and the scoring masks of `window` from the occupancy map `omap`
+    (read only). `source` "map": the fused map (the default input); "last_frame": the voxels holding
+    a point of the last depth frame, with that frame's carved space as the free channel."""
+    known_floor = omap.ground_class != 255
+    observed = window_observed(map_grid, omap.known(), known_floor, window)
+    if source == "map":
+        occ = window_input(map_grid, omap.occupied(), known_floor, window)
+        free = window_free(occ, observed)
+    elif source == "last_frame":
+        occ = points_input(window, np.zeros((0, 3)) if last_points is None else last_points)
+        carved = window_input(map_grid, omap.free_observed_last_frame(), np.zeros(map_grid.shape[:2], bool), window)
+        free = window_free(occ, carved)
+    else:
+        raise BadArgumentError(f"window_views.source: expected 'map' or 'last_frame', found {source!r}")
+    return WindowViews(window, occ, free, observed, window_inside(map_grid, window), _floor_layers(map_grid, window))
 
 
 def to_map(map_grid: GridSpec, window: GridSpec, occupied_w, classes_w) -> MapBlock:
@@ -152,14 +254,21 @@ def points_input(window: GridSpec, points_m) -> np.ndarray:
     return window.points_to_occupancy(np.asarray(points_m, dtype=float).reshape(-1, 3))
 
 
-def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0) -> WindowPrediction:
+def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0,
+                   free: np.ndarray | None = None) -> WindowPrediction:
     """Run `predictor.predict` on the window input `x` (or `predictor.predict_window(window, x)`,
-    for predictors that need the window's pose, e.g. the ground-truth oracle); the call's
+    for predictors that need the window's pose, e.g. the ground-truth oracle); a predictor with
+    `in_channels` 2 is given `free` (see `window_free`) as its second channel. The call's
     wall-clock time is recorded."""
     t0 = time.perf_counter()
     by_window = getattr(predictor, "predict_window", None)
-    occ_w, cls_w = by_window(window, x) if callable(by_window) else predictor.predict(x)
+    if callable(by_window):
+        occ_w, cls_w = by_window(window, x)
+    elif getattr(predictor, "in_channels", 1) > 1:
+        occ_w, cls_w = predictor.predict(x, free)
+    else:
+        occ_w, cls_w = predictor.predict(x)
     wall = time.perf_counter() - t0
     occ_w = window.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
     cls_w = window.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
-    return WindowPrediction(window, occ_w, cls_w, x, float(started_s), wall)
+    return WindowPrediction(window, occ_w, cls_w, x, float(started_s), wall, free)
