@@ -27,6 +27,20 @@ def test_data_synth_writes_semantickitti_frames_and_an_index(tiny_data):
     assert len(list((tiny_data / "sequences").glob("*/voxels/*.bin"))) == 8
 
 
+def test_data_loop_records_episodes_and_resumes(tmp_path, capsys):
+    import json
+
+    args = ["data", "loop", "--out", str(tmp_path), "--worlds", "corridor", "--methods", "zhang",
+            "--train-episodes", "1", "--valid-episodes", "0", "--every", "3"]
+    assert main(args) == 0
+    index = json.loads((tmp_path / "index.json").read_text())
+    assert [e["key"] for e in index["episodes"]] == ["train/corridor/zhang/10000000"]
+    n = len(index["frames"])
+    assert n >= 2 and len(list((tmp_path / "sequences" / "00" / "voxels").glob("*.free"))) == n
+    assert main(args) == 2 and "resume" in capsys.readouterr().err  # an existing dataset is not overwritten
+    assert main([*args, "--resume"]) == 0 and len(json.loads((tmp_path / "index.json").read_text())["frames"]) == n
+
+
 def test_ssc_train_then_evaluate_then_export_a_checkpoint(tiny_data, tmp_path):
     run = tmp_path / "run"
     assert main(["ssc", "train", "--config", "tiny", "--override", f"data_root={tiny_data}", f"out_dir={run}"]) == 0
