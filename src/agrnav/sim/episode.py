@@ -45,7 +45,8 @@ same metrics on every run and every worker count (configured latency, planners o
 stage wall-clock times are reported as `wall_<stage>_s` but never feed back.
 
 The code follows the steps: one function per stage (`_sense`, `_perceive`, `_needs_replan`, `_replan`,
-`_track`) over one `_Episode` state, called in that order by `run_episode`; the settings are in
+`_track`) over one `EpisodeState` (agrnav.sim.episode_state, with the row it reports), called in that
+order by `run_episode`; the settings are in
 agrnav.sim.episode_config, the maps the planner reads in agrnav.sim.planning_maps.
 """
 
@@ -54,31 +55,31 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from agrnav.planning.planner import PlanStatus
 from agrnav.sim.episode_config import EpisodeConfig, map_grid, occupancy_config
+from agrnav.sim.episode_state import (
+    STAGES,
+    EpisodeResult,
+    EpisodeState,
+    Following,
+    PerceptionSample,
+    episode_metrics,
+    episode_trace,
+    ticks,
+)
 from agrnav.sim.planning_maps import PlanningMaps, PredictionState, fallback_occupancy
 
-__all__ = ["OUTCOMES", "STAGES", "EpisodeConfig", "EpisodeResult", "map_grid", "occupancy_config", "run_episode"]
+__all__ = ["OUTCOMES", "STAGES", "EpisodeConfig", "EpisodeResult", "PerceptionSample", "map_grid", "occupancy_config",
+           "run_episode"]
 
 #: Outcomes of an episode (the runner adds `error` and `trial_timeout`).
 OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash")
-#: Stages whose wall-clock time is reported per episode.
-STAGES = ("camera", "fusion", "perception", "score", "update", "esdf", "plan", "check", "track")
 #: The status name of a usable plan (planners may bring their own enum; its member names count).
 _OK = PlanStatus.OK.name
-
-
-@dataclass
-class EpisodeResult:
-    """`metrics`: the flat dict of one trial's numbers (the benchmark row). `trace`: arrays for plots."""
-
-    metrics: dict
-    trace: dict | None = None
 
 
 def _plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
@@ -93,125 +94,7 @@ def _plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
 
 
 
-class _Following:
-    """A trajectory being followed from step `k0`, sampled once at the loop's steps (dt apart).
-
-    The loop only ever asks for the reference at whole steps since the plan, so one vectorised
-    `sample` per plan replaces a scalar call per step.
-    """
-
-    def __init__(self, traj, k0: int, dt_s: float) -> None:
-        self.traj = traj
-        self.k0 = k0
-        self.duration_s = float(traj.duration_s)
-        n = int(math.floor(self.duration_s / dt_s + 1e-9)) + 1
-        ts = np.minimum(np.arange(n + 1) * dt_s, self.duration_s)  # the end point closes the list
-        p, v, a = (np.asarray(x, dtype=float).reshape(-1, 3) for x in traj.sample(ts))
-        self.p, self.v, self.a = p, v, a
-        self.last = len(ts) - 1
-
-    def index(self, step: int) -> int:
-        return min(step - self.k0, self.last)
-
-    def finished(self, step: int) -> bool:
-        return step - self.k0 >= self.last
-
-    def state(self, step: int):
-        i = self.index(step)
-        return self.p[i], self.v[i], self.a[i]
-
-    def rest(self, step: int) -> np.ndarray:
-        """Positions [N, 3] from this step to the end, the end point included."""
-        return self.p[self.index(step):]
-
-
-def _ticks(period_s: float, dt_s: float) -> int:
-    return max(1, int(round(period_s / dt_s)))
-
-
-
-
-@dataclass
-class _Counters:
-    """What the episode counts and meters (the row's numbers before the derived ones)."""
-
-    replans: int = 0
-    plan_failures: int = 0
-    fallback_plans: int = 0
-    blocked_replans: int = 0
-    takeoffs: int = 0
-    perception_calls: int = 0
-    camera_frames: int = 0
-    energy_j: float = 0.0
-    ground_time_s: float = 0.0
-    hover_time_s: float = 0.0
-    fly_time_s: float = 0.0
-    ground_dist_m: float = 0.0
-    air_dist_m: float = 0.0
-    max_height_m: float = 0.0
-    # the predicted occupied voxels on never-observed space against the ground truth (perceive)
-    unobs_tp: int = 0
-    unobs_fp: int = 0
-    unobs_fn: int = 0
-
-
-@dataclass
-class _Episode:
-    """The whole state of one episode; the stage functions read and advance it."""
-
-    world: object
-    method: object
-    cfg: EpisodeConfig
-    grid: object
-    omap: object
-    camera: object
-    meter: object
-    maps: PlanningMaps
-    prediction: PredictionState | None
-    goal: np.ndarray
-    robot: object  # RobotState
-    yaw: float
-    record_trace: bool
-    recorder: object | None  # called with a PerceptionSample at every perception call
-    # step counts of the periodic events
-    cam_every: int
-    perc_every: int
-    replan_every: int
-    retry_every: int
-    max_steps: int
-    stall_every: int
-    stall_n: int
-    lat_steps: int
-    step: int = 0
-    traj: _Following | None = None
-    last_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    pending: list = field(default_factory=list)  # (step at which usable, WindowPrediction)
-    retry_step: int = 0  # after a failed replan, the next attempt waits until this step
-    fails: int = 0
-    maps_obs: PlanningMaps | None = None  # the observed map alone, built at the first fallback
-    on_fallback: bool = False  # the trajectory followed was planned without the predictions
-    prev_mode: int = 0
-    outcome: str | None = None
-    error: str = ""
-    n: _Counters = field(default_factory=_Counters)
-    plan_statuses: dict = field(default_factory=dict)
-    wall: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    history: list = field(default_factory=list)
-    trace: dict = field(default_factory=lambda: {k: [] for k in ("t", "p", "mode", "replan", "fallback")})
-
-    @property
-    def dt(self) -> float:
-        return self.cfg.dt_s
-
-    def count_status(self, name: str) -> None:
-        self.plan_statuses[name] = self.plan_statuses.get(name, 0) + 1
-
-
-def _ticks(period_s: float, dt_s: float) -> int:
-    return max(1, int(round(period_s / dt_s)))
-
-
-def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None) -> _Episode:
+def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None) -> EpisodeState:
     from agrnav.mapping.occupancy import OccupancyMap
     from agrnav.sim.energy import EnergyModel, Mode
     from agrnav.sim.robot import RobotState
@@ -224,15 +107,15 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None)
     prediction = (PredictionState(grid, method.update_rule, cfg.inflation_m + grid.voxel_m, cfg.observed_free_wins)
                   if method.predictor is not None else None)
     dt = cfg.dt_s
-    stall_every = _ticks(1.0, dt)
-    ep = _Episode(
+    stall_every = ticks(1.0, dt)
+    ep = EpisodeState(
         world=world, method=method, cfg=cfg, grid=grid, omap=OccupancyMap(grid, occupancy_config(cfg)),
         camera=DepthCamera(CameraConfig(stride_px=cfg.camera_stride_px)), meter=EnergyModel(cfg.energy),
         maps=PlanningMaps(grid, cfg), prediction=prediction, goal=np.asarray(world.goal_m, dtype=float),
         robot=RobotState(np.asarray(world.start_m, dtype=float), np.zeros(3)), yaw=float(world.start_yaw_rad),
-        record_trace=record_trace, recorder=recorder, cam_every=_ticks(cfg.camera_period_s, dt),
-        perc_every=_ticks(cfg.perception_period_s, dt), replan_every=_ticks(cfg.replan_period_s, dt),
-        retry_every=_ticks(cfg.plan_retry_s, dt), max_steps=int(math.ceil(cfg.timeout_s / dt)),
+        record_trace=record_trace, recorder=recorder, cam_every=ticks(cfg.camera_period_s, dt),
+        perc_every=ticks(cfg.perception_period_s, dt), replan_every=ticks(cfg.replan_period_s, dt),
+        retry_every=ticks(cfg.plan_retry_s, dt), max_steps=int(math.ceil(cfg.timeout_s / dt)),
         stall_every=stall_every, stall_n=max(1, int(round(cfg.stall_time_s / (stall_every * dt)))),
         lat_steps=int(math.ceil(cfg.perception_latency_s / dt - 1e-9)), prev_mode=int(Mode.GROUND))
     ep.history.append(ep.robot.position_m.copy())
@@ -247,7 +130,7 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None)
 
 
 # ----- 1. sense --------------------------------------------------------------------------------
-def _sense(ep: _Episode) -> bool:
+def _sense(ep: EpisodeState) -> bool:
     """A depth frame (every camera period), fused into the observed map; True when one was taken."""
     from agrnav.world.camera import INTO_SURFACE_M, CameraPose
 
@@ -276,21 +159,7 @@ def _sense(ep: _Episode) -> bool:
 
 
 # ----- 2. perceive -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class PerceptionSample:
-    """One perception call as a recorder sees it (`run_episode(recorder=...)`): the window's views,
-    its ground truth, the robot's pose, and the prediction (None for a method without a network)."""
-
-    views: object                # agrnav.sim.perception_step.WindowViews
-    truth_occupied: np.ndarray   # bool [window shape]: World.voxelize of the window
-    truth_classes: np.ndarray    # uint8 [window shape] (learning classes, 0 = empty)
-    t_s: float
-    position_m: np.ndarray
-    yaw_rad: float
-    prediction: object | None    # agrnav.sim.perception_step.WindowPrediction
-
-
-def _perceive(ep: _Episode) -> bool:
+def _perceive(ep: EpisodeState) -> bool:
     """Start the network on the robot-centred window when due (and hand the call to the recorder),
     score its output on never-observed space against the ground truth, and write every prediction
     whose latency has passed through the method's update rule; True when the map changed."""
@@ -334,7 +203,7 @@ def _perceive(ep: _Episode) -> bool:
 
 
 # ----- 3. check --------------------------------------------------------------------------------
-def _occupancy_followed(ep: _Episode, observed: np.ndarray) -> np.ndarray:
+def _occupancy_followed(ep: EpisodeState, observed: np.ndarray) -> np.ndarray:
     """The occupancy the current trajectory was planned on, as it is now (`observed` = the map's
     blocked voxels, not modified)."""
     omap, pred, cfg = ep.omap, ep.prediction, ep.cfg
@@ -348,7 +217,7 @@ def _occupancy_followed(ep: _Episode, observed: np.ndarray) -> np.ndarray:
     return pred.combined(omap, observed)
 
 
-def _needs_replan(ep: _Episode, changed: bool) -> bool:
+def _needs_replan(ep: EpisodeState, changed: bool) -> bool:
     """Periodic replan, no trajectory, its end reached, or its rest meets something we now know."""
     if ep.traj is None or ep.step % ep.replan_every == 0:
         return True
@@ -367,7 +236,7 @@ def _needs_replan(ep: _Episode, changed: bool) -> bool:
 
 
 # ----- 4. replan -------------------------------------------------------------------------------
-def _plan_on(ep: _Episode, start, pmap):
+def _plan_on(ep: EpisodeState, start, pmap):
     """One planner call, timed; a raise ends the episode as 'crash' (returns None then)."""
     t0 = time.perf_counter()
     res, status, crash = _plan_once(ep.method.planner, start, ep.goal, pmap)
@@ -378,7 +247,7 @@ def _plan_on(ep: _Episode, start, pmap):
     return res, status
 
 
-def _fallback_plan(ep: _Episode, start, occ: np.ndarray, observed: np.ndarray):
+def _fallback_plan(ep: EpisodeState, start, occ: np.ndarray, observed: np.ndarray):
     """The plan on the observed map alone (plus the predictions within fallback_keep_m), or None."""
     from agrnav.planning.map_view import PlanningMap
 
@@ -401,7 +270,7 @@ def _fallback_plan(ep: _Episode, start, occ: np.ndarray, observed: np.ndarray):
     return out
 
 
-def _replan(ep: _Episode) -> None:
+def _replan(ep: EpisodeState) -> None:
     """Refresh the planning maps around the robot, plan from the reference state (with the
     fallback when the predictions admit nothing), and take the new trajectory or count a failure."""
     from agrnav.planning.map_view import PlanningMap
@@ -437,7 +306,7 @@ def _replan(ep: _Episode) -> None:
             (res, status), fallback = out, True
             ep.n.fallback_plans += 1
     if res.trajectory is not None and status == _OK:
-        ep.traj = _Following(res.trajectory, ep.step, ep.dt)
+        ep.traj = Following(res.trajectory, ep.step, ep.dt)
         ep.on_fallback = fallback
         ep.fails = 0
         ep.n.replans += 1
@@ -458,7 +327,7 @@ def _replan(ep: _Episode) -> None:
 
 
 # ----- 5. track and meter ----------------------------------------------------------------------
-def _track(ep: _Episode) -> None:
+def _track(ep: EpisodeState) -> None:
     """Follow the reference one step (stop where we are without one), sweep the body against the
     world, meter the energy of the mode, and decide the outcome."""
     from agrnav.sim.energy import Mode
@@ -537,57 +406,6 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             if ep.outcome is not None:
                 break
         _track(ep)
-    metrics = _metrics(ep, seed)
+    metrics = episode_metrics(ep, seed)
     metrics["wall_total_s"] = time.perf_counter() - t_wall0
-    return EpisodeResult(metrics, _trace(ep) if record_trace else None)
-
-
-def unobserved_metrics(tp: int, fp: int, fn: int) -> dict:
-    """The row's in-loop perception numbers: counts, and precision / recall / IoU (None where the
-    denominator is 0: no prediction, or nothing to find)."""
-    def ratio(a: int, b: int) -> float | None:
-        return a / b if b > 0 else None
-
-    return {"unobs_tp": tp, "unobs_fp": fp, "unobs_fn": fn, "unobs_precision": ratio(tp, tp + fp),
-            "unobs_recall": ratio(tp, tp + fn), "unobs_iou": ratio(tp, tp + fp + fn)}
-
-
-def _metrics(ep: _Episode, seed: int) -> dict:
-    n, world = ep.n, ep.world
-    time_s = ep.step * ep.dt
-    metrics = {
-        "outcome": ep.outcome, "error": ep.error, "time_s": time_s,
-        "path_length_m": n.ground_dist_m + n.air_dist_m, "ground_time_s": n.ground_time_s,
-        "air_time_s": n.hover_time_s + n.fly_time_s, "hover_time_s": n.hover_time_s, "fly_time_s": n.fly_time_s,
-        "ground_dist_m": n.ground_dist_m, "air_dist_m": n.air_dist_m, "energy_j": n.energy_j,
-        "avg_power_w": n.energy_j / time_s if time_s > 0 else 0.0, "takeoffs": n.takeoffs,
-        "max_height_m": n.max_height_m, "replans": n.replans, "blocked_replans": n.blocked_replans,
-        "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans,
-        "camera_frames": n.camera_frames,
-        "perception_calls": n.perception_calls,
-        **unobserved_metrics(n.unobs_tp, n.unobs_fp, n.unobs_fn),
-        "final_goal_dist_m": float(np.linalg.norm(ep.robot.position_m - ep.goal)),
-        "start_x_m": float(world.start_m[0]), "start_y_m": float(world.start_m[1]),
-        "goal_x_m": float(ep.goal[0]), "goal_y_m": float(ep.goal[1]), "episode_seed": int(seed),
-        "world_resample_count": int(getattr(world, "resample_count", 0)),
-        "hidden_obstacles": len(getattr(world, "hidden_indices", ())),
-        "plan_statuses": ",".join(f"{k}:{v}" for k, v in sorted(ep.plan_statuses.items())),
-    }
-    for s in STAGES:
-        metrics[f"wall_{s}_s"] = ep.wall[s]
-    return metrics
-
-
-def _trace(ep: _Episode) -> dict:
-    grid, tr = ep.grid, ep.trace
-    return {
-        "t_s": np.asarray(tr["t"], dtype=float), "p_m": np.asarray(tr["p"], dtype=float).reshape(-1, 3),
-        "mode": np.asarray(tr["mode"], dtype=np.uint8), "replan_t_s": np.asarray(tr["replan"], dtype=float),
-        "fallback_t_s": np.asarray(tr["fallback"], dtype=float),
-        "known_xy": ep.omap.known().any(axis=2), "occupied_xy": ep.omap.occupied().any(axis=2),
-        "predicted_xy": (ep.prediction.predicted.any(axis=2) if ep.prediction is not None
-                         else np.zeros(grid.shape[:2], dtype=bool)),
-        "grid_origin_m": grid.origin, "grid_voxel_m": np.array(grid.voxel_m),
-        "start_m": np.asarray(ep.world.start_m, dtype=float), "goal_m": ep.goal,
-        "world_seed": np.array(ep.world.seed), "outcome": np.array(ep.outcome),
-    }
+    return EpisodeResult(metrics, episode_trace(ep) if record_trace else None)
