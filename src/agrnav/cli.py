@@ -200,7 +200,8 @@ def _cmd_bench(args) -> int:
 
     cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
-                                 backend=args.backend, address=args.address, config_file=args.config,
+                                 keep_errors=args.keep_errors, backend=args.backend, address=args.address,
+                                 config_file=args.config,
                                  perception_dtype=args.perception_dtype, fields=field_flag_values(args))
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
@@ -340,6 +341,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, help="parallel worker processes")
     p.add_argument("--out", help="output folder (default runs/bench)")
     p.add_argument("--resume", action="store_true", help="skip trials already in OUT/results.jsonl")
+    p.add_argument("--keep-errors", action="store_true",
+                   help="with --resume, keep error / trial_timeout rows (default: run those trials again)")
     p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
     p.add_argument("--address", help="Ray cluster address (with --backend ray)")
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig

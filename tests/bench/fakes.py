@@ -25,3 +25,38 @@ def slow_execute(spec):
     if spec.trial == 0:
         time.sleep(10.0)
     return fake_execute(spec)
+
+
+def exiting_execute(spec):
+    """Trial 1's worker dies on the spot (what a crash in native code or os._exit does)."""
+    import os
+
+    if spec.trial == 1:
+        os._exit(3)
+    return fake_execute(spec)
+
+
+def sigkilled_execute(spec):
+    """Trials 0 and 2 are killed by SIGKILL (what the OOM killer does)."""
+    import os
+    import signal
+
+    if spec.trial in (0, 2):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return fake_execute(spec)
+
+
+def native_hang_execute(spec):
+    """Trial 0 spins for a minute inside one compiled call, where no Python signal handler can run."""
+    if spec.trial == 0:
+        import numba
+
+        @numba.njit(cache=False)
+        def spin(seconds):
+            x = 0.0
+            for i in range(int(seconds * 4e8)):
+                x += (i % 7) * 1e-9
+            return x
+
+        spin(60.0)
+    return fake_execute(spec)

@@ -260,3 +260,94 @@ def test_a_second_run_on_a_folder_being_written_is_refused_and_a_dead_ones_lock_
     # the writer is gone now: its lock is stale and the resumed run completes
     run_benchmark(_cfg(tmp_path, trials=2, resume=True), trial_fn=FAKE)
     assert len(read_rows(out / "results.jsonl")) == 8 and not (out / ".lock").exists()
+
+
+# ----- faults injected into worker processes (agrnav.bench.pool) -----------------------------------
+def _pool_rows(tmp_path, execute, trials=4, **kw):
+    from fakes import fake_execute as _  # noqa: F401 - the workers import the stand-ins by name
+
+    cfg = _cfg(tmp_path, envs=("square_room",), methods=("zhang", "agrnav"), trials=trials, workers=2, **kw)
+    out = run_benchmark(cfg, trial_fn=functools.partial(run_trial, execute=execute))
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 2 * trials and len({(r["method"], r["trial"]) for r in rows}) == 2 * trials
+    return rows
+
+
+def test_a_worker_that_exits_loses_only_its_own_trial(tmp_path):
+    from fakes import exiting_execute
+
+    rows = _pool_rows(tmp_path, exiting_execute)
+    lost = sorted((r["method"], r["trial"]) for r in rows if r["outcome"] == "error")
+    assert lost == [("agrnav", 1), ("zhang", 1)]
+    assert all("exit code 3" in r["error"] for r in rows if r["outcome"] == "error")
+
+
+def test_sigkilled_workers_lose_exactly_the_killed_trials(tmp_path):
+    from fakes import sigkilled_execute
+
+    rows = _pool_rows(tmp_path, sigkilled_execute, trials=5)
+    lost = sorted((r["method"], r["trial"]) for r in rows if r["outcome"] == "error")
+    assert lost == [("agrnav", 0), ("agrnav", 2), ("zhang", 0), ("zhang", 2)]
+    assert all("exit code -9" in r["error"] for r in rows if r["outcome"] == "error")
+
+
+def test_a_hang_inside_native_code_is_killed_past_the_limit(tmp_path):
+    from fakes import native_hang_execute
+
+    t0 = time.perf_counter()
+    rows = _pool_rows(tmp_path, native_hang_execute, trials=2, trial_time_limit_s=3.0)
+    took = time.perf_counter() - t0
+    by = {(r["method"], r["trial"]): r for r in rows}
+    assert by[("zhang", 0)]["outcome"] == by[("agrnav", 0)]["outcome"] == "trial_timeout"
+    assert "killed" in by[("zhang", 0)]["error"]
+    assert by[("zhang", 1)]["outcome"] != "trial_timeout"
+    assert took < 40.0  # the spin alone lasts far longer than that (a minute's worth of iterations)
+
+
+def test_the_time_limit_is_not_swallowed_as_a_planner_crash():
+    from agrnav.bench.navigation import TrialTimeLimit
+    from agrnav.sim.episode import _plan_once
+
+    class Hanging:
+        def plan(self, *a):
+            raise TrialTimeLimit("limit")
+
+    with pytest.raises(TrialTimeLimit):
+        _plan_once(Hanging(), None, None, None)
+
+
+def test_resume_runs_error_rows_again_unless_kept(tmp_path):
+    from fakes import raising_execute
+
+    cfg = _cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=3)
+    out = run_benchmark(cfg, trial_fn=functools.partial(run_trial, execute=raising_execute))
+    assert [r["outcome"] for r in read_rows(out / "results.jsonl")].count("error") == 1
+    kept = run_benchmark(_cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=3, resume=True,
+                              keep_errors=True), trial_fn=FAKE)
+    assert [r["outcome"] for r in read_rows(kept / "results.jsonl")].count("error") == 1
+    # the fault is repaired: a plain resume runs that trial again and replaces its row
+    run_benchmark(_cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=3, resume=True), trial_fn=FAKE)
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 3 and sorted(r["trial"] for r in rows) == [0, 1, 2]
+    assert all(r["outcome"] != "error" for r in rows)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["rows"][0]["trials"] == 3
+
+
+def test_a_summary_counts_each_trial_once_whatever_the_file_holds(tmp_path):
+    out = run_benchmark(_cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=2), trial_fn=FAKE)
+    lines = (out / "results.jsonl").read_text().splitlines()
+    (out / "results.jsonl").write_text("\n".join(lines + lines) + "\n")  # every row twice
+    run_benchmark(_cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=2, resume=True), trial_fn=FAKE)
+    assert json.loads((out / "summary.json").read_text())["rows"][0]["trials"] == 2
+
+
+def test_a_method_that_cannot_load_its_checkpoint_fails_the_run_before_any_trial(tmp_path):
+    from agrnav.errors import BadInputFileError
+
+    empty = tmp_path / "no_checkpoints"
+    empty.mkdir()
+    cfg = _cfg(tmp_path, envs=("square_room",), methods=("zhang", "agrnav"), trials=1, checkpoints_dir=str(empty))
+    with pytest.raises(BadInputFileError, match="method 'agrnav' cannot be built"):
+        run_benchmark(cfg)
+    assert not (tmp_path / "run").exists()

@@ -13,9 +13,15 @@ run again).
 
 Robustness (docs/bad_inputs.md rows 26, 27, the OMPL benchmark convention): a trial that raises is recorded
 with outcome `error` and the message; a trial that runs past `trial_time_limit_s` of wall clock is
-stopped (SIGALRM in the worker's main thread) and recorded as `trial_timeout`; a worker process that
-dies takes its trial with it (recorded as `error` after a second death); the run goes on. A trial
-stuck inside one native call that never returns to Python is not interruptible this way.
+stopped (SIGALRM in the worker's main thread) and recorded as `trial_timeout`; with `workers` >= 2 the
+trials run in isolated processes (agrnav.bench.pool): a worker that dies costs only the trial it ran
+(`error`, with its exit code) and is replaced, and a trial stuck inside one native call is killed
+with its worker `GRACE_S` past its limit (`trial_timeout`); the run goes on. (`workers=1` runs in
+this process: the SIGALRM limit only.) A resumed run tries `error` and `trial_timeout` trials again
+(their rows are replaced) unless `keep_errors`; every summary counts each trial key once. Every
+method is built once before the first trial (`preflight`), so a checkpoint that cannot load fails
+the run with an error naming the method instead of filling the table with `error` rows. One run at
+a time per folder (agrnav.folder_lock).
 
 Outputs in `out_dir`: config.yaml (the resolved BenchConfig), results.jsonl, results.csv,
 summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths of the first
@@ -26,14 +32,12 @@ that already holds results is never overwritten: without `resume` the run goes t
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
 import csv
 import dataclasses
 import io
 import json
 import math
-import multiprocessing
 import os
 import signal
 import threading
@@ -55,8 +59,10 @@ from agrnav.world.generators import BENCHMARK_SEED_LIMIT
 
 #: Benchmark worlds use seeds below this (CONTRACTS.md "Seeds"); training data lies above.
 #: Fields that may change between a run and its resumption without mixing incompatible rows.
-_RESUMABLE_FIELDS = ("trials", "workers", "out_dir", "resume", "backend", "address", "trial_time_limit_s",
-                     "plots", "trace_trials")
+_RESUMABLE_FIELDS = ("trials", "workers", "out_dir", "resume", "keep_errors", "backend", "address",
+                     "trial_time_limit_s", "plots", "trace_trials")
+#: Outcomes of the runner, not of an episode: a resumed run tries those trials again (unless keep_errors).
+RETRIED_OUTCOMES = ("error", "trial_timeout")
 _KEY = ("env", "method", "trial")
 #: BenchConfig.perception_dtype's choices: the Predictor's DTYPE_CHOICES, spelled out here so that the
 #: benchmark does not import torch (a test keeps the two equal).
@@ -75,6 +81,8 @@ class BenchConfig:
     workers: int = field(default=2, metadata={"help": "parallel worker processes (1 = in this process)"})
     out_dir: str = field(default="runs/bench", metadata={"help": "output folder"})
     resume: bool = field(default=False, metadata={"help": "skip trials already in out_dir/results.jsonl"})
+    keep_errors: bool = field(default=False, metadata={
+        "help": "on resume, keep error and trial_timeout rows instead of running those trials again"})
     trial_time_limit_s: float = field(default=300.0, metadata={
         "help": "wall-clock limit of one trial; past it the trial is recorded as trial_timeout, s"})
     backend: Literal["process", "ray"] = field(default="process", metadata={
@@ -138,7 +146,7 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 
 
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
-                           resume=False, backend=None, address=None, config_file=None,
+                           resume=False, keep_errors=False, backend=None, address=None, config_file=None,
                            perception_dtype=None, fields: dict[str, str] | None = None) -> BenchConfig:
     """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
     by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
@@ -152,6 +160,8 @@ def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, work
             changes[name] = tuple(value) if name in ("envs", "methods") else value
     if resume:
         changes["resume"] = True
+    if keep_errors:
+        changes["keep_errors"] = True
     if changes:
         cfg = dataclasses.replace(cfg, **changes)
     if fields:
@@ -186,8 +196,10 @@ class TrialSpec:
         return (self.env, self.method, self.trial)
 
 
-class TrialTimeLimit(AgrnavError):
-    """Raised inside a worker when a trial exceeds its wall-clock limit."""
+class TrialTimeLimit(BaseException):
+    """Raised inside a worker when a trial exceeds its wall-clock limit. A BaseException, like
+    KeyboardInterrupt: code that catches every Exception (the episode's planner guard) must not turn
+    it into that code's own outcome (a planner "crash")."""
 
 
 @contextlib.contextmanager
@@ -319,6 +331,30 @@ def read_rows(path: str | Path, repair: bool = False) -> list[dict]:
     return rows
 
 
+def _unique(rows: list[dict]) -> list[dict]:
+    """Rows with each (env, method, trial) once (the first one): a summary never counts a trial twice."""
+    seen, out = set(), []
+    for r in rows:
+        k = tuple(r[k] for k in _KEY)
+        if k not in seen:
+            seen.add(k)
+            out.append(r)
+    return out
+
+
+def preflight(cfg: BenchConfig) -> None:
+    """Build every method once here, before the first trial: a method that cannot load its checkpoint
+    is a setup fault of the whole run (an error naming it), not an `error` row in every trial."""
+    from agrnav.sim.methods import make_method
+
+    for m in cfg.methods:
+        try:
+            make_method(m, checkpoints_dir=cfg.checkpoints_dir, planner_config=cfg.planner if m != "fan" else None,
+                        perception_dtype=cfg.perception_dtype)
+        except AgrnavError as e:
+            raise type(e)(f"method {m!r} cannot be built, so no trial of it could run: {e}") from None
+
+
 def _json_safe(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -367,32 +403,11 @@ def _check_resume_compatible(old_path: Path, cfg: BenchConfig) -> None:
 
 # ----- the run ----------------------------------------------------------------------------------
 def _run_process_pool(specs, workers, trial_fn, sink) -> None:
-    """Run specs on a spawn-context process pool; a dead worker's trials are retried once."""
-    deaths: dict[tuple, int] = {}
-    remaining = list(specs)
-    ctx = multiprocessing.get_context("spawn")
-    while remaining:
-        broken: list[TrialSpec] = []
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(remaining)), mp_context=ctx,
-                                    initializer=_worker_init) as ex:
-            futs = {ex.submit(trial_fn, s): s for s in remaining}
-            for f in cf.as_completed(futs):
-                s = futs[f]
-                try:
-                    row, trace = f.result()
-                except cf.process.BrokenProcessPool:
-                    broken.append(s)
-                    continue
-                except Exception as e:  # noqa: BLE001 - e.g. a result that cannot be unpickled
-                    row, trace = failure_row(s, "error", f"{type(e).__name__}: {e}"), None
-                sink(row, trace)
-        remaining = []
-        for s in broken:
-            deaths[s.key] = deaths.get(s.key, 0) + 1
-            if deaths[s.key] >= 2:
-                sink(failure_row(s, "error", "worker process died while running this trial (twice)"), None)
-            else:
-                remaining.append(s)
+    """Run specs on `workers` isolated processes (agrnav.bench.pool): a worker that dies or hangs in
+    native code costs only the trial it was running."""
+    from agrnav.bench.pool import run_isolated
+
+    run_isolated(specs, workers, trial_fn, sink, failure_row, initializer=_worker_init)
 
 
 def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], None] | None = None,
@@ -403,6 +418,8 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
     `trial_fn`: the function that runs one TrialSpec (module-level, so worker processes can import it).
     """
     validate(cfg)
+    if trial_fn is run_trial:  # real episodes (stand-ins in tests build no method)
+        preflight(cfg)
     out = Path(cfg.out_dir)
     if cfg.resume:
         out = _writable_dir(out)
@@ -418,7 +435,13 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
 def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
     save_yaml(cfg, out / "config.yaml")
     results = out / "results.jsonl"
-    rows = read_rows(results, repair=True)
+    rows = _unique(read_rows(results, repair=True))
+    if not cfg.keep_errors and any(r.get("outcome") in RETRIED_OUTCOMES for r in rows):
+        # the runner's own failures are tried again: their rows are replaced, never duplicated
+        rows = [r for r in rows if r.get("outcome") not in RETRIED_OUTCOMES]
+        tmp = results.with_name(results.name + ".tmp")
+        tmp.write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
+        os.replace(tmp, results)
     done = {tuple(r[k] for k in _KEY) for r in rows}
     pending = [s for s in trial_specs(cfg) if s.key not in done]
     (out / "traces").mkdir(exist_ok=True)
