@@ -375,3 +375,57 @@ def test_fan_answers_a_goal_that_is_not_three_numbers_with_bad_input(goal):
     pmap = PlanningMap.from_occupancy(g, np.zeros(g.shape, bool), 0.4)
     res = FanPlanner().plan(State([0.0, 0.0, 0.0]), goal, pmap)
     assert res.status == PlanStatus.BAD_INPUT and "goal_m" in res.message
+
+
+def test_the_astar_in_chunks_expands_what_one_search_would(wall_map, monkeypatch):
+    import agrnav.planning.fan as fan
+
+    whole = FanPlanner().global_path(np.array([-8.0, 0, 0]), np.array([-3.5, 2.0, 0]), wall_map)
+    monkeypatch.setattr(fan, "ASTAR_CHUNK", 7)  # thousands of chunks
+    chunked = FanPlanner().global_path(np.array([-8.0, 0, 0]), np.array([-3.5, 2.0, 0]), wall_map)
+    assert whole.shape[0] > 10 and np.array_equal(whole, chunked)
+
+
+def test_fan_honours_its_budget_inside_the_astar(wall_map, monkeypatch):
+    import agrnav.planning.fan as fan
+
+    monkeypatch.setattr(fan, "ASTAR_CHUNK", 1)
+    expanded = []
+    real = fan._astar_chunk
+
+    def counting(*a):
+        out = real(*a)
+        expanded.append(out[3])
+        return out
+
+    monkeypatch.setattr(fan, "_astar_chunk", counting)
+    res = FanPlanner().plan(State([-8, 0, 0]), [-3.5, 0, 0], wall_map, time_budget_s=1e-9)
+    assert res.status == PlanStatus.TIMEOUT and "grid A*" in res.message
+    assert sum(expanded) == 1  # the deadline was seen after the first chunk, not after the whole search
+
+
+def test_the_final_check_cuts_the_chain_before_a_primitive_that_clips_between_samples():
+    from agrnav.planning.kinodynamic import Edge
+
+    occ = np.zeros(ROOM.shape, dtype=bool)
+    occ[100, 100, 0] = True  # one voxel: x in [0, 0.1), y in [0, 0.1), z in [0, 0.1)
+    pmap = PlanningMap.from_occupancy(ROOM, occ, 0.0)
+    fp = FanPlanner()
+    clear = Edge(np.array([-3.0, 0.05, 0.05]), np.array([1.0, 0, 0]), np.zeros(3), 2.0, 0)      # ends at x = -1
+    through = Edge(np.array([-1.0, 0.05, 0.05]), np.array([2.0, 0, 0]), np.zeros(3), 1.0, 0)    # crosses the voxel
+    # sampled every 0.4 m (a coarse rollout), the crossing edge looks free: its samples miss the voxel
+    coarse = through.sample(np.linspace(0.0, 1.0, 6))[0]
+    assert pmap.is_free(coarse).all()
+    assert fp._verified([clear, through], pmap) == 1 and fp._verified([clear], pmap) == 1
+    assert fp._verified([through, clear], pmap) == 0
+
+
+def test_every_fan_trajectory_is_free_at_fine_spacing(wall_map):
+    from agrnav.planning.fan import _free
+
+    fp = FanPlanner()
+    for start, goal in (([-8, 0, 0], [-3.5, 0, 0]), ([-8, 2, 0], [-3.5, -2.0, 0]), ([-7, -3, 0], [-2.0, 3.0, 0])):
+        res = fp.plan(State(start), goal, wall_map, time_budget_s=10.0)
+        assert res.ok
+        t = np.linspace(0.0, res.trajectory.duration_s, int(res.trajectory.duration_s / 0.002) + 2)
+        assert _free(wall_map, res.trajectory.sample(t)[0]).all()

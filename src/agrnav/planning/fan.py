@@ -83,6 +83,8 @@ class FanConfig:
     horizon_m: float = _f(5.0, "the plan ends after this much travel (receding horizon)")
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
+    verify_step_m: float = _f(0.01, "spacing of the final check of the chained primitives against the inflated map "
+                                    "(m); the chain is cut before the first primitive that clips it")
     ground_z_m: float = _f(GROUND_Z_M, "mode rule: z below this is on the ground")
     stuck_progress_m: float = _f(0.5, "a chain of max_steps primitives that gains less than this along the A* path "
                                        "is stuck: the A* then avoids the stretch ahead and is run again (0: off)")
@@ -93,24 +95,20 @@ class FanConfig:
 
 # ----- grid A* with an aerial cost (numba) -----------------------------------------------------------
 
+#: Expansions of one A* chunk: the budget is checked between chunks (a chunk takes ~10 ms here).
+ASTAR_CHUNK = 20_000
+
+
 @numba.njit(cache=True)
-def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expansions):
-    """Path of cell indices [M, 3] from start to goal (26-connected), or an empty array."""
+def _astar_chunk(blocked, goal, aerial, height_cost, cell_m, k_ground, g, parent, closed, hf, hid, size,
+                 max_expansions):
+    """Up to `max_expansions` A* expansions from the open heap (hf, hid, size) over the state (g,
+    parent, closed); returns (hf, hid, size, expansions, reached): the heap may have grown."""
     nx, ny, nz = blocked.shape
-    n = nx * ny * nz
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
-    cap = 1024
-    hf = np.empty(cap)
-    hid = np.empty(cap, dtype=np.int64)
-    s = (start[0] * ny + start[1]) * nz + start[2]
     t = (goal[0] * ny + goal[1]) * nz + goal[2]
-    g[s] = 0.0
-    hf[0] = 0.0
-    hid[0] = s
-    size = 1
+    cap = hf.shape[0]
     expansions = 0
+    reached = False
     while size > 0 and expansions < max_expansions:
         cur, size = heap_pop(hf, hid, size)
         if closed[cur]:
@@ -118,6 +116,7 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
         closed[cur] = True
         expansions += 1
         if cur == t:
+            reached = True
             break
         ci = cur // (ny * nz)
         cj = (cur // nz) % ny
@@ -166,8 +165,12 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
                             hf = hf2
                             hid = hid2
                         size = heap_push(hf, hid, size, ng + h, nb)
-    if not closed[t]:
-        return np.empty((0, 3), dtype=np.int64)
+    return hf, hid, size, expansions, reached
+
+
+@numba.njit(cache=True)
+def _astar_path(parent, s, t, ny, nz):
+    """The cells [M, 3] from start index s to goal index t along `parent`."""
     count = 1
     x = t
     while x != s:
@@ -182,6 +185,35 @@ def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expa
         if q > 0:
             x = parent[x]
     return out
+
+
+def _astar(blocked, start, goal, aerial, height_cost, cell_m, k_ground, max_expansions, deadline=None):
+    """Path of cell indices [M, 3] from start to goal (26-connected), or an empty array; None when the
+    wall clock passed `deadline` (time.perf_counter() value) first. Runs in chunks of ASTAR_CHUNK
+    expansions so the budget is honoured between them; the chunks expand exactly the nodes one
+    uninterrupted search would."""
+    nx, ny, nz = blocked.shape
+    n = nx * ny * nz
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    hf, hid = np.empty(1024), np.empty(1024, dtype=np.int64)
+    s = (int(start[0]) * ny + int(start[1])) * nz + int(start[2])
+    t = (int(goal[0]) * ny + int(goal[1])) * nz + int(goal[2])
+    g[s], hf[0], hid[0] = 0.0, 0.0, s
+    size, left = 1, int(max_expansions)
+    goal = np.asarray(goal, dtype=np.int64)
+    while size > 0 and left > 0:
+        hf, hid, size, done, reached = _astar_chunk(blocked, goal, aerial, height_cost, cell_m, k_ground, g, parent,
+                                                    closed, hf, hid, size, min(left, ASTAR_CHUNK))
+        left -= done
+        if reached:
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            return None
+    if not closed[t]:
+        return np.empty((0, 3), dtype=np.int64)
+    return _astar_path(parent, s, t, ny, nz)
 
 
 @numba.njit(cache=True)
@@ -257,8 +289,9 @@ class FanPlanner:
         self._avoid: np.ndarray | None = None
         self._avoid_goal: np.ndarray | None = None
 
-    def global_path(self, p0, goal, pmap: PlanningMap) -> np.ndarray:
-        """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), or empty."""
+    def global_path(self, p0, goal, pmap: PlanningMap, deadline: float | None = None) -> np.ndarray | None:
+        """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), empty when
+        there is none, None when the wall clock passed `deadline` (a time.perf_counter() value) first."""
         cfg = self.cfg
         g = pmap.grid
         f = max(1, int(cfg.astar_pool))
@@ -276,17 +309,22 @@ class FanPlanner:
         t[2] = max(t[2], k_ground)
         blocked[tuple(s)] = False  # the robot's own and the goal's coarse cells may hold a pooled obstacle
         blocked[tuple(t)] = False
-        args = (s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground, int(blocked.size))
+        args = (s, t, float(cfg.aerial_cost), float(cfg.height_cost), float(cell), k_ground, int(blocked.size),
+                deadline)
         cells = np.empty((0, 3), dtype=np.int64)
         if self._avoid is not None and self._avoid.shape == pmap.grid.shape:
             # the stretches where the primitives could not follow an earlier path (see plan)
             avoid = _pool(self._avoid, f)
             avoid[tuple(s)] = avoid[tuple(t)] = False
             cells = _astar(blocked | avoid, *args)
+            if cells is None:
+                return None
             if cells.shape[0] == 0:
                 self._avoid = None  # they seal every way: forget them rather than give up
         if cells.shape[0] == 0:
             cells = _astar(blocked, *args)
+        if cells is None:
+            return None
         if cells.shape[0] == 0:
             return np.zeros((0, 3))
         pts = g.origin + (cells + 0.5) * cell
@@ -479,6 +517,18 @@ class FanPlanner:
         stuck = status_msg == "step limit" and arc[best] - arc[i0] < cfg.stuck_progress_m
         return ("stuck" if stuck else "ok"), edges, p, v, status_msg, (dense, arc, best)
 
+    def _verified(self, edges, pmap: PlanningMap) -> int:
+        """How many leading primitives of the chain are free at `verify_step_m` spacing (the same
+        face tolerance as the chain's own checks): the main planner's final check, so an executed
+        trajectory never clips the inflated map between the chain's coarser samples."""
+        step = float(self.cfg.verify_step_m)
+        for i, e in enumerate(edges):
+            n = max(2, int(math.ceil(e.duration_s * math.sqrt(3.0) * self.cfg.max_vel_mps / step)) + 1)
+            pts = e.sample(np.linspace(0.0, e.duration_s, n))[0]
+            if not _free(pmap, pts).all():
+                return i
+        return len(edges)
+
     def _avoid_ahead(self, where, pmap: PlanningMap) -> None:
         """Mark the cells of the A* path from its point `best` (the farthest the chain got) to
         stuck_avoid_m beyond it as cells the A* avoids while the goal stays the same."""
@@ -522,7 +572,7 @@ class FanPlanner:
             timings["total"] = time.perf_counter() - t_begin
             return PlanResult(status, traj, timings, msg, snapped, nodes)
 
-        for name in ("max_vel_mps", "max_acc_mps2", "step_s", "local_target_m", "horizon_m"):
+        for name in ("max_vel_mps", "max_acc_mps2", "step_s", "local_target_m", "horizon_m", "verify_step_m"):
             val = getattr(cfg, name)
             if not (math.isfinite(val) and val > 0):
                 return done(PlanStatus.BAD_INPUT, msg=f"FanConfig.{name}: expected a finite number > 0, found {val!r}")
@@ -562,7 +612,10 @@ class FanPlanner:
             self._avoid, self._avoid_goal = None, goal.copy()
         path = self._reusable_path(goal, pmap)
         if path is None:
-            path = self.global_path(p, goal, pmap)
+            path = self.global_path(p, goal, pmap, deadline=t_begin + budget)
+            if path is None:
+                return done(PlanStatus.TIMEOUT, msg=f"time budget {budget:.4f} s exhausted in the grid A*",
+                            snapped=snapped)
             self._last_path = (goal.copy(), path) if path.shape[0] else None
         timings["search"] = time.perf_counter() - t_begin
         if path.shape[0] == 0:
@@ -576,8 +629,8 @@ class FanPlanner:
             # there, so the A* avoids that stretch from now on (for this goal) and the chain is
             # rolled out again along the new path: the hierarchical planner's own recovery.
             self._avoid_ahead(chain[5], pmap)
-            new = self.global_path(p, goal, pmap)
-            if new.shape[0]:
+            new = self.global_path(p, goal, pmap, deadline=t_begin + budget)
+            if new is not None and new.shape[0]:
                 self._last_path = (goal.copy(), new)
                 path = new
                 chain = self._chain(p, v, on_ground, goal, path, pmap, t_begin, budget)
@@ -585,6 +638,15 @@ class FanPlanner:
         kind, edges, p, v, status_msg = chain[:5]
         if kind == "fail":
             return done(status_msg[0], msg=status_msg[1], snapped=snapped)
+        n_ok = self._verified(edges, pmap)
+        if n_ok == 0:
+            return done(PlanStatus.NO_PATH, msg="fan: the first primitive clips the inflated map between its samples",
+                        snapped=snapped)
+        if n_ok < len(edges):
+            edges = edges[:n_ok]
+            pe, ve, _ = edges[-1].sample(np.array([edges[-1].duration_s]))
+            p, v = pe[0], ve[0]
+            status_msg += f" (cut after {n_ok} primitives: the next clips the inflated map between its samples)"
         res = SearchResult(SearchStatus.REACHED_GOAL, tuple(edges), 0.0, len(edges), len(edges),
                            time.perf_counter() - t_begin, (p.copy(), v.copy()))
         note = " (A* re-routed past a stretch the primitives could not follow)" if rerouted else ""
