@@ -16,10 +16,12 @@ import time
 
 import numpy as np
 
+from agrnav.bench.plan_demo import build_map
 from agrnav.config import replace
-from agrnav.planning.demo import build_map, energy_of, receding_horizon
 from agrnav.planning.planner import Planner, PlannerConfig
+from agrnav.planning.receding import receding_horizon
 from agrnav.planning.state import State
+from agrnav.sim.energy import trip_energy
 from agrnav.sim.episode import EpisodeConfig, run_episode
 from agrnav.sim.methods import limit_threads, make_method
 from agrnav.world.generators import make_world
@@ -59,7 +61,7 @@ def main() -> None:
                 t0 = time.perf_counter()
                 run = receding_horizon(Planner(_with(PlannerConfig(time_budget_s=1.0), h)),
                                        State(np.asarray(world.start_m, float)), np.asarray(world.goal_m, float), pmap)
-                e = energy_of(run["t_s"], run["p_m"])
+                e = trip_energy(run["t_s"], run["p_m"])
                 rows[h].append((run["reached"], e["energy_j"], e["air_time_s"], e["time_s"], e["avg_power_w"],
                                 time.perf_counter() - t0))
         for h in HEURISTICS:

@@ -19,14 +19,16 @@ import time
 
 import numpy as np
 
+from agrnav.bench.plan_demo import build_map
 from agrnav.config import replace
 from agrnav.planning import kinodynamic as kino
 from agrnav.planning.bspline import fit_bspline
-from agrnav.planning.demo import build_map, energy_of, receding_horizon
 from agrnav.planning.kinodynamic import SearchConfig, search
 from agrnav.planning.optimizer import OptimizerConfig, optimize
 from agrnav.planning.planner import Planner, PlannerConfig
+from agrnav.planning.receding import receding_horizon
 from agrnav.planning.state import State
+from agrnav.sim.energy import trip_energy
 from agrnav.world.generators import make_world
 
 
@@ -109,7 +111,7 @@ def main() -> None:
             cfg = replace(base, search=replace(base.search, parent_frontier_penalty=frontier))
             run = receding_horizon(Planner(cfg), State(np.asarray(world.start_m, float)),
                                    np.asarray(world.goal_m, float), pmap)
-            e = energy_of(run["t_s"], run["p_m"])
+            e = trip_energy(run["t_s"], run["p_m"])
             rows[name].append((run["reached"], e["energy_j"], e["air_time_s"], e["time_s"], e["avg_power_w"]))
     print("air cost        reached  energy J (median)  air time s (median)  trip s (median)  avg power W (median)")
     for name, r in rows.items():

@@ -22,7 +22,7 @@ Per world and seed:
    A world judges occlusion prediction only where `oracle` beats `zhang`. `--air-heuristic` runs both
    with another `SearchConfig.air_heuristic` (the simulator's default is 'none').
 
-Energies use the paper's powers (drive 197.52 W, fly 987.61 W, hover 532.07 W; `demo.energy_of` for the
+Energies use the paper's powers (drive 197.52 W, fly 987.61 W, hover 532.07 W; `agrnav.sim.energy.trip_energy` for the
 plans, `sim.energy` in the episodes). Nothing is asserted.
 """
 
@@ -37,10 +37,11 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from agrnav.planning.demo import energy_of, receding_horizon
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.planner import Planner
+from agrnav.planning.receding import receding_horizon
 from agrnav.planning.state import State
+from agrnav.sim.energy import trip_energy
 from agrnav.sim.episode import EpisodeConfig, map_grid, run_episode
 from agrnav.sim.methods import Method, limit_threads, make_method, sim_planner_config
 from agrnav.sim.robot import RobotConfig, body_centers
@@ -142,7 +143,7 @@ def hidden_crossed(world: World, p_m: np.ndarray) -> int:
 
 
 def plan_trip(world: World, pmap: PlanningMap, restarts: int = 3) -> dict:
-    """Receding-horizon trip start -> goal (`demo.receding_horizon`). When a plan fails, the trip goes on
+    """Receding-horizon trip start -> goal (`receding_horizon`). When a plan fails, the trip goes on
     from where it stands, at rest, as the simulator's robot would stop and plan again (`restarts` times)."""
     planner = Planner(sim_planner_config(speed_compensation=False))
     goal = np.asarray(world.goal_m, float)
@@ -158,7 +159,7 @@ def plan_trip(world: World, pmap: PlanningMap, restarts: int = 3) -> dict:
             break
         state = State(run["p_m"][-1])
     t, p = np.concatenate(ts), np.concatenate(ps)
-    return {**energy_of(t, p), "reached": reached, "p_m": p}
+    return {**trip_energy(t, p), "reached": reached, "p_m": p}
 
 
 class FullMapPlanner:

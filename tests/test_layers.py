@@ -21,10 +21,7 @@ RANK = {
     "agrnav": 0,  # the root package itself: its version and folder, it imports no part
 }
 #: Modules allowed one named import against the order, each with the reason (an open item, not a rule).
-EXEMPT = {
-    ("agrnav.planning.demo", "viz"): "the open-loop demo behind `agrnav plan` still lives in planning",
-    ("agrnav.planning.demo", "world"): "the open-loop demo behind `agrnav plan` still lives in planning",
-}
+EXEMPT: dict[tuple[str, str], str] = {}
 
 
 def _module(p: Path) -> str:

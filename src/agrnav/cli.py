@@ -187,7 +187,7 @@ def _cmd_ssc_export(args) -> int:
 
 # ----- agrnav plan / bench / demo ----------------------------------------------------------------
 def _cmd_plan(args) -> int:
-    from agrnav.planning.demo import plan_world
+    from agrnav.bench.plan_demo import plan_world
 
     summary = plan_world(args.world, seed=args.seed, method=args.method, observed_only=args.observed_only,
                          out_dir=args.out)
@@ -325,7 +325,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="map a world from a few camera frames, plan start -> goal, write PNG + JSON")
     p.add_argument("--world", default="square_room", help="registered world (agrnav list)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--method", default="agrnav", choices=["agrnav", "zhang", "fan"])
+    p.add_argument("--method", default="agrnav",
+                   help="registered method whose planner plans (agrnav list; the benchmark's planner, no network)")
     p.add_argument("--observed-only", action="store_true",
                    help="plan on the map built from camera frames (default: the full voxelised world)")
     p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")

@@ -11,9 +11,10 @@ import pytest
 from agrnav.config import replace
 from agrnav.grid import GridSpec
 from agrnav.planning import PlanningMap
-from agrnav.planning.demo import energy_of, receding_horizon
 from agrnav.planning.planner import PlannerConfig, PlanStatus
+from agrnav.planning.receding import receding_horizon
 from agrnav.planning.state import State
+from agrnav.sim.energy import trip_energy
 from agrnav.sim.methods import make_method
 
 INFLATION_M = 0.4  # the simulator's default (body radius + one voxel)
@@ -105,5 +106,5 @@ def test_without_the_air_time_heuristic_the_flight_is_longer(wall_room):
     run_on = receding_horizon(_crossing_planner(), State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]),
                               wall_room)
     assert run_off["reached"] and run_on["reached"]
-    e_off, e_on = energy_of(run_off["t_s"], run_off["p_m"]), energy_of(run_on["t_s"], run_on["p_m"])
+    e_off, e_on = trip_energy(run_off["t_s"], run_off["p_m"]), trip_energy(run_on["t_s"], run_on["p_m"])
     assert e_on["air_time_s"] < e_off["air_time_s"] and e_on["energy_j"] < e_off["energy_j"]

@@ -305,9 +305,9 @@ def test_screened_cup_is_a_hidden_dead_end_when_enabled():
 
 
 def _trip(world, pmap_world):
-    from agrnav.planning.demo import receding_horizon
     from agrnav.planning.map_view import PlanningMap
     from agrnav.planning.planner import Planner
+    from agrnav.planning.receding import receding_horizon
     from agrnav.planning.state import State
     from agrnav.sim.episode import EpisodeConfig, map_grid
     from agrnav.sim.methods import sim_planner_config

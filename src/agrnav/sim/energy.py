@@ -145,6 +145,29 @@ class EnergyModel:
         )
 
 
+def trip_energy(t_s: np.ndarray, p_m: np.ndarray, model: EnergyModel | None = None) -> dict:
+    """Energy (J) of a trip sampled at times `t_s` (any spacing) with positions `p_m` [N, 3]: each
+    segment between two samples costs the power of the mode (`EnergyModel.mode`) at its midpoint
+    height and its horizontal speed, times its duration. Also time, air time, length, average power."""
+    model = model if model is not None else EnergyModel()
+    t = np.asarray(t_s, dtype=float)
+    p = np.asarray(p_m, dtype=float)
+    if t.size < 2:
+        return {"energy_j": 0.0, "time_s": 0.0, "air_time_s": 0.0, "length_m": 0.0, "avg_power_w": 0.0}
+    dt = np.diff(t)
+    mid = 0.5 * (p[1:] + p[:-1])
+    speed_xy = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1) / np.maximum(dt, 1e-12)
+    modes = model.mode(mid[:, 2], speed_xy)
+    air = modes != Mode.GROUND
+    power = model.power_w(modes)
+    energy = float(np.sum(power * dt))
+    total = float(t[-1] - t[0])
+    return {"energy_j": energy, "time_s": total, "air_time_s": float(np.sum(dt[air])),
+            "length_m": float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))),
+            "avg_power_w": energy / total if total > 0 else 0.0}
+
+
+
 def _check_dt(dt_s: float, where: str) -> None:
     if not (isinstance(dt_s, (int, float, np.floating)) and math.isfinite(dt_s) and dt_s > 0):
         raise BadArgumentError(f"{where} dt_s: expected a finite time step > 0 s, found {dt_s!r}")
