@@ -10,7 +10,8 @@ config.yaml layout (format_version 1):
     format: agrnav-checkpoint
     format_version: 1
     model_name: sconet           # a name of agrnav.perception.registry
-    model_kwargs: {grid_z: 16}   # build_model(model_name, **model_kwargs) rebuilds the architecture
+    model_kwargs: {grid_z: 16}   # build_model(model_name, **model_kwargs) rebuilds the architecture;
+                                 # in_channels: 2 here for an occupancy + observed-free model (absent: 1)
     num_classes: 20
     grid_shape: [64, 64, 16]     # voxels of the window the model was trained on
     voxel_m: 0.2
@@ -47,6 +48,12 @@ class CheckpointConfig:
     grid_shape: tuple[int, int, int] = (64, 64, 16)
     voxel_m: float = 0.2
     extra: dict = field(default_factory=dict)
+
+    @property
+    def in_channels(self) -> int:
+        """Input channels of the model: model_kwargs['in_channels'], 1 when absent (every checkpoint
+        written before the field existed, and the paper's occupancy-only form)."""
+        return int(self.model_kwargs.get("in_channels", 1))
 
     def to_dict(self) -> dict:
         return {"format": FORMAT, "format_version": FORMAT_VERSION, "model_name": self.model_name,

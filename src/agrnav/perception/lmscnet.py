@@ -13,9 +13,12 @@ from agrnav.perception.sconet import SCONet, SCONetConfig
 
 
 class LMSCNetSS(SCONet):
-    """LMSCNet-SS: forward(float32 [B, 1, X, Y, Z]) -> logits [B, num_classes, X, Y, Z]."""
+    """LMSCNet-SS: forward(float32 [B, in_channels, X, Y, Z]) -> logits [B, num_classes, X, Y, Z].
+
+    `in_channels` 1 is the published network; 2 (occupancy, observed free) is our extension, laid out
+    as in SCONet (the first conv takes in_channels * grid_z channels, channel-major)."""
 
     def __init__(self, num_classes: int = 20, grid_z: int = 32,
-                 channels: tuple[int, int, int, int] = (32, 48, 64, 80)) -> None:
+                 channels: tuple[int, int, int, int] = (32, 48, 64, 80), in_channels: int = 1) -> None:
         super().__init__(SCONetConfig(num_classes=num_classes, grid_z=grid_z, dsc=False, cca=False, mvit=False,
-                                      channels=tuple(channels)))
+                                      channels=tuple(channels), in_channels=in_channels))

@@ -6,6 +6,9 @@ semantics. The layout is a small 3D U-Net sized for a CPU at the simulator's 64 
 two 3x3x3 conv-BN-ReLU layers per level, two stride-2 down-samplings, transposed-conv
 up-sampling with skip concatenation. Any X, Y, Z: the volume is zero-padded (zero = free) to a
 multiple of 4 and the logits are cropped back.
+
+Input [B, in_channels, X, Y, Z]: `in_channels` 1 = occupancy (the baseline's form), 2 = occupancy and
+observed free (our extension); the first 3D conv takes in_channels channels.
 """
 
 from __future__ import annotations
@@ -23,11 +26,15 @@ from agrnav.errors import BadArgumentError, BadConfigError
 class OPNetConfig:
     num_classes: int = field(default=2, metadata={"help": "logit channels (2: free / occupied)"})
     grid_z: int | None = field(default=None, metadata={"help": "expected height in voxels (None: any)"})
+    in_channels: int = field(
+        default=1, metadata={"help": "input channels: 1 = occupancy, 2 = occupancy and observed free (our extension)"})
     channels: tuple[int, int, int] = field(default=(8, 16, 32), metadata={"help": "channels at 1:1, 1:2, 1:4"})
 
     def __post_init__(self) -> None:
         if self.num_classes < 2:
             raise BadConfigError(f"OPNetConfig.num_classes: expected >= 2, found {self.num_classes}")
+        if self.in_channels < 1:
+            raise BadConfigError(f"OPNetConfig.in_channels: expected >= 1, found {self.in_channels}")
         if len(self.channels) != 3 or min(self.channels) < 1:
             raise BadConfigError(f"OPNetConfig.channels: expected 3 positive ints, found {self.channels}")
 
@@ -53,8 +60,9 @@ class OPNet(nn.Module):
         self.config = cfg
         self.num_classes = cfg.num_classes
         self.grid_z = cfg.grid_z
+        self.in_channels = cfg.in_channels
         c1, c2, c4 = cfg.channels
-        self.enc1 = ConvBlock3d(1, c1)
+        self.enc1 = ConvBlock3d(cfg.in_channels, c1)
         self.enc2 = ConvBlock3d(c1, c2, stride=2)
         self.enc4 = ConvBlock3d(c2, c4, stride=2)
         self.up4 = nn.ConvTranspose3d(c4, c2, 2, stride=2)
@@ -64,13 +72,14 @@ class OPNet(nn.Module):
         self.classifier = nn.Conv3d(c1, cfg.num_classes, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if x.dim() != 5 or x.shape[1] != 1:
-            raise BadArgumentError(f"model input: expected a tensor [B, 1, X, Y, Z], found shape {tuple(x.shape)}")
+        if x.dim() != 5 or x.shape[1] != self.in_channels:
+            raise BadArgumentError(f"model input: expected a tensor [B, {self.in_channels}, X, Y, Z] (in_channels = "
+                                   f"{self.in_channels}), found shape {tuple(x.shape)}")
         if self.grid_z is not None and x.shape[4] != self.grid_z:
             raise BadArgumentError(f"model input: expected Z = grid_z = {self.grid_z}, found Z={x.shape[4]}")
         nx, ny, nz = x.shape[2:]
         pad = [(-n) % 4 for n in (nz, ny, nx)]
-        x = F.pad(x, (0, pad[0], 0, pad[1], 0, pad[2]))  # [B,1,X',Y',Z'], multiples of 4
+        x = F.pad(x, (0, pad[0], 0, pad[1], 0, pad[2]))  # [B,Cin,X',Y',Z'], multiples of 4
         s1 = self.enc1(x)  # [B,c1,X',Y',Z']
         s2 = self.enc2(s1)  # [B,c2,X'/2,Y'/2,Z'/2]
         h = self.enc4(s2)  # [B,c4,X'/4,Y'/4,Z'/4]

@@ -8,6 +8,11 @@ indexed [x, y, z] over the window the checkpoint was trained on (CONTRACTS.md: 6
     pred = Predictor.from_checkpoint("ckpt/sconet")
     occupied, classes = pred.predict(window_occupancy)   # bool [X,Y,Z], uint8 [X,Y,Z]
 
+Two-channel checkpoints (`in_channels` 2, our extension) also take the voxels the robot's map has
+observed free: `predict(occupancy, free)`, channel 0 occupied, channel 1 observed free, both
+bool / 0-1 grids of the window's shape. A 2-channel checkpoint called without `free`, or a 1-channel
+one called with it, raises BadArgumentError (a free grid is never silently ignored).
+
 Semantic models (C > 2): classes = argmax over the C SemanticKITTI classes; occupied = classes != 0
 (class 0 is empty). Occupancy-only models (C = 2, OPNet): occupied = argmax == 1, and classes is
 0 where free and OCCUPIED_NO_SEMANTICS (255) where occupied -- there is no semantic class to give.
@@ -84,6 +89,11 @@ class Predictor:
         self.voxel_m: float = float(config.voxel_m)
         self.num_classes: int = int(config.num_classes)
         self.model_name: str = config.model_name
+        #: Input channels: 1 = occupancy only, 2 = occupancy and observed free.
+        self.in_channels: int = int(getattr(model, "in_channels", 1))
+        if self.in_channels not in (1, 2):
+            raise BadArgumentError(f"Predictor: model {self.model_name!r} in_channels: expected 1 (occupancy) or 2 "
+                                   f"(occupancy, observed free), found {self.in_channels}")
 
     @classmethod
     def from_checkpoint(cls, directory: str | os.PathLike, device: str | torch.device = "cpu", *,
@@ -96,26 +106,43 @@ class Predictor:
         """True when the model predicts semantic classes, False for occupancy-only models."""
         return self.num_classes > 2
 
-    def _as_input(self, occupancy: np.ndarray) -> torch.Tensor:
-        a = np.asarray(occupancy)
+    def _checked(self, grid: np.ndarray, name: str) -> np.ndarray:
+        """`grid` as an array of the checkpoint's shape holding only 0/1 (else BadArgumentError naming `name`)."""
+        a = np.asarray(grid)
         if a.shape != self.grid_shape:
-            raise BadArgumentError(f"occupancy: expected shape {self.grid_shape} (the checkpoint's grid), "
+            raise BadArgumentError(f"{name}: expected shape {self.grid_shape} (the checkpoint's grid), "
                                    f"found {a.shape}")
         if a.dtype != np.bool_:
-            if not (np.issubdtype(a.dtype, np.number) or a.dtype == np.bool_):
-                raise BadArgumentError(f"occupancy: expected a bool or numeric 0/1 grid, found dtype {a.dtype}")
+            if not np.issubdtype(a.dtype, np.number):
+                raise BadArgumentError(f"{name}: expected a bool or numeric 0/1 grid, found dtype {a.dtype}")
             binary = (a == 0) | (a == 1)
             if not binary.all():
                 bad = a[~binary].ravel()[:5]
-                raise BadArgumentError(f"occupancy: expected values 0/1 only, found {int((~binary).sum())} other "
+                raise BadArgumentError(f"{name}: expected values 0/1 only, found {int((~binary).sum())} other "
                                        f"value(s), e.g. {bad.tolist()}")
-        # new float32 array: the caller's grid is never touched
-        x = torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
-        return x.view(1, 1, *self.grid_shape).to(self.device, self.dtype)  # [X,Y,Z] -> [1,1,X,Y,Z]
+        return a
 
-    def _raw_logits(self, occupancy: np.ndarray) -> torch.Tensor:
+    def _as_input(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> torch.Tensor:
+        """The model input [1, in_channels, X, Y, Z] (a new tensor: the caller's grids are never touched)."""
+        if self.in_channels == 2 and free is None:
+            raise BadArgumentError(f"free: model {self.model_name!r} takes 2 input channels (occupied, observed "
+                                   f"free); expected a free grid of shape {self.grid_shape}, found none")
+        if self.in_channels == 1 and free is not None:
+            raise BadArgumentError(f"free: model {self.model_name!r} takes 1 input channel (occupancy only); "
+                                   f"expected no free grid, found one of shape {np.shape(free)}")
+        a = self._checked(occupancy, "occupancy")
+        if free is None:
+            x = torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
+            return x.view(1, 1, *self.grid_shape).to(self.device, self.dtype)  # [X,Y,Z] -> [1,1,X,Y,Z]
+        f = self._checked(free, "free")
+        both = np.empty((2, *self.grid_shape), dtype=np.float32)
+        both[0] = a  # channel 0: occupied
+        both[1] = f  # channel 1: observed free
+        return torch.from_numpy(both).unsqueeze(0).to(self.device, self.dtype)  # [1,2,X,Y,Z]
+
+    def _raw_logits(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> torch.Tensor:
         """The network's logits [C, X, Y, Z] in its dtype and layout (channels-last with a bf16 head)."""
-        x = self._as_input(occupancy)
+        x = self._as_input(occupancy, free)
         with torch.inference_mode():
             return self.model(x)[0]
 
@@ -123,21 +150,23 @@ class Predictor:
         return AgrnavError(f"model {self.model_name!r} output: expected finite logits, found {n_bad} "
                            f"NaN/Inf value(s); the prediction is discarded")
 
-    def _logits(self, occupancy: np.ndarray) -> torch.Tensor:
-        logits = self._raw_logits(occupancy).float().contiguous()  # [C,X,Y,Z]
+    def _logits(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> torch.Tensor:
+        logits = self._raw_logits(occupancy, free).float().contiguous()  # [C,X,Y,Z]
         # NaN propagates through max/min and an Inf is the max or the min: two cheap reductions
         # instead of a full boolean grid
         if not (bool(torch.isfinite(logits.amax())) and bool(torch.isfinite(logits.amin()))):
             raise self._not_finite(int((~torch.isfinite(logits)).sum()))
         return logits
 
-    def predict_logits(self, occupancy: np.ndarray) -> np.ndarray:
-        """float32 logits [C, X, Y, Z] for one window (finite, else AgrnavError)."""
-        return self._logits(occupancy).cpu().numpy()
+    def predict_logits(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> np.ndarray:
+        """float32 logits [C, X, Y, Z] for one window (finite, else AgrnavError); `free` (observed-free
+        voxels) is required by a 2-channel checkpoint and refused by a 1-channel one."""
+        return self._logits(occupancy, free).cpu().numpy()
 
-    def predict(self, occupancy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(occupied bool [X,Y,Z], classes uint8 [X,Y,Z]) for one window; see the module doc."""
-        labels, n_bad = _argmax_classes(self._raw_logits(occupancy))
+    def predict(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(occupied bool [X,Y,Z], classes uint8 [X,Y,Z]) for one window; see the module doc. `free` as in
+        `predict_logits`."""
+        labels, n_bad = _argmax_classes(self._raw_logits(occupancy, free))
         if n_bad:
             raise self._not_finite(n_bad)
         if self.semantic:

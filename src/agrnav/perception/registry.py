@@ -1,6 +1,7 @@
 """Model registry (timm style): a name -> a factory taking keyword arguments.
 
     model = build_model("sconet", grid_z=16)
+    model = build_model("sconet", grid_z=16, in_channels=2)   # occupancy + observed free (our extension)
     model_names()  # ['lmscnet_ss', 'opnet', 'sconet', 'sconet_no_cca', 'sconet_no_dsc', 'sconet_no_mvit']
 
 Keyword arguments are checked strictly (unknown keys and wrong types raise BadConfigError) because
@@ -71,7 +72,8 @@ def _lmscnet_ss(**kwargs: Any) -> nn.Module:
     _reject_fixed("lmscnet_ss", kwargs, {"dsc", "cca", "mvit"})
     cfg = from_dict(SCONetConfig, {**kwargs, "dsc": False, "cca": False, "mvit": False},
                     source="model 'lmscnet_ss' kwargs")
-    return LMSCNetSS(num_classes=cfg.num_classes, grid_z=cfg.grid_z, channels=cfg.channels)
+    return LMSCNetSS(num_classes=cfg.num_classes, grid_z=cfg.grid_z, channels=cfg.channels,
+                     in_channels=cfg.in_channels)
 
 
 @register_model("opnet")

@@ -14,12 +14,18 @@ the 1:8 and 1:4 decoder levels. The layer table (docs/facts.md section 2, f = Z 
     deconv1_4; MViT; conv1_2 cat(8 + 48 + up4(out8))->48; out2 48->16
     deconv1_2; conv1_1 cat(16 + 32 + up4(out4) + up8(out8))->Z; 3D head -> C classes
 
+Input channels (`in_channels`, our extension; the paper's form is 1): with C input channels the
+first encoder conv takes C * Z channels, channel-major: the [B, C, X, Y, Z] input becomes
+[B, C * Z, X, Y] with 2D channel c * Z + z holding input channel c at height z (so channels
+0..Z-1 are the occupancy column, Z..2Z-1 the observed-free column). With C = 1 this is the
+paper's layout, and the parameters, their names and the outputs are those of the 1-channel network.
+
 The MobileViT-v2 blocks are added as residuals (x + attn(x)): the attention is inserted into a
 U-Net path whose features the next conv expects, and the residual keeps the untrained block
 close to the identity (as CCA's gamma = 0 does).
 
-Shapes: input [B, 1, X, Y, Z] occupancy (float), output logits [B, C, X, Y, Z]; X and Y must be
-divisible by 8 and Z must equal `grid_z`.
+Shapes: input [B, in_channels, X, Y, Z] (float; channel 0 occupied, channel 1 observed free),
+output logits [B, num_classes, X, Y, Z]; X and Y must be divisible by 8 and Z must equal `grid_z`.
 """
 
 from __future__ import annotations
@@ -47,6 +53,9 @@ SIDE_CHANNELS = (4, 8, 16)
 class SCONetConfig:
     num_classes: int = field(default=20, metadata={"help": "number of semantic classes (logit channels)"})
     grid_z: int = field(default=32, metadata={"help": "grid height in voxels; the 2D U-Net's input channels"})
+    in_channels: int = field(
+        default=1, metadata={"help": "input channels: 1 = occupancy (the paper), 2 = occupancy and observed free "
+                                     "(our extension); the first conv takes in_channels * grid_z channels"})
     dsc: bool = field(default=True, metadata={"help": "depthwise-separable encoder convs (False: plain 3x3 with bias)"})
     cca: bool = field(default=True, metadata={"help": "criss-cross attention on the 1:8 features"})
     mvit: bool = field(default=True, metadata={"help": "MobileViT-v2 attention after deconv at 1:8 and 1:4"})
@@ -58,6 +67,8 @@ class SCONetConfig:
             raise BadConfigError(f"SCONetConfig.num_classes: expected >= 2, found {self.num_classes}")
         if self.grid_z < 1:
             raise BadConfigError(f"SCONetConfig.grid_z: expected >= 1, found {self.grid_z}")
+        if self.in_channels < 1:
+            raise BadConfigError(f"SCONetConfig.in_channels: expected >= 1, found {self.in_channels}")
         if len(self.channels) != 4 or min(self.channels) < 1:
             raise BadConfigError(f"SCONetConfig.channels: expected 4 positive ints, found {self.channels}")
 
@@ -92,10 +103,11 @@ class ResidualAttention(nn.Module):
         return x + self.attn(x)
 
 
-def check_input(x: torch.Tensor, grid_z: int, multiple: int = 8) -> None:
-    """Raise BadArgumentError unless x is [B, 1, X, Y, grid_z] with X, Y divisible by `multiple`."""
-    if x.dim() != 5 or x.shape[1] != 1:
-        raise BadArgumentError(f"model input: expected a tensor [B, 1, X, Y, Z], found shape {tuple(x.shape)}")
+def check_input(x: torch.Tensor, grid_z: int, multiple: int = 8, in_channels: int = 1) -> None:
+    """Raise BadArgumentError unless x is [B, in_channels, X, Y, grid_z] with X, Y divisible by `multiple`."""
+    if x.dim() != 5 or x.shape[1] != in_channels:
+        raise BadArgumentError(f"model input: expected a tensor [B, {in_channels}, X, Y, Z] (in_channels = "
+                               f"{in_channels}), found shape {tuple(x.shape)}")
     if x.shape[2] % multiple or x.shape[3] % multiple:
         raise BadArgumentError(
             f"model input: expected X and Y divisible by {multiple}, found X={x.shape[2]}, Y={x.shape[3]}")
@@ -110,12 +122,13 @@ class SCONet(nn.Module):
         self.config = cfg
         self.num_classes = cfg.num_classes
         self.grid_z = cfg.grid_z
+        self.in_channels = cfg.in_channels
         c1, c2, c4, c8 = cfg.channels
         s8, s4, s2 = SIDE_CHANNELS
         z = cfg.grid_z
 
         # encoder over the X-Y plane, height as channels
-        self.enc1 = EncoderLevel(z, c1, cfg.dsc, pool=False)
+        self.enc1 = EncoderLevel(cfg.in_channels * z, c1, cfg.dsc, pool=False)
         self.enc2 = EncoderLevel(c1, c2, cfg.dsc, pool=True)
         self.enc4 = EncoderLevel(c2, c4, cfg.dsc, pool=True)
         self.enc8 = EncoderLevel(c4, c8, cfg.dsc, pool=True)
@@ -140,8 +153,12 @@ class SCONet(nn.Module):
         self.head = SegmentationHead3d(cfg.num_classes)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        check_input(x, self.grid_z)
-        x = x[:, 0].permute(0, 3, 1, 2)  # [B,1,X,Y,Z] -> [B,Z,X,Y]: height becomes channels
+        check_input(x, self.grid_z, in_channels=self.in_channels)
+        if self.in_channels == 1:
+            x = x[:, 0].permute(0, 3, 1, 2)  # [B,1,X,Y,Z] -> [B,Z,X,Y]: height becomes channels
+        else:  # [B,C,X,Y,Z] -> [B,C,Z,X,Y] -> [B,C*Z,X,Y]: 2D channel c*Z + z (channel-major)
+            b, c, nx, ny, nz = x.shape
+            x = x.permute(0, 1, 4, 2, 3).reshape(b, c * nz, nx, ny)
 
         skip1 = self.enc1(x)  # [B,c1,X,Y]
         skip2 = self.enc2(skip1)  # [B,c2,X/2,Y/2]
