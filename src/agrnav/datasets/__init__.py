@@ -19,10 +19,12 @@ from agrnav.datasets.semantic_kitti import (
     SemanticKittiDataset,
     read_bin,
     read_frame,
+    read_free,
     read_label,
     read_prediction,
     write_bin,
     write_frame,
+    write_free,
     write_label,
     write_prediction,
 )
@@ -30,5 +32,6 @@ from agrnav.datasets.semantic_kitti import (
 __all__ = [
     "CLASS_FREQUENCIES", "CLASS_NAMES", "IGNORE_INDEX", "LEARNING_MAP", "LEARNING_MAP_INV", "NUM_CLASSES",
     "completion_lut", "DEFAULT_SHAPE", "SPLITS", "Frame", "SemanticKittiDataset", "read_bin", "read_frame",
-    "read_label", "read_prediction", "write_bin", "write_frame", "write_label", "write_prediction",
+    "read_free", "read_label", "read_prediction", "write_bin", "write_frame", "write_free", "write_label",
+    "write_prediction",
 ]

@@ -9,6 +9,12 @@ docs/facts.md section 3):
 - `XXXXXX.label`: uint16 little-endian raw SemanticKITTI ids, one per voxel.
 - Voxel order: C order over [x, y, z], z fastest: flat = x * Y * Z + y * Z + z. The default grid is
   256 x 256 x 32 (262,144 packed bytes, 4,194,304 label bytes); any shape works.
+- `XXXXXX.free` (our extension, optional; written for the simulator's loop data): bit-packed
+  exactly like `.bin`, the voxels the robot's map has OBSERVED FREE in the input window. In loop
+  data `.occluded` holds the voxels never observed (neither occupied in `.bin` nor free in `.free`)
+  and `.invalid` only the voxels without ground truth (outside the map); the `.label` is complete
+  elsewhere, never-observed space included. Two-channel models read `.bin` as channel 0 and `.free`
+  as channel 1 (`SemanticKittiDataset(in_channels=2)`).
 - Predictions: `root/sequences/NN/predictions/XXXXXX.label`, raw ids via `LEARNING_MAP_INV`.
 - Splits: train 00-07, 09, 10; valid 08; test 11-21 (test has `.bin` only).
 
@@ -137,7 +143,7 @@ def unpack_grid(data: bytes, shape=DEFAULT_SHAPE) -> np.ndarray:
 
 
 def read_bin(path: PathLike, shape=DEFAULT_SHAPE) -> np.ndarray:
-    """bool [X, Y, Z] from a bit-packed `.bin`, `.invalid` or `.occluded` file."""
+    """bool [X, Y, Z] from a bit-packed `.bin`, `.invalid`, `.occluded` or `.free` file."""
     s = _check_shape(shape)
     return unpack_grid(_read_exact(path, packed_nbytes(s), f"bit-packed {s} grid"), s)
 
@@ -152,8 +158,8 @@ def write_bin(path: PathLike, grid) -> Path:
 
 
 # Same format, names that say what the file holds.
-read_invalid = read_occluded = read_bin
-write_invalid = write_occluded = write_bin
+read_invalid = read_occluded = read_free = read_bin
+write_invalid = write_occluded = write_free = write_bin
 
 
 # ----- labels ----------------------------------------------------------------------------------------
@@ -208,16 +214,18 @@ def completion_target(label_raw, invalid=None, strict: bool = False, source: Pat
 # ----- frames ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Frame:
-    """One scene-completion frame as stored: input occupancy, raw labels, invalid and occluded masks.
+    """One scene-completion frame as stored: input occupancy, raw labels, invalid and occluded masks,
+    and the observed-free grid of our `.free` extension.
 
     `label` and `invalid` are None for a frame without ground truth (the test split); `occluded`
-    is None when its file is absent (it is optional in the format).
+    and `free` are None when their files are absent (both are optional in the format).
     """
 
     input: np.ndarray
     label: np.ndarray | None
     invalid: np.ndarray | None
     occluded: np.ndarray | None
+    free: np.ndarray | None = None
 
     def target(self, strict: bool = False, source: PathLike | None = None) -> np.ndarray | None:
         """uint8 completion target (see `completion_target`), or None without ground truth."""
@@ -226,11 +234,14 @@ class Frame:
         return completion_target(self.label, self.invalid, strict=strict, source=source)
 
 
+FRAME_EXTENSIONS = ("bin", "label", "invalid", "occluded", "free")
+
+
 def frame_paths(voxels_dir: PathLike, frame_id) -> dict[str, Path]:
-    """Paths of the four files of a frame: keys 'bin', 'label', 'invalid', 'occluded'."""
+    """Paths of the five files of a frame: keys 'bin', 'label', 'invalid', 'occluded', 'free'."""
     d = Path(voxels_dir)
     name = frame_name(frame_id)
-    return {ext: d / f"{name}.{ext}" for ext in ("bin", "label", "invalid", "occluded")}
+    return {ext: d / f"{name}.{ext}" for ext in FRAME_EXTENSIONS}
 
 
 def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labels: bool = False,
@@ -239,7 +250,8 @@ def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labe
 
     `.bin` is required. `.label` and `.invalid` come as a pair: one without the other is an error
     (the missing one is named). With `require_labels`, a frame without them is an error too. With
-    `strict_labels`, raw ids outside `LEARNING_MAP` are an error naming the `.label` file.
+    `strict_labels`, raw ids outside `LEARNING_MAP` are an error naming the `.label` file. `.occluded`
+    and `.free` are read when present (Frame.occluded / Frame.free None otherwise).
     """
     s = _check_shape(shape)
     paths = frame_paths(voxels_dir, frame_id)
@@ -259,7 +271,8 @@ def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labe
                 f"{paths['label']}: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}")
     invalid = read_bin(paths["invalid"], s) if has_invalid else None
     occluded = read_bin(paths["occluded"], s) if paths["occluded"].is_file() else None
-    return Frame(grid, label, invalid, occluded)
+    free = read_bin(paths["free"], s) if paths["free"].is_file() else None
+    return Frame(grid, label, invalid, occluded, free)
 
 
 def read_target(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, strict_labels: bool = False) -> np.ndarray:
@@ -275,18 +288,20 @@ def read_target(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, strict_labe
     return completion_target(label, read_bin(paths["invalid"], s), strict=strict_labels, source=paths["label"])
 
 
-def write_frame(voxels_dir: PathLike, frame_id, input, label=None, invalid=None, occluded=None) -> dict[str, Path]:
+def write_frame(voxels_dir: PathLike, frame_id, input, label=None, invalid=None, occluded=None,
+                free=None) -> dict[str, Path]:
     """Write a frame's files (those given) into `voxels_dir`; returns the paths written.
 
     `label` holds RAW ids (convert learning classes with `labels.learning_to_raw`). `label` and
-    `invalid` must be given together, because readers reject one without the other. All grids must
-    have the shape of `input`.
+    `invalid` must be given together, because readers reject one without the other. `free` (our
+    extension: the observed-free voxels, nonzero = free) goes to `XXXXXX.free`. All grids must have
+    the shape of `input`.
     """
     grid = _grid_3d(input, "write_frame: input")
     if (label is None) != (invalid is None):
         raise BadArgumentError("write_frame: expected label and invalid together (both or neither), found only "
                                + ("label" if invalid is None else "invalid"))
-    for name, arr in (("label", label), ("invalid", invalid), ("occluded", occluded)):
+    for name, arr in (("label", label), ("invalid", invalid), ("occluded", occluded), ("free", free)):
         if arr is not None and np.shape(arr) != grid.shape:
             raise BadArgumentError(f"write_frame: {name}: expected shape {grid.shape}, found {np.shape(arr)}")
     paths = frame_paths(voxels_dir, frame_id)
@@ -296,6 +311,8 @@ def write_frame(voxels_dir: PathLike, frame_id, input, label=None, invalid=None,
         out["invalid"] = write_bin(paths["invalid"], invalid)
     if occluded is not None:
         out["occluded"] = write_bin(paths["occluded"], occluded)
+    if free is not None:
+        out["free"] = write_bin(paths["free"], free)
     return out
 
 
@@ -388,14 +405,15 @@ def read_prediction(out_root: PathLike, sequence, frame_id, shape=DEFAULT_SHAPE)
 
 
 # ----- augmentation ------------------------------------------------------------------------------------
-def flip_xy(input, target, flip_x: bool, flip_y: bool) -> tuple[np.ndarray, np.ndarray]:
+def flip_xy(input, target, flip_x: bool, flip_y: bool, *more) -> tuple[np.ndarray, ...]:
     """Mirror input and target grids [..., X, Y, Z] along x and/or y (the x-y flip augmentation of
-    LMSCNet / SCONet training, docs/facts.md section 1). Returns new contiguous arrays."""
-    a, b = np.asarray(input), np.asarray(target)
+    LMSCNet / SCONet training, docs/facts.md section 1), and every further grid in `more` (masks)
+    the same way. Returns new contiguous arrays: (input, target, *more)."""
+    arrays = [np.asarray(a) for a in (input, target, *more)]
     axes = tuple(ax for ax, f in ((-3, flip_x), (-2, flip_y)) if f)
     if axes:
-        a, b = np.flip(a, axis=axes), np.flip(b, axis=axes)
-    return np.ascontiguousarray(a), np.ascontiguousarray(b)
+        arrays = [np.flip(a, axis=axes) for a in arrays]
+    return tuple(np.ascontiguousarray(a) for a in arrays)
 
 
 def flip_choice(seed: int, epoch: int, index: int) -> tuple[bool, bool]:
@@ -409,26 +427,39 @@ def flip_choice(seed: int, epoch: int, index: int) -> tuple[bool, bool]:
 class SemanticKittiDataset:
     """Scene-completion frames under `root/sequences/NN/voxels/` as a map-style torch Dataset.
 
-    Item i -> (input float32 tensor [1, X, Y, Z], target int64 tensor [X, Y, Z]): the target holds
-    learning classes via the completion LUT with invalid voxels and unscored raw ids at 255.
-    Frames without ground truth (the test split) get an all-255 target. `frames[i]` is the
+    Item i -> (input float32 tensor [in_channels, X, Y, Z], target int64 tensor [X, Y, Z]): the
+    target holds learning classes via the completion LUT with invalid voxels and unscored raw ids at
+    255. Frames without ground truth (the test split) get an all-255 target. `frames[i]` is the
     (sequence, frame_id) of item i.
 
+    `in_channels` 1 (default): the input is the `.bin` occupancy. 2 (our extension): channel 0 is
+    `.bin` (occupied), channel 1 is `.free` (observed free); a frame without its `.free` file is a
+    BadInputFileError naming it. With `with_unobserved`, items are (input, target, unobserved bool
+    tensor [X, Y, Z]) with unobserved = the frame's `.occluded` mask (in loop data: never observed),
+    all False when the frame has no `.occluded` file.
+
     With `augment`, each item is mirrored along x and/or y, each with probability 1/2, identically
-    for input and target; the draw depends on (seed, epoch, index) only, so call `set_epoch` once
-    per epoch for fresh flips that are reproducible and independent of the number of workers.
+    for every input channel, the target and the mask; the draw depends on (seed, epoch, index) only,
+    so call `set_epoch` once per epoch for fresh flips that are reproducible and independent of the
+    number of workers.
     """
 
     def __init__(self, root: PathLike, split: str | None = None, sequences: Sequence | None = None,
-                 shape=DEFAULT_SHAPE, augment: bool = False, seed: int = 0, strict_labels: bool = False):
+                 shape=DEFAULT_SHAPE, augment: bool = False, seed: int = 0, strict_labels: bool = False,
+                 in_channels: int = 1, with_unobserved: bool = False):
         self.root = Path(root)
         self.shape = _check_shape(shape)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise BadArgumentError(f"SemanticKittiDataset: seed: expected an int, found {seed!r}")
+        if isinstance(in_channels, bool) or in_channels not in (1, 2):
+            raise BadArgumentError(f"SemanticKittiDataset: in_channels: expected 1 (occupancy) or 2 (occupancy, "
+                                   f"observed free), found {in_channels!r}")
         self.augment = bool(augment)
         self.seed = int(seed)
         self.epoch = 0
         self.strict_labels = bool(strict_labels)
+        self.in_channels = int(in_channels)
+        self.with_unobserved = bool(with_unobserved)
         self.split = None if sequences is not None else ("train" if split is None else split)
         self.sequences = resolve_sequences(self.root, split, sequences)
         #: Sequences of the named split that the root does not hold (see `resolve_sequences`).
@@ -450,8 +481,10 @@ class SemanticKittiDataset:
     def voxels_dir(self, sequence: str) -> Path:
         return self.root / "sequences" / sequence / "voxels"
 
-    def load_numpy(self, index: int) -> tuple[np.ndarray, np.ndarray]:
-        """(input bool [X, Y, Z], target uint8 [X, Y, Z]) of item `index`, augmentation included."""
+    def load_numpy(self, index: int) -> tuple[np.ndarray, ...]:
+        """The arrays of item `index`, augmentation included: (input, target uint8 [X, Y, Z]) and, with
+        `with_unobserved`, the unobserved bool [X, Y, Z] mask third. `input` is bool [X, Y, Z] for
+        1 channel and bool [2, X, Y, Z] (occupied, observed free) for 2."""
         if not -len(self) <= index < len(self):
             raise IndexError(f"SemanticKittiDataset: index {index} out of range for {len(self)} frames")
         index = index % len(self)
@@ -463,15 +496,27 @@ class SemanticKittiDataset:
         if target is None:
             target = np.full(self.shape, IGNORE_INDEX, dtype=np.uint8)
         grid = frame.input
+        if self.in_channels == 2:
+            if frame.free is None:
+                free_path = frame_paths(vdir, fid)["free"]
+                raise BadInputFileError(f"{free_path}: expected the observed-free .free file of a 2-channel "
+                                        f"dataset (in_channels=2) beside {free_path.stem}.bin, found none")
+            grid = np.stack([grid, frame.free])  # [2, X, Y, Z]: occupied, observed free
+        arrays = [grid, target]
+        if self.with_unobserved:
+            arrays.append(frame.occluded if frame.occluded is not None else np.zeros(self.shape, dtype=bool))
         if self.augment:
-            grid, target = flip_xy(grid, target, *flip_choice(self.seed, self.epoch, index))
-        return grid, target
+            arrays = flip_xy(*arrays[:2], *flip_choice(self.seed, self.epoch, index), *arrays[2:])
+        return tuple(arrays)
 
     def __getitem__(self, index: int):
         import torch  # lazily: reading files and metrics must work without torch
 
-        grid, target = self.load_numpy(index)
-        x = torch.from_numpy(grid.astype(np.float32)).unsqueeze(0)  # [1, X, Y, Z]
+        grid, target, *mask = self.load_numpy(index)
+        x = torch.from_numpy(grid.astype(np.float32))
+        if self.in_channels == 1:
+            x = x.unsqueeze(0)  # [1, X, Y, Z]
         y = torch.from_numpy(target.astype(np.int64))  # [X, Y, Z]
+        if mask:
+            return x, y, torch.from_numpy(np.ascontiguousarray(mask[0], dtype=bool))
         return x, y
-
