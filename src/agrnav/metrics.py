@@ -14,6 +14,14 @@ docs/facts.md section 3:
   precision = C[1:,1:].sum() / C[1:,:].sum(), recall = C[1:,1:].sum() / C[:,1:].sum(),
   IoU = C[1:,1:].sum() / (C.sum() - C[0,0]).
 
+Beyond the benchmark (our loop data, `SSCMetrics`):
+
+- Above the floor: the same scores over the z layers >= `floor_layers` only (keys `*_above_floor`).
+  Layer 0 of the robot's window is the floor slab, nearly always one class, and it inflates IoU.
+- Never observed: occupied (class != 0) against empty, on the voxels of the `.occluded` mask
+  (never observed in loop data) that are scored and above the floor layers: `unobserved_precision`,
+  `unobserved_recall`, `unobserved_iou` (None when no such voxel was scored).
+
 Safe division: every ratio whose denominator is 0 is 0 (the numerator is then 0 as well, since each
 numerator here is a part of its denominator). Scores are fractions in [0, 1], not percentages.
 Memory is one num_classes^2 int64 matrix, independent of the number of frames.
@@ -210,3 +218,98 @@ class SSCConfusion:
         out["frames"] = int(self.frames)
         out["voxels"] = int(self._matrix.sum())
         return out
+
+
+#: Headline keys of `SSCMetrics.compute()` beyond `SSCConfusion.compute()`'s.
+ABOVE_FLOOR_KEYS = ("iou_above_floor", "precision_above_floor", "recall_above_floor", "miou_above_floor")
+UNOBSERVED_KEYS = ("unobserved_precision", "unobserved_recall", "unobserved_iou")
+
+
+def ssc_metrics(confusion, above_floor, unobserved, frames: int = 0, floor_layers: int = 0) -> dict:
+    """The scores of `SSCMetrics.compute()` from its three matrices (rows prediction, columns truth):
+    the all-layer confusion [C, C], the above-floor one [C, C] and the never-observed occupancy
+    one [2, 2] (0 empty, 1 occupied)."""
+    u = np.asarray(unobserved, dtype=np.int64)
+    if u.shape != (2, 2):
+        raise BadArgumentError(f"ssc_metrics: unobserved: expected a 2 x 2 occupancy matrix, found shape {u.shape}")
+    out = scores_from_confusion(confusion)
+    out["frames"] = int(frames)
+    out["voxels"] = int(np.asarray(confusion).sum())
+    floor = scores_from_confusion(above_floor)
+    out["floor_layers"] = int(floor_layers)
+    for key in ("iou", "precision", "recall", "miou", "per_class_iou"):
+        out[f"{key}_above_floor"] = floor[key]
+    out["voxels_above_floor"] = int(np.asarray(above_floor).sum())
+    n_unobserved = int(u.sum())
+    occ = scores_from_confusion(u)
+    for key in ("precision", "recall", "iou"):
+        out[f"unobserved_{key}"] = occ[key] if n_unobserved else None
+    out["unobserved_voxels"] = n_unobserved
+    return out
+
+
+class SSCMetrics:
+    """All-layer, above-floor and never-observed scores of scene-completion frames (see the module doc).
+
+        m = SSCMetrics(num_classes=20, floor_layers=1)
+        for pred, target, invalid, unobserved in frames:
+            m.update(pred, target, invalid, unobserved)
+        m.compute()["miou_above_floor"]
+
+    Three accumulators: `all` (SSCConfusion over every layer; its scores are `SSCConfusion`'s),
+    `above_floor` (z >= floor_layers) and `unobserved` (a 2-class SSCConfusion of occupied vs empty on
+    the scored, above-floor voxels of the unobserved mask). Grids are [..., X, Y, Z] with z last.
+    """
+
+    def __init__(self, num_classes: int = 20, floor_layers: int = 0):
+        if isinstance(floor_layers, bool) or not isinstance(floor_layers, (int, np.integer)) or floor_layers < 0:
+            raise BadArgumentError(f"SSCMetrics: floor_layers: expected an int >= 0, found {floor_layers!r}")
+        self.all = SSCConfusion(num_classes)
+        self.above_floor = SSCConfusion(num_classes)
+        self.unobserved = SSCConfusion(2)
+        self.num_classes = self.all.num_classes
+        self.floor_layers = int(floor_layers)
+
+    def update(self, pred, target, invalid=None, unobserved=None, frames: int | None = None) -> None:
+        """Add frame(s) as `SSCConfusion.update` does; `unobserved` (nonzero = never observed) feeds the
+        never-observed scores and may be None (a frame without a mask adds nothing to them)."""
+        p, t = _to_numpy(pred), _to_numpy(target)
+        inv = None if invalid is None else _to_numpy(invalid)
+        u = None if unobserved is None else _to_numpy(unobserved)
+        k = self.floor_layers
+        if t.ndim < 1 or t.shape[-1] <= k:
+            raise BadArgumentError(f"SSCMetrics.update: target: expected more than floor_layers = {k} z layers "
+                                   f"(the last axis), found shape {t.shape}")
+        if u is not None and u.shape != t.shape:
+            raise BadArgumentError(f"SSCMetrics.update: unobserved: expected the target's shape {t.shape}, "
+                                   f"found {u.shape}")
+        self.all.update(p, t, inv, frames=frames)  # validates the other shapes and the classes
+        if frames is None:
+            frames = 1 if t.ndim <= 3 else int(np.prod(t.shape[:-3]))
+        p, t = p[..., k:], t[..., k:]
+        inv = None if inv is None else inv[..., k:]
+        self.above_floor.update(p, t, inv, frames=frames)
+        if u is not None:
+            scored = (u[..., k:] != 0) & (t != IGNORE_INDEX)
+            if inv is not None:
+                scored &= inv != 1
+            occ_t = np.where(scored, t != 0, IGNORE_INDEX).astype(np.uint8)
+            self.unobserved.update((p != 0).astype(np.uint8), occ_t, frames=frames)
+
+    def merge(self, other: SSCMetrics) -> SSCMetrics:
+        """Add `other`'s counts (same num_classes and floor_layers) into this one (returns self)."""
+        if not isinstance(other, SSCMetrics) or other.floor_layers != self.floor_layers:
+            found = other.floor_layers if isinstance(other, SSCMetrics) else type(other).__name__
+            raise BadArgumentError(f"SSCMetrics.merge: expected an SSCMetrics with floor_layers "
+                                   f"{self.floor_layers}, found {found}")
+        self.all.merge(other.all)
+        self.above_floor.merge(other.above_floor)
+        self.unobserved.merge(other.unobserved)
+        return self
+
+    def compute(self) -> dict:
+        """`SSCConfusion.compute()`'s keys (all layers) plus floor_layers, iou/precision/recall/miou/
+        per_class_iou _above_floor, voxels_above_floor, unobserved_precision/recall/iou (None without
+        never-observed voxels) and unobserved_voxels; fractions in [0, 1]."""
+        return ssc_metrics(self.all.matrix, self.above_floor.matrix, self.unobserved.matrix, self.all.frames,
+                           self.floor_layers)

@@ -44,7 +44,10 @@ def test_scores_equal_in_memory_oracle(tmp_path):
             conf.update(guess, target)
     want = conf.compute()
     assert r["frames"] == 3 and r["sequences"] == ["08"] and r["split"] == "valid"
-    assert r["metrics"] == want
+    assert {k: r["metrics"][k] for k in want} == want  # the all-layer keys and values of SSCConfusion
+    # floor_layers 0: the above-floor scores are the all-layer ones; no .occluded files: no unobserved scores
+    assert r["metrics"]["iou_above_floor"] == want["iou"] and r["metrics"]["miou_above_floor"] == want["miou"]
+    assert r["metrics"]["unobserved_iou"] is None and r["metrics"]["unobserved_voxels"] == 0
     assert r["confusion"] == conf.matrix.tolist()
     assert r["class_names"] == list(CLASS_NAMES) and r["per_class"]["car"] == want["per_class_iou"][1]
     assert 0.2 < r["metrics"]["iou"] < 0.95  # a real, imperfect score (not trivially 0 or 1)

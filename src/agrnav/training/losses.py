@@ -9,10 +9,16 @@ normalised, and ln(0.001) < 0 would otherwise give a negative weight.
 
 The two-class occupancy network (OPNet baseline) is trained on occupancy targets: class 1 for the
 occupied learning classes 1..19, 0 for empty, 255 kept as ignore.
+
+Never-observed voxels (the `.occluded` mask of loop data) can weigh more: `ssc_cross_entropy(...,
+unobserved, unobserved_weight)` multiplies their per-voxel loss by `unobserved_weight` in the
+weighted mean (TrainConfig.unobserved_weight), which is where a scene-completion network has to
+predict instead of copy its input.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -81,12 +87,18 @@ def to_occupancy_target(target: torch.Tensor) -> torch.Tensor:
     return torch.where(target == IGNORE_INDEX, target, occ)
 
 
-def ssc_cross_entropy(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None) -> torch.Tensor:
+def ssc_cross_entropy(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None,
+                      unobserved: torch.Tensor | None = None, unobserved_weight: float = 1.0) -> torch.Tensor:
     """Weighted cross-entropy over voxels, ignoring label 255.
 
     logits [B, C, X, Y, Z] float, target [B, X, Y, Z] integer. The mean is weighted (sum of
     w_target * nll over sum of w_target), as torch's CrossEntropyLoss does. A batch whose every
     voxel is ignored gives a zero loss that still carries a graph, instead of NaN.
+
+    `unobserved` (bool [B, X, Y, Z], the never-observed voxels) with `unobserved_weight` u >= 0: each
+    voxel also gets a voxel weight v = u where unobserved, 1 elsewhere, and the loss is
+    sum(w_target * v * nll) / sum(w_target * v). With u = 1 (or no mask) this is the plain loss
+    above, computed the same way (bit for bit).
     """
     if logits.ndim != 5 or target.ndim != 4 or logits.shape[0] != target.shape[0] \
             or logits.shape[2:] != target.shape[1:]:
@@ -95,13 +107,36 @@ def ssc_cross_entropy(logits: torch.Tensor, target: torch.Tensor, weight: torch.
     if weight is not None and weight.shape != (logits.shape[1],):
         raise BadArgumentError(f"ssc_cross_entropy: weight expected shape ({logits.shape[1]},), "
                                f"found {tuple(weight.shape)}")
+    if not (math.isfinite(unobserved_weight) and unobserved_weight >= 0):
+        raise BadArgumentError(f"ssc_cross_entropy: unobserved_weight expected a finite number >= 0, "
+                               f"found {unobserved_weight!r}")
+    if unobserved is not None and unobserved.shape != target.shape:
+        raise BadArgumentError(f"ssc_cross_entropy: unobserved expected the target's shape {tuple(target.shape)}, "
+                               f"found {tuple(unobserved.shape)}")
     target = target.long()
     valid = target != IGNORE_INDEX
     if not bool(valid.any()):
         return logits.sum() * 0.0
+    if unobserved is not None and unobserved_weight != 1.0:
+        return _voxel_weighted_cross_entropy(logits, target, weight, valid,
+                                             torch.where(unobserved.bool(), float(unobserved_weight), 1.0))
     if weight is not None:
         w_sum = weight.to(logits.dtype)[target[valid]].sum()
         if not bool(w_sum > 0):
             return logits.sum() * 0.0
     return F.cross_entropy(logits, target, weight=None if weight is None else weight.to(logits.dtype),
                            ignore_index=IGNORE_INDEX)
+
+
+def _voxel_weighted_cross_entropy(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None,
+                                  valid: torch.Tensor, voxel_weight: torch.Tensor) -> torch.Tensor:
+    """sum(w_class[target] * voxel_weight * nll) / sum(w_class[target] * voxel_weight) over valid voxels;
+    a zero denominator gives a zero loss with a graph."""
+    nll = F.cross_entropy(logits, target, reduction="none", ignore_index=IGNORE_INDEX)  # [B,X,Y,Z], 0 if ignored
+    w = voxel_weight.to(logits.dtype) * valid
+    if weight is not None:
+        w = w * weight.to(logits.dtype)[torch.where(valid, target, 0)]
+    den = w.sum()
+    if not bool(den > 0):
+        return logits.sum() * 0.0
+    return (w * nll).sum() / den

@@ -6,6 +6,13 @@ cross-entropy with w_c = 1 / ln(f_c + 0.001) and label 255 ignored (see `losses`
 epoch with the SemanticKITTI completion metrics; the best checkpoint is kept by validation mIoU (or
 IoU). The two-class OPNet baseline is trained the same way on occupancy targets.
 
+Our extensions for the simulator's loop data (all off by default, so the paper's recipe is
+unchanged): `in_channels: 2` feeds the observed-free `.free` grid as a second input channel;
+`unobserved_weight` multiplies the loss of never-observed voxels (the `.occluded` mask);
+`floor_layers` leaves the bottom z layers (the floor slab) out of the headline `*_above_floor`
+validation metrics, which `select_best_by` may pick; `amp: bf16` runs forward and loss under
+bfloat16 autocast (validation stays fp32).
+
     cfg = load_train_config("tiny", overrides=["data_root=/tmp/data", "epochs=2"])
     out_dir = train(cfg)
 
@@ -50,6 +57,11 @@ from agrnav.training.losses import (
 
 PRESETS_DIR = Path(__file__).resolve().parent.parent / "presets"
 
+#: Validation metrics logged (as val_<key>) besides iou, precision, recall and miou; the unobserved ones
+#: are None when the validation frames have no never-observed scored voxel.
+VALIDATION_EXTRA_KEYS = ("iou_above_floor", "precision_above_floor", "recall_above_floor", "miou_above_floor",
+                         "unobserved_precision", "unobserved_recall", "unobserved_iou")
+
 #: Fields a resumed run may change; every other field must match the saved config.
 RESUMABLE_CHANGES = frozenset({"epochs", "max_time_s", "progress", "num_workers", "device", "num_threads", "resume"})
 
@@ -85,8 +97,19 @@ class TrainConfig:
         default="semantic_kitti",
         metadata={"help": "class-weight counts: SemanticKITTI constants, counted on the training split, or all 1"})
     flip_augment: bool = field(default=True, metadata={"help": "random x and y flips of training frames"})
-    select_best_by: Literal["miou", "iou"] = field(
-        default="miou", metadata={"help": "validation metric that picks the best checkpoint"})
+    select_best_by: Literal["miou", "iou", "miou_above_floor", "iou_above_floor"] = field(
+        default="miou", metadata={"help": "validation metric that picks the best checkpoint (the *_above_floor "
+                                          "ones leave out the bottom floor_layers z layers)"})
+    in_channels: int = field(
+        default=1, metadata={"help": "model input channels: 1 = occupancy (the paper), 2 = occupancy and the "
+                                     "observed-free .free grid (our extension); written into model_kwargs"})
+    unobserved_weight: float = field(
+        default=1.0, metadata={"help": "factor on the per-voxel loss of never-observed voxels (the .occluded "
+                                       "mask); 1 = the plain class-weighted loss"})
+    floor_layers: int = field(
+        default=0, metadata={"help": "bottom z layers left out of the *_above_floor validation metrics"})
+    amp: Literal["off", "bf16"] = field(
+        default="off", metadata={"help": "bf16: forward and loss under torch.autocast(bfloat16); off: fp32"})
     num_workers: int = field(default=0, metadata={"help": "DataLoader worker processes"})
     seed: int = field(default=0, metadata={"help": "seed of initialisation, shuffling and flips"})
     device: str = field(default="auto", metadata={"help": "cpu, cuda or auto"})
@@ -128,6 +151,15 @@ class TrainConfig:
         need(self.valid_split is not None or self.valid_sequences is not None, "valid_split",
              "a split name or valid_sequences")
         need(bool(self.out_dir), "out_dir", "a folder path")
+        need(self.in_channels in (1, 2), "in_channels", "1 (occupancy) or 2 (occupancy, observed free)")
+        need(math.isfinite(self.unobserved_weight) and self.unobserved_weight >= 0, "unobserved_weight",
+             "a finite number >= 0")
+        need(0 <= self.floor_layers < self.grid_shape[2], "floor_layers",
+             f"an int in [0, grid_shape[2] = {self.grid_shape[2]})")
+        if "in_channels" in self.model_kwargs and self.model_kwargs["in_channels"] != self.in_channels:
+            raise BadConfigError(f"TrainConfig.model_kwargs['in_channels']: expected TrainConfig.in_channels "
+                                 f"({self.in_channels}) or no entry, found {self.model_kwargs['in_channels']!r}; "
+                                 f"set in_channels instead")
 
 
 # ----- presets and overrides -----------------------------------------------------------------------
@@ -202,10 +234,14 @@ def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...]
 # ----- model construction and checkpoints ----------------------------------------------------------
 def build_train_model(cfg: TrainConfig) -> tuple[torch.nn.Module, dict]:
     """(build_model(cfg.model, **kwargs), kwargs), with grid_z = grid_shape[2] added when the model
-    takes it; the kwargs returned are the ones that rebuild the model from the checkpoint."""
+    takes it and in_channels = cfg.in_channels when it is not 1 (so 1-channel checkpoints keep the
+    model_kwargs they always had); the kwargs returned are the ones that rebuild the model from the
+    checkpoint."""
     from agrnav.perception import build_model
 
     kwargs = dict(cfg.model_kwargs)
+    if cfg.in_channels != 1:
+        kwargs["in_channels"] = cfg.in_channels
     if "grid_z" not in kwargs:
         try:
             with_z = {**kwargs, "grid_z": cfg.grid_shape[2]}
@@ -224,7 +260,7 @@ def model_num_classes(model: torch.nn.Module, cfg: TrainConfig) -> int:
     with torch.no_grad():
         was = model.training
         model.eval()
-        out = model(torch.zeros(1, 1, *cfg.grid_shape))
+        out = model(torch.zeros(1, cfg.in_channels, *cfg.grid_shape))
         model.train(was)
     return int(out.shape[1])
 
@@ -306,9 +342,12 @@ def _datasets(cfg: TrainConfig):
     def split_args(split, sequences):
         return {"sequences": list(sequences)} if sequences is not None else {"split": split}
 
+    # the never-observed masks: for the loss only when they weigh differently; always for validation
     train_ds = SemanticKittiDataset(cfg.data_root, shape=cfg.grid_shape, augment=cfg.flip_augment, seed=cfg.seed,
+                                    in_channels=cfg.in_channels, with_unobserved=cfg.unobserved_weight != 1.0,
                                     **split_args(cfg.train_split, cfg.train_sequences))
     valid_ds = SemanticKittiDataset(cfg.valid_root or cfg.data_root, shape=cfg.grid_shape, augment=False,
+                                    in_channels=cfg.in_channels, with_unobserved=True,
                                     **split_args(cfg.valid_split, cfg.valid_sequences))
     if len(train_ds) == 0 or len(valid_ds) == 0:
         raise BadArgumentError(f"train: expected frames in both splits, found {len(train_ds)} training and "
@@ -387,7 +426,7 @@ def train(cfg: TrainConfig) -> Path:
 def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     from tqdm import tqdm
 
-    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusion
+    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusions
 
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
@@ -467,15 +506,18 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         steps = 0
         bar = tqdm(total=n_steps, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="step", leave=False,
                    disable=not (cfg.progress and ctx.is_main))
-        for x, y in loader:
+        for batch in loader:
             if steps >= n_steps:
                 break
-            x = x.to(ctx.device, non_blocking=True)
-            y = y.to(ctx.device, non_blocking=True)
+            x = batch[0].to(ctx.device, non_blocking=True)
+            y = batch[1].to(ctx.device, non_blocking=True)
+            unobserved = batch[2].to(ctx.device, non_blocking=True) if len(batch) > 2 else None
             if occupancy:
                 y = to_occupancy_target(y)
-            logits = net(x)
-            loss = ssc_cross_entropy(logits, y, weight)
+            with torch.autocast(ctx.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16"):
+                logits = net(x)
+                # the loss in fp32 whatever the forward ran in (.float() is a no-op on fp32 logits)
+                loss = ssc_cross_entropy(logits.float(), y, weight, unobserved, cfg.unobserved_weight)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -493,13 +535,14 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         scheduler.step()
 
         net.eval()
-        conf, frames = confusion_over(model, valid_ds, valid_indices, ctx.device, cfg.batch_size, num_classes,
-                                      progress=cfg.progress and ctx.is_main, desc=f"valid {epoch + 1}")
-        conf = ddp.all_reduce_sum(conf, ctx)
+        confs, frames = confusion_over(model, valid_ds, valid_indices, ctx.device, cfg.batch_size, num_classes,
+                                       progress=cfg.progress and ctx.is_main, desc=f"valid {epoch + 1}",
+                                       floor_layers=cfg.floor_layers)
+        confs = {k: ddp.all_reduce_sum(v, ctx) for k, v in confs.items()}
         frames = int(ddp.all_reduce_sum(torch.tensor([frames], dtype=torch.int64), ctx).item())
         totals = ddp.all_reduce_sum(torch.stack([loss_sum.cpu(), torch.tensor(float(steps), dtype=torch.float64)]),
                                     ctx)
-        metrics = metrics_from_confusion(conf.numpy(), frames)
+        metrics = metrics_from_confusions(confs, frames, cfg.floor_layers)
         value = float(metrics[cfg.select_best_by])
         improved = is_better(value, best_value)
         if improved:
@@ -508,12 +551,14 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
                "train_loss": float(totals[0] / totals[1]) if totals[1] > 0 else float("nan"),
                "lr": lr_used, "epoch_time_s": time.monotonic() - t_epoch, "elapsed_s": elapsed(),
                "val_iou": metrics["iou"], "val_precision": metrics["precision"], "val_recall": metrics["recall"],
-               "val_miou": metrics["miou"], "val_frames": frames, "best": improved,
+               "val_miou": metrics["miou"], **{f"val_{k}": metrics[k] for k in VALIDATION_EXTRA_KEYS},
+               "val_frames": frames, "best": improved,
                "stopped_by_time": out_of_time, "val_per_class_iou": list(metrics["per_class_iou"])}
         if ctx.is_main:
             info = {"epoch": epoch + 1, "global_step": global_step, "select_best_by": cfg.select_best_by,
                     "value": value, "metrics": {k: row[k] for k in ("val_iou", "val_precision", "val_recall",
-                                                                    "val_miou")}}
+                                                                    "val_miou", *(f"val_{m}" for m in
+                                                                                  VALIDATION_EXTRA_KEYS))}}
             if improved:
                 _save(model, cfg, model_kwargs, best_dir, info)
             _save(model, cfg, model_kwargs, last_dir, info)
