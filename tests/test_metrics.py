@@ -239,3 +239,104 @@ def test_torch_tensors_accepted():
     conf.update(pred, target, invalid=torch.tensor([[False, True], [False, False]]))
     m = conf.matrix
     assert m[1, 1] == 1 and m[0, 1] == 1 and m.sum() == 2
+
+
+# ----- above-floor and never-observed scores (SSCMetrics) -------------------------------------------
+def test_above_floor_and_unobserved_hand_computed():
+    from agrnav.metrics import SSCMetrics
+
+    # one column pair [X=1, Y=2, Z=3], floor_layers 1; per voxel (y, z): pred, target, invalid, unobserved
+    #   (0,0) 9  9  .  .   floor layer
+    #   (0,1) 1  1  .  U
+    #   (0,2) 0 13  .  U
+    #   (1,0) 9  0  .  U   floor layer: not in the unobserved scores
+    #   (1,1) 13 0  I  U   invalid: nowhere
+    #   (1,2) 13 13 .  .
+    pred = np.array([[[9, 1, 0], [9, 13, 13]]], dtype=np.uint8)
+    target = np.array([[[9, 1, 13], [0, 0, 13]]], dtype=np.uint8)
+    invalid = np.array([[[0, 0, 0], [0, 1, 0]]], dtype=np.uint8)
+    unobserved = np.array([[[0, 1, 1], [1, 1, 0]]], dtype=bool)
+    m = SSCMetrics(20, floor_layers=1)
+    m.update(pred, target, invalid, unobserved)
+    r = m.compute()
+    # all layers, pairs (9,9) (1,1) (0,13) (9,0) (13,13): 3 occupied hits of 4 predicted, 4 true, 5 in the union
+    assert (r["precision"], r["recall"], r["iou"]) == (0.75, 0.75, 0.6)
+    assert r["voxels"] == 5 and r["frames"] == 1 and r["floor_layers"] == 1
+    # z >= 1, pairs (1,1) (0,13) (13,13): 2 hits of 2 predicted, 3 true, 3 in the union
+    assert r["precision_above_floor"] == 1.0
+    assert r["recall_above_floor"] == pytest.approx(2 / 3) and r["iou_above_floor"] == pytest.approx(2 / 3)
+    assert r["voxels_above_floor"] == 3
+    # car 1/1, building 1/(1 + 0 + 1), road absent above the floor
+    assert r["per_class_iou_above_floor"][1] == 1.0 and r["per_class_iou_above_floor"][13] == 0.5
+    assert r["per_class_iou_above_floor"][9] == 0.0 and r["per_class_iou"][9] == 0.5
+    assert r["miou_above_floor"] == pytest.approx(1.5 / 19)
+    # never observed, z >= 1, valid: (0,1) occupied hit, (0,2) an occupied voxel predicted empty
+    assert (r["unobserved_precision"], r["unobserved_recall"], r["unobserved_iou"]) == (1.0, 0.5, 0.5)
+    assert r["unobserved_voxels"] == 2
+    # the all-layer keys are SSCConfusion's, value for value
+    conf = SSCConfusion(20)
+    conf.update(pred, target, invalid)
+    assert {k: r[k] for k in conf.compute()} == conf.compute()
+
+
+def _oracle_occupancy(pred, target, scored):
+    tp = fp = fn = 0
+    for p, t, s in zip(pred.ravel(), target.ravel(), scored.ravel()):
+        if s:
+            tp += p != 0 and t != 0
+            fp += p != 0 and t == 0
+            fn += p == 0 and t != 0
+    div = lambda a, b: a / b if b else 0.0  # noqa: E731
+    return div(tp, tp + fp), div(tp, tp + fn), div(tp, tp + fp + fn), tp + fp + fn
+
+
+@pytest.mark.parametrize("seed,floor", [(0, 0), (1, 1), (2, 3)])
+def test_ssc_metrics_equal_brute_force_and_stream(seed, floor):
+    from agrnav.metrics import SSCMetrics
+
+    rng = np.random.default_rng(seed)
+    frames = []
+    for _ in range(3):
+        shape = (4, 3, 5)
+        target = rng.choice(np.array([0, 0, 0, 1, 9, 13, 255], dtype=np.uint8), size=shape)
+        frames.append((rng.integers(0, 20, size=shape).astype(np.uint8), target,
+                       (rng.random(shape) < 0.15).astype(np.uint8), rng.random(shape) < 0.5))
+    whole, merged = SSCMetrics(20, floor), SSCMetrics(20, floor)
+    for p, t, inv, u in frames:
+        whole.update(p, t, inv, u)
+        part = SSCMetrics(20, floor)
+        part.update(p, t, inv, u)
+        merged.merge(part)
+    r = whole.compute()
+    assert r == merged.compute() and r["frames"] == 3
+    p, t, inv, u = (np.concatenate([f[k] for f in frames]) for k in range(4))
+    _, every = _oracle(p, t, inv, 20)
+    _, above = _oracle(p[..., floor:], t[..., floor:], inv[..., floor:], 20)
+    for suffix, want in (("", every), ("_above_floor", above)):
+        for k in ("iou", "precision", "recall", "miou"):
+            assert r[k + suffix] == pytest.approx(want[k]), k + suffix
+        np.testing.assert_allclose(r["per_class_iou" + suffix], want["per_class_iou"], rtol=1e-12)
+    if floor:  # the floor layers hold scored voxels, so leaving them out changes the scores
+        assert r["voxels_above_floor"] < r["voxels"] and r["iou_above_floor"] != r["iou"]
+    scored = u[..., floor:] & (t[..., floor:] != 255) & (inv[..., floor:] != 1)
+    prec, rec, iou, n = _oracle_occupancy(p[..., floor:], t[..., floor:], scored)
+    assert n > 0 and r["unobserved_voxels"] == int(scored.sum())
+    assert (r["unobserved_precision"], r["unobserved_recall"], r["unobserved_iou"]) == pytest.approx((prec, rec, iou))
+
+
+def test_ssc_metrics_without_masks_and_bad_inputs():
+    from agrnav.metrics import SSCMetrics
+
+    m = SSCMetrics(20, floor_layers=2)
+    m.update(np.ones((2, 2, 4), np.uint8), np.ones((2, 2, 4), np.uint8))
+    r = m.compute()
+    assert r["unobserved_iou"] is None and r["unobserved_voxels"] == 0 and r["iou_above_floor"] == 1.0
+    with pytest.raises(BadArgumentError, match=r"floor_layers: expected an int >= 0, found -1"):
+        SSCMetrics(20, floor_layers=-1)
+    with pytest.raises(BadArgumentError, match=r"more than floor_layers = 2 z layers .* found shape \(2, 2, 2\)"):
+        m.update(np.ones((2, 2, 2), np.uint8), np.ones((2, 2, 2), np.uint8))
+    with pytest.raises(BadArgumentError, match=r"unobserved: expected the target's shape \(2, 2, 4\), found \(2, 2\)"):
+        m.update(np.ones((2, 2, 4), np.uint8), np.ones((2, 2, 4), np.uint8), unobserved=np.ones((2, 2), bool))
+    assert m.compute() == r  # a refused update adds nothing
+    with pytest.raises(BadArgumentError, match="floor_layers 2, found 0"):
+        m.merge(SSCMetrics(20))

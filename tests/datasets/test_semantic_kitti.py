@@ -360,3 +360,122 @@ def test_import_without_torch_side_effect():
     code = "import sys, agrnav.datasets, agrnav.metrics; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# ----- the .free extension, 2-channel items and never-observed masks ------------------------------------
+def _loop_root(tmp_path, frames=tuple(range(0, 60, 5)), seed=3, free=True, occluded=True):
+    """Frames like the simulator's loop writes them: .free = observed free, .occluded = never observed
+    (neither occupied nor free), disjoint from the input."""
+    rng = np.random.default_rng(seed)
+    truth = {}
+    for f in frames:
+        grid, classes, raw, invalid = _rand_frame(rng)
+        free_grid = (rng.random(SHAPE) < 0.5) & ~grid
+        unobserved = ~grid & ~free_grid
+        sk.write_frame(tmp_path / "sequences" / "00" / "voxels", f, grid, raw, invalid,
+                       occluded=unobserved if occluded else None, free=free_grid if free else None)
+        truth[f"{f:06d}"] = (grid, free_grid, unobserved, classes, invalid)
+    return tmp_path, truth
+
+
+def test_free_file_round_trip_byte_exact_like_bin(tmp_path):
+    rng = np.random.default_rng(5)
+    grid, _, raw, invalid = _rand_frame(rng)
+    free = (rng.random(SHAPE) < 0.4) & ~grid
+    paths = sk.write_frame(tmp_path, 7, grid, raw, invalid, free=free)
+    assert paths["free"] == sk.frame_paths(tmp_path, 7)["free"] == tmp_path / "000007.free"
+    assert paths["free"].read_bytes() == np.packbits(free.reshape(-1)).tobytes()  # the .bin format, MSB first
+    assert paths["free"].stat().st_size == sk.packed_nbytes(SHAPE)
+    fr = sk.read_frame(tmp_path, 7, SHAPE)
+    np.testing.assert_array_equal(fr.free, free)
+    np.testing.assert_array_equal(sk.read_free(paths["free"], SHAPE), free)
+    np.testing.assert_array_equal(fr.input, grid)
+    assert fr.occluded is None
+    # absent file: Frame.free is None; a wrong shape is refused before anything is written
+    sk.write_frame(tmp_path, 8, grid)
+    assert sk.read_frame(tmp_path, 8, SHAPE).free is None
+    with pytest.raises(BadArgumentError, match=r"write_frame: free: expected shape \(8, 8, 4\), found \(8, 8\)"):
+        sk.write_frame(tmp_path, 9, grid, free=np.zeros((8, 8), bool))
+    assert not sk.frame_paths(tmp_path, 9)["bin"].exists()
+    # a truncated .free names the file and the sizes
+    paths["free"].write_bytes(b"\0" * 3)
+    with pytest.raises(BadInputFileError, match=r"000007\.free: expected 32 bytes .* found 3 bytes"):
+        sk.read_frame(tmp_path, 7, SHAPE)
+
+
+def test_two_channel_items_stack_bin_and_free(tmp_path):
+    import torch
+    root, truth = _loop_root(tmp_path)
+    ds = sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=2)
+    for i, (_, fid) in enumerate(ds.frames):
+        x, y = ds[i]
+        grid, free, _, classes, invalid = truth[fid]
+        assert x.dtype == torch.float32 and tuple(x.shape) == (2, *SHAPE)
+        np.testing.assert_array_equal(x[0].numpy(), grid)
+        np.testing.assert_array_equal(x[1].numpy(), free)
+        want = classes.astype(np.int64)
+        want[invalid] = 255
+        np.testing.assert_array_equal(y.numpy(), want)
+    xb, yb = next(iter(torch.utils.data.DataLoader(ds, batch_size=3)))
+    assert tuple(xb.shape) == (3, 2, *SHAPE) and tuple(yb.shape) == (3, *SHAPE)
+    # the 1-channel view of the same data is today's item
+    x1, _ = sk.SemanticKittiDataset(root, split="train", shape=SHAPE)[0]
+    assert tuple(x1.shape) == (1, *SHAPE) and torch.equal(x1[0], ds[0][0][0])
+
+
+def test_two_channel_dataset_without_free_names_the_file(tmp_path):
+    root, _ = _loop_root(tmp_path, frames=(0, 5), free=False)
+    ds = sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=2)
+    with pytest.raises(BadInputFileError, match=r"sequences[/\\]00[/\\]voxels[/\\]000000\.free: expected the "
+                                                  r"observed-free .free file .* found none"):
+        ds[0]
+    for bad in (0, 3, True, "2"):
+        with pytest.raises(BadArgumentError, match=r"in_channels: expected 1 \(occupancy\) or 2"):
+            sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=bad)
+
+
+def test_unobserved_mask_items_and_the_missing_file_default(tmp_path):
+    import torch
+    root, truth = _loop_root(tmp_path, frames=(0, 5))
+    ds = sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=2, with_unobserved=True)
+    x, y, unobserved = ds[1]
+    assert unobserved.dtype == torch.bool and tuple(unobserved.shape) == SHAPE
+    np.testing.assert_array_equal(unobserved.numpy(), truth["000005"][2])
+    # in loop data the three are a partition: occupied, observed free, never observed
+    assert torch.equal(x[0].bool() ^ x[1].bool() ^ unobserved, torch.ones(SHAPE, dtype=torch.bool))
+    _, _, u2 = next(iter(torch.utils.data.DataLoader(ds, batch_size=2)))
+    assert u2.dtype == torch.bool and tuple(u2.shape) == (2, *SHAPE)
+    root2, _ = _loop_root(tmp_path / "b", frames=(0,), occluded=False)
+    _, _, none = sk.SemanticKittiDataset(root2, split="train", shape=SHAPE, with_unobserved=True)[0]
+    assert not none.any()
+
+
+def test_flips_are_identical_across_channels_target_and_mask(tmp_path):
+    root, _ = _loop_root(tmp_path)
+    plain = sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=2, with_unobserved=True)
+    aug = sk.SemanticKittiDataset(root, split="train", shape=SHAPE, in_channels=2, with_unobserved=True,
+                                  augment=True, seed=11)
+    aug.set_epoch(2)
+    seen = set()
+    for i in range(len(plain)):
+        x0, y0, u0 = (t.numpy() for t in plain[i])
+        x1, y1, u1 = (t.numpy() for t in aug[i])
+        fx, fy = sk.flip_choice(11, 2, i)
+        seen.add((fx, fy))
+        sl = (slice(None, None, -1 if fx else 1), slice(None, None, -1 if fy else 1))
+        np.testing.assert_array_equal(x1, x0[(slice(None), *sl)])  # both channels: x, y axes 1, 2
+        np.testing.assert_array_equal(y1, y0[sl])
+        np.testing.assert_array_equal(u1, u0[sl])
+        # the flipped triple is still a partition
+        assert np.all(x1[0].astype(bool) ^ x1[1].astype(bool) ^ u1)
+    assert len(seen) >= 3
+
+
+def test_flip_xy_flips_extra_masks_the_same_way():
+    a = np.arange(2 * 3 * 4 * 2).reshape(2, 3, 4, 2)  # [C, X, Y, Z]
+    b, m = a[0] * 10, a[1] % 2 == 0
+    fa, fb, fm = sk.flip_xy(a, b, True, True, m)
+    np.testing.assert_array_equal(fa, a[:, ::-1, ::-1])
+    np.testing.assert_array_equal(fb, b[::-1, ::-1])
+    np.testing.assert_array_equal(fm, m[::-1, ::-1])
+    assert fm.flags.c_contiguous and fa.flags.c_contiguous

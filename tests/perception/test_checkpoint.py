@@ -160,3 +160,23 @@ def test_missing_directory_and_unknown_model(tmp_path, saved):
     (d / CONFIG_FILE).write_text(yaml.safe_dump(cfg))
     with pytest.raises(CheckpointMismatchError, match="resnet"):
         load_checkpoint(d)
+
+
+@pytest.mark.parametrize("name,kwargs", [("sconet", {"grid_z": 8}), ("lmscnet_ss", {"grid_z": 8}), ("opnet", {})])
+def test_two_channel_round_trip_and_one_channel_default(tmp_path, name, kwargs):
+    torch.manual_seed(0)
+    m = build_model(name, **kwargs, in_channels=2).eval()
+    save_checkpoint(tmp_path / "two", m, name, {**kwargs, "in_channels": 2}, grid_shape=(16, 16, 8), voxel_m=0.2)
+    assert yaml.safe_load((tmp_path / "two" / CONFIG_FILE).read_text())["model_kwargs"]["in_channels"] == 2
+    m2, cfg = load_checkpoint(tmp_path / "two")
+    assert cfg.in_channels == 2 and m2.in_channels == 2
+    x = (torch.rand(1, 2, 16, 16, 8) > 0.5).float()
+    with torch.no_grad():
+        assert torch.equal(m(x), m2(x))
+    # a 2-channel model saved as 1-channel does not fit: the first conv's shape is listed
+    with pytest.raises(CheckpointMismatchError, match="enc1.conv1"):
+        save_checkpoint(tmp_path / "bad", m, name, kwargs, grid_shape=(16, 16, 8), voxel_m=0.2)
+    # a config without the field (every checkpoint written before it existed) is 1-channel
+    save_checkpoint(tmp_path / "one", build_model(name, **kwargs), name, kwargs, grid_shape=(16, 16, 8), voxel_m=0.2)
+    m1, cfg1 = load_checkpoint(tmp_path / "one")
+    assert "in_channels" not in cfg1.model_kwargs and cfg1.in_channels == 1 and m1.in_channels == 1

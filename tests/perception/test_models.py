@@ -127,3 +127,132 @@ def test_overfit_one_frame():
     with torch.no_grad():
         pred = model(x).argmax(1)[0].numpy()
     assert _iou(pred > 0, target > 0) > 0.9
+
+
+# ----- in_channels (2 = occupancy + observed free, our extension) --------------------------------------
+FIRST_CONV = {"sconet": ("enc1.conv1.depthwise.weight", "enc1.conv1.pointwise.weight"),
+              "sconet_no_cca": ("enc1.conv1.depthwise.weight", "enc1.conv1.pointwise.weight"),
+              "sconet_no_mvit": ("enc1.conv1.depthwise.weight", "enc1.conv1.pointwise.weight"),
+              "sconet_no_dsc": ("enc1.conv1.weight",), "lmscnet_ss": ("enc1.conv1.weight",),
+              "opnet": ("enc1.conv1.weight",)}
+
+
+def _kw(name, z, **extra):
+    return {**({} if name == "opnet" else {"grid_z": z}), **extra}
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_two_channel_models_run_and_the_free_channel_gets_gradients(name):
+    torch.manual_seed(0)
+    model = build_model(name, **_kw(name, 8, in_channels=2))
+    assert model.in_channels == 2
+    x = (torch.rand(2, 2, 16, 8, 8) > 0.6).float()
+    logits = model(x)
+    assert logits.shape == (2, 2 if name == "opnet" else 20, 16, 8, 8)
+    logits.logsumexp(1).mean().backward()
+    grads = [p.grad for p in model.parameters() if p.requires_grad]
+    assert all(g is not None and torch.isfinite(g).all() for g in grads)
+    # the weights that read the second channel learn: the free channel reaches the loss
+    first = dict(model.named_parameters())[FIRST_CONV[name][-1]].grad
+    second_half = first[:, 1] if name == "opnet" else first[:, 8:]
+    assert float(second_half.abs().sum()) > 0
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_in_channels_1_is_the_default_network(name):
+    """Explicit in_channels=1 builds the default network: same names, shapes, initial values, outputs."""
+    torch.manual_seed(3)
+    default = build_model(name, **_kw(name, 8))
+    torch.manual_seed(3)
+    explicit = build_model(name, **_kw(name, 8, in_channels=1))
+    a, b = default.state_dict(), explicit.state_dict()
+    assert list(a) == list(b)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    x = (torch.rand(1, 1, 16, 8, 8) > 0.6).float()
+    with torch.no_grad():
+        assert torch.equal(default.eval()(x), explicit.eval()(x))
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_two_channels_widen_only_the_first_conv(name):
+    z = 8
+    one, two = build_model(name, **_kw(name, z)), build_model(name, **_kw(name, z, in_channels=2))
+    s1, s2 = one.state_dict(), two.state_dict()
+    assert list(s1) == list(s2)
+    diff = {k for k in s1 if s1[k].shape != s2[k].shape}
+    assert diff == set(FIRST_CONV[name])
+    for k in diff:  # the input-channel axis (dim 1, or dim 0 of a depthwise conv) doubles
+        axis = 0 if "depthwise" in k else 1
+        assert s2[k].shape[axis] == 2 * s1[k].shape[axis]
+        assert s2[k].shape[:axis] + s2[k].shape[axis + 1:] == s1[k].shape[:axis] + s1[k].shape[axis + 1:]
+    c1 = 8 if name == "opnet" else 32
+    # extra parameters: one more input channel (opnet, 3x3x3) or Z more 2D channels
+    extra = {"opnet": c1 * 27, "lmscnet_ss": c1 * z * 9, "sconet_no_dsc": c1 * z * 9}.get(name, z * (9 + c1))
+    assert n_params(two) - n_params(one) == extra
+
+
+@pytest.mark.parametrize("name", ["sconet", "lmscnet_ss"])
+def test_height_as_channels_order_is_channel_major(name):
+    """The 2D U-Net's input channel c * Z + z holds input channel c at height z."""
+    z = 8
+    model = build_model(name, grid_z=z, in_channels=2).eval()
+    seen = []
+    model.enc1.register_forward_pre_hook(lambda mod, args: seen.append(args[0].detach().clone()))
+    x = torch.rand(2, 2, 16, 8, z)
+    with torch.no_grad():
+        model(x)
+    (h,) = seen
+    assert h.shape == (2, 2 * z, 16, 8)
+    for c in range(2):
+        for k in range(z):
+            assert torch.equal(h[:, c * z + k], x[:, c, :, :, k])
+
+
+def _embed_first_conv(one, two, name):
+    """Copy `one`'s weights into `two`, the first conv reading channel 0 exactly as `one` does and
+    ignoring channel 1 (its weights zero, or for a depthwise conv its pointwise columns zero)."""
+    s1, s2 = one.state_dict(), two.state_dict()
+    out = {}
+    for k, v in s2.items():
+        if s1[k].shape == v.shape:
+            out[k] = s1[k]
+            continue
+        w = torch.zeros_like(v)
+        if "depthwise" in k:
+            w[: s1[k].shape[0]] = s1[k]
+            w[s1[k].shape[0]:] = torch.randn_like(w[s1[k].shape[0]:])  # any value: its output is not read
+        else:
+            w[:, : s1[k].shape[1]] = s1[k]
+        out[k] = w
+    two.load_state_dict(out, strict=True)
+
+
+@pytest.mark.parametrize("name", ["sconet", "sconet_no_dsc", "lmscnet_ss", "opnet"])
+def test_two_channel_net_that_ignores_free_equals_the_one_channel_net(name):
+    torch.manual_seed(1)
+    one = build_model(name, **_kw(name, 8)).eval()
+    two = build_model(name, **_kw(name, 8, in_channels=2)).eval()
+    _embed_first_conv(one, two, name)
+    occ = (torch.rand(1, 1, 16, 8, 8) > 0.6).float()
+    free = (torch.rand(1, 1, 16, 8, 8) > 0.5).float()
+    with torch.no_grad():
+        ref = one(occ)
+        np.testing.assert_allclose(two(torch.cat([occ, free], 1)).numpy(), ref.numpy(), rtol=1e-5, atol=1e-5)
+        # and the channel that is read is channel 0: swapping the two changes the output
+        assert not torch.allclose(two(torch.cat([free, occ], 1)), ref, atol=1e-3)
+
+
+@pytest.mark.parametrize("name", ["sconet", "lmscnet_ss", "opnet"])
+def test_wrong_channel_count_names_expected_and_found(name):
+    two = build_model(name, **_kw(name, 8, in_channels=2))
+    with pytest.raises(BadArgumentError, match=r"expected a tensor \[B, 2, X, Y, Z\].*found shape \(1, 1, 16, 8, 8\)"):
+        two(torch.zeros(1, 1, 16, 8, 8))
+    one = build_model(name, **_kw(name, 8))
+    with pytest.raises(BadArgumentError, match=r"expected a tensor \[B, 1, X, Y, Z\].*found shape \(1, 2, 16, 8, 8\)"):
+        one(torch.zeros(1, 2, 16, 8, 8))
+
+
+@pytest.mark.parametrize("name", ["sconet", "lmscnet_ss", "opnet"])
+def test_bad_in_channels_is_a_config_error(name):
+    with pytest.raises(BadConfigError, match=r"in_channels: expected >= 1, found 0"):
+        build_model(name, **_kw(name, 8, in_channels=0))

@@ -190,3 +190,56 @@ def test_auto_dtype_is_bf16_exactly_where_the_cpu_has_it(sconet_dir, monkeypatch
         assert mod.resolve_dtype("auto", "cuda") == "fp32"  # not measured there: full precision
         assert mod.resolve_dtype("fp16", "cpu") == "fp16"  # an explicit choice is kept
         assert Predictor.from_checkpoint(sconet_dir, dtype="auto").dtype_name == ("bf16" if native else "fp32")
+
+
+# ----- 2-channel checkpoints (occupancy + observed free) -------------------------------------------------
+@pytest.fixture(scope="module", params=["sconet", "opnet"])
+def two_channel_dir(tmp_path_factory, request):
+    torch.manual_seed(0)
+    name = request.param
+    kwargs = {"grid_z": 8, "in_channels": 2} if name == "sconet" else {"in_channels": 2}
+    d = tmp_path_factory.mktemp(f"{name}_2ch")
+    save_checkpoint(d, build_model(name, **kwargs), name, kwargs, grid_shape=GRID, voxel_m=0.2)
+    return d
+
+
+def test_two_channel_predict_feeds_occupied_then_free(two_channel_dir):
+    pred = Predictor.from_checkpoint(two_channel_dir)
+    assert pred.in_channels == 2
+    occ, free = _grid(4), _grid(5) & ~_grid(4)
+    before = (occ.copy(), free.copy())
+    logits = pred.predict_logits(occ, free)
+    np.testing.assert_array_equal(occ, before[0])  # inputs untouched
+    np.testing.assert_array_equal(free, before[1])
+    x = torch.from_numpy(np.stack([occ, free]).astype(np.float32))[None]  # [1, 2, X, Y, Z]: channel 0 occupied
+    with torch.no_grad():
+        ref = pred.model(x)[0].numpy()
+    np.testing.assert_allclose(logits, ref, rtol=1e-5, atol=1e-5)
+    occupied, classes = pred.predict(occ, free=free.astype(np.uint8))  # numeric 0/1 works as for occupancy
+    np.testing.assert_array_equal(occupied, logits.argmax(0) == 1 if not pred.semantic else logits.argmax(0) != 0)
+    # the channels are not interchangeable
+    assert not np.allclose(pred.predict_logits(free, occ), logits, atol=1e-4)
+
+
+def test_two_channel_checkpoint_requires_free(two_channel_dir):
+    pred = Predictor.from_checkpoint(two_channel_dir)
+    for call in (pred.predict, pred.predict_logits):
+        with pytest.raises(BadArgumentError, match=r"free: .* takes 2 input channels .* found none"):
+            call(_grid())
+
+
+@pytest.mark.parametrize("bad,match", [(np.zeros((16, 16, 4), bool), r"free: expected shape \(16, 16, 8\)"),
+                                       (np.full(GRID, 2, np.uint8), r"free: expected values 0/1 only"),
+                                       (np.full(GRID, "a"), r"free: expected a bool or numeric")])
+def test_two_channel_free_is_validated_like_occupancy(two_channel_dir, bad, match):
+    pred = Predictor.from_checkpoint(two_channel_dir)
+    with pytest.raises(BadArgumentError, match=match):
+        pred.predict(_grid(), bad)
+
+
+def test_one_channel_checkpoint_refuses_free(sconet_dir):
+    pred = Predictor.from_checkpoint(sconet_dir)
+    assert pred.in_channels == 1
+    for call in (pred.predict, pred.predict_logits):
+        with pytest.raises(BadArgumentError, match=r"free: .* takes 1 input channel .* found one of shape"):
+            call(_grid(), free=_grid(1))

@@ -65,3 +65,24 @@ def test_shipped_checkpoint_keeps_its_held_out_quality(name, held_out_frames):
     assert m["iou"] >= iou_floor, m
     if miou_floor is not None:
         assert m["miou"] >= miou_floor, m
+
+
+@pytest.mark.parametrize("name", sorted(FLOORS))
+def test_shipped_checkpoints_are_one_channel_and_load_strictly_into_an_explicit_in_channels_1_net(name):
+    import torch
+    from safetensors.torch import load_file
+
+    from agrnav.errors import BadArgumentError
+    from agrnav.perception import Predictor, build_model, load_checkpoint
+
+    model, cfg = load_checkpoint(CHECKPOINTS / name)
+    assert "in_channels" not in cfg.model_kwargs and cfg.in_channels == 1 and model.in_channels == 1
+    explicit = build_model(cfg.model_name, **cfg.model_kwargs, in_channels=1)
+    explicit.load_state_dict(load_file(str(CHECKPOINTS / name / "model.safetensors")), strict=True)
+    x = (torch.rand(1, 1, *cfg.grid_shape, generator=torch.Generator().manual_seed(0)) < 0.15).float()
+    with torch.no_grad():
+        assert torch.equal(model(x), explicit.eval()(x))
+    predictor = Predictor(model, cfg)
+    assert predictor.in_channels == 1
+    with pytest.raises(BadArgumentError, match="takes 1 input channel"):
+        predictor.predict(np.zeros(cfg.grid_shape, bool), free=np.ones(cfg.grid_shape, bool))

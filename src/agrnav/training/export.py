@@ -39,9 +39,10 @@ def _resolve(source: str | os.PathLike | nn.Module, grid: Sequence[int] | None) 
 
 def export_onnx(source: str | os.PathLike | nn.Module, grid: Sequence[int] | None, out_path: str | os.PathLike,
                 opset: int = 17) -> Path:
-    """Write `source` (a checkpoint directory or a module) as ONNX for input [B, 1, X, Y, Z] = `grid`.
+    """Write `source` (a checkpoint directory or a module) as ONNX for input [B, in_channels, X, Y, Z] = `grid`.
 
-    Input name "occupancy" (float32 [B,1,X,Y,Z]), output name "logits" ([B,C,X,Y,Z]); B is dynamic.
+    Input name "occupancy" (float32 [B,in_channels,X,Y,Z]: channel 0 occupied, channel 1 observed free
+    for a 2-channel model), output name "logits" ([B,C,X,Y,Z]); B is dynamic.
     `grid` None takes the checkpoint's grid. The module is exported in eval mode on the CPU; the
     caller's module is deep-copied, never changed. Returns the written path.
     """
@@ -49,7 +50,7 @@ def export_onnx(source: str | os.PathLike | nn.Module, grid: Sequence[int] | Non
 
     model, shape = _resolve(source, grid)
     model = copy.deepcopy(model).to("cpu").eval()
-    x = torch.zeros(1, 1, *shape)
+    x = torch.zeros(1, int(getattr(model, "in_channels", 1)), *shape)
     with torch.no_grad():
         model(x)  # a wrong grid fails here with the model's own message, before the exporter hides it
     out = Path(out_path)
@@ -73,7 +74,7 @@ def onnx_max_abs_diff(onnx_path: str | os.PathLike, model: nn.Module, x: torch.T
 
     sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     if x is None:
-        dims = sess.get_inputs()[0].shape  # ['batch', 1, X, Y, Z]
+        dims = sess.get_inputs()[0].shape  # ['batch', in_channels, X, Y, Z]
         rng = np.random.default_rng(seed)
         x = torch.from_numpy((rng.random((1, *dims[1:])) < 0.3).astype(np.float32))
     (ort_out,) = sess.run(["logits"], {"occupancy": x.numpy().astype(np.float32)})
