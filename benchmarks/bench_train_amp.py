@@ -3,8 +3,8 @@
     python benchmarks/bench_train_amp.py [--model sconet] [--grid 64 64 16] [--batch 4] [--threads 1]
                                          [--in-channels 2] [--rounds 4] [--steps 3]
 
-One training step is what `agrnav.training.train` does: forward and class-weighted loss (with the
-never-observed voxels weighted x4, as the loop preset) under `torch.autocast(bfloat16)` or not,
+One training step is what `agrnav.training.train` does: forward under `torch.autocast(bfloat16)` or
+not, the class-weighted loss in fp32 (never-observed voxels weighted x4, as the loop preset),
 backward, Adam step, on a model prepared by `accelerate_conv3d_for_cpu`. The two precisions start
 from the same weights and train on the same fixed batch; their steps alternate in rounds so that a
 busy machine slows both alike; the figure is the median over rounds. The loss of each precision is
@@ -69,7 +69,7 @@ def main() -> None:
         r = runs[amp]
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=amp == "bf16"):
             logits = r["model"](x)
-            loss = losses.ssc_cross_entropy(logits.float(), y, weight, unobserved, 4.0)
+        loss = losses.ssc_cross_entropy(logits.float(), y, weight, unobserved, 4.0)
         r["opt"].zero_grad(set_to_none=True)
         loss.backward()
         r["opt"].step()

@@ -3,8 +3,8 @@
 # `.invalid` = no ground truth. The synthetic recipe with our extensions: 2 input channels (occupied,
 # observed free), the loss of never-observed voxels x4 (that is where completion has to predict), the
 # floor slab (layer 0) left out of the headline metrics, best checkpoint by mIoU above the floor, and
-# bf16 autocast: 1.8x the fp32 training steps/s on this CPU (AMX / AVX-512-BF16; benchmarks/bench_train_amp.py);
-# on a CPU without native bf16 set amp: bf16.
+# bf16 autocast: 1.8-1.9x the fp32 training steps/s on this CPU (AMX / AVX-512-BF16; benchmarks/bench_train_amp.py);
+# on a CPU without native bf16 set amp: "off" (emulated bf16 is slower).
 #   agrnav ssc train --config loop --override data_root=data/loop out_dir=runs/sconet_loop
 model: sconet
 model_kwargs: {}

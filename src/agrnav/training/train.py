@@ -10,8 +10,8 @@ Our extensions for the simulator's loop data (all off by default, so the paper's
 unchanged): `in_channels: 2` feeds the observed-free `.free` grid as a second input channel;
 `unobserved_weight` multiplies the loss of never-observed voxels (the `.occluded` mask);
 `floor_layers` leaves the bottom z layers (the floor slab) out of the headline `*_above_floor`
-validation metrics, which `select_best_by` may pick; `amp: bf16` runs forward and loss under
-bfloat16 autocast (validation stays fp32).
+validation metrics, which `select_best_by` may pick; `amp: bf16` runs the forward pass under
+bfloat16 autocast (the loss is taken in fp32 on its logits; validation stays fp32).
 
     cfg = load_train_config("tiny", overrides=["data_root=/tmp/data", "epochs=2"])
     out_dir = train(cfg)
@@ -109,7 +109,8 @@ class TrainConfig:
     floor_layers: int = field(
         default=0, metadata={"help": "bottom z layers left out of the *_above_floor validation metrics"})
     amp: Literal["off", "bf16"] = field(
-        default="off", metadata={"help": "bf16: forward and loss under torch.autocast(bfloat16); off: fp32"})
+        default="off",
+        metadata={"help": "bf16: the forward pass under torch.autocast(bfloat16), the loss in fp32; off: fp32"})
     num_workers: int = field(default=0, metadata={"help": "DataLoader worker processes"})
     seed: int = field(default=0, metadata={"help": "seed of initialisation, shuffling and flips"})
     device: str = field(default="auto", metadata={"help": "cpu, cuda or auto"})
@@ -516,8 +517,8 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
                 y = to_occupancy_target(y)
             with torch.autocast(ctx.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16"):
                 logits = net(x)
-                # the loss in fp32 whatever the forward ran in (.float() is a no-op on fp32 logits)
-                loss = ssc_cross_entropy(logits.float(), y, weight, unobserved, cfg.unobserved_weight)
+            # the loss in fp32 whatever the forward ran in (.float() is a no-op on fp32 logits)
+            loss = ssc_cross_entropy(logits.float(), y, weight, unobserved, cfg.unobserved_weight)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
