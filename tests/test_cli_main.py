@@ -47,9 +47,10 @@ def test_ssc_train_then_evaluate_then_export_a_checkpoint(tiny_data, tmp_path):
     assert (run / "best" / "model.safetensors").is_file() and (run / "last" / "model.safetensors").is_file()
     js = tmp_path / "m.json"
     assert main(["ssc", "evaluate", "--checkpoint", str(run / "best"), "--data", str(tiny_data), "--split", "valid",
-                 "--grid", "16", "16", "8", "--json", str(js)]) == 0
+                 "--grid", "16", "16", "8", "--floor-layers", "1", "--json", str(js)]) == 0
     metrics = json.loads(js.read_text())["metrics"]
     assert 0.0 <= metrics["iou"] <= 1.0 and metrics["frames"] >= 1
+    assert metrics["floor_layers"] == 1 and 0.0 <= metrics["iou_above_floor"] <= 1.0
     pytest.importorskip("onnx")
     onnx_path = tmp_path / "m.onnx"
     assert main(["ssc", "export", "--checkpoint", str(run / "best"), "--out", str(onnx_path),

@@ -106,12 +106,12 @@ def _cmd_ssc_evaluate(args) -> int:
         from agrnav.training.evaluate import evaluate_prediction_files
 
         result = evaluate_prediction_files(args.data, args.predictions, shape=tuple(args.grid),
-                                           **_sequences_or_split(args))
+                                           floor_layers=args.floor_layers, **_sequences_or_split(args))
     else:
         from agrnav.training.evaluate_checkpoint import evaluate_checkpoint
 
         result = evaluate_checkpoint(args.checkpoint, args.data, write_predictions_to=args.write_predictions,
-                                     **_sequences_or_split(args))
+                                     floor_layers=args.floor_layers, **_sequences_or_split(args))
     if args.json == "-":  # the JSON alone on standard output (for pipes), the table goes to stderr
         print(format_metrics_table(result), file=sys.stderr)
     else:
@@ -290,6 +290,9 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     g.add_argument("--sequences", nargs="+", help="explicit sequence folders, e.g. 08 or 00 01")
     p.add_argument("--grid", type=_positive_int, nargs=3, default=[256, 256, 32], metavar=("X", "Y", "Z"),
                    help="grid shape of the files (default 256 256 32)")
+    p.add_argument("--floor-layers", type=_nonnegative_int, default=0,
+                   help="bottom z layers left out of the headline scores (1 for the simulator's window, whose "
+                        "layer 0 is the floor slab; 0 for SemanticKITTI)")
     p.add_argument("--json", help="write the metrics as JSON to this file (- = standard output)")
     p.set_defaults(func=_cmd_ssc_evaluate)
 

@@ -41,8 +41,6 @@ from agrnav.world.generators import TEST_SEED_BASE, TRAIN_SEED_BASE, VALID_SEED_
 INDEX_FORMAT = "agrnav-loop-v1"
 #: split -> (sequence, first world seed of the band)
 SPLITS = {"train": ("00", TRAIN_SEED_BASE), "valid": ("08", VALID_SEED_BASE), "test": ("11", TEST_SEED_BASE)}
-#: Our extension of the SemanticKITTI frame: the observed-free channel, in the `.bin` format.
-FREE_SUFFIX = "free"
 
 
 @dataclass(frozen=True)
@@ -119,11 +117,11 @@ def sample_files(sample) -> dict[str, np.ndarray]:
 
 def write_sample(voxels_dir: Path, frame_id: int, sample) -> None:
     """Write one sample as frame `frame_id` of `voxels_dir` (the four SemanticKITTI files and `.free`)."""
-    from agrnav.datasets.semantic_kitti import frame_name, write_bin, write_frame
+    from agrnav.datasets.semantic_kitti import write_frame
 
     f = sample_files(sample)
-    write_frame(voxels_dir, frame_id, f["input"], label=f["label"], invalid=f["invalid"], occluded=f["occluded"])
-    write_bin(Path(voxels_dir) / f"{frame_name(frame_id)}.{FREE_SUFFIX}", f["free"])
+    write_frame(voxels_dir, frame_id, f["input"], label=f["label"], invalid=f["invalid"], occluded=f["occluded"],
+                free=f["free"])
 
 
 def _read_index(path: Path) -> dict:
