@@ -179,3 +179,46 @@ def test_predict_window_gives_a_two_channel_predictor_its_free_channel():
     free[1, 2, 3] = True
     p = predict_window(TwoChannel(), w, x, 0.0, free=free)
     assert len(got) == 1 and np.array_equal(got[0][1], free) and p.occupied[1, 2, 3] and p.free is free
+
+
+def test_a_confidence_threshold_keeps_only_voxels_sure_enough():
+    class Proba:
+        in_channels = 1
+
+        def predict(self, x):
+            raise AssertionError("with a threshold the probabilities are used")
+
+        def predict_proba(self, x):
+            p = np.zeros(x.shape, np.float32)
+            p[0, 0, 1], p[0, 0, 2], p[0, 0, 3] = 0.3, 0.6, 0.9
+            return p, np.full(x.shape, 7, np.uint8)
+
+    w = _window()
+    x = np.zeros(w.shape, bool)
+    for t, want in ((0.25, 3), (0.5, 2), (0.75, 1), (0.95, 0)):
+        wp = predict_window(Proba(), w, x, min_confidence=t)
+        assert int(wp.occupied.sum()) == want and set(np.unique(wp.classes[wp.occupied])) <= {7}
+        assert not wp.classes[~wp.occupied].any()
+
+
+def test_predict_proba_matches_the_softmax_and_the_argmax():
+    import torch
+
+    from agrnav.perception import Predictor
+    from agrnav.perception.checkpoint import CheckpointConfig
+    from agrnav.perception.registry import build_model
+
+    torch.manual_seed(0)
+    model = build_model("sconet", grid_z=8, channels=(8, 8, 8, 8))
+    cfg = CheckpointConfig(model_name="sconet", model_kwargs={"grid_z": 8, "channels": [8, 8, 8, 8]},
+                           grid_shape=(16, 16, 8), voxel_m=0.2, num_classes=20)
+    pred = Predictor(model, cfg)
+    x = np.random.default_rng(0).random((16, 16, 8)) < 0.1
+    logits = pred.predict_logits(x)
+    p, cls = pred.predict_proba(x)
+    e = np.exp(logits - logits.max(axis=0))
+    assert np.allclose(p, 1 - e[0] / e.sum(axis=0), atol=1e-5)
+    assert np.array_equal(cls, logits[1:].argmax(axis=0) + 1)
+    occ, labels = pred.predict(x)
+    # wherever the argmax says occupied, the occupied classes together beat empty
+    assert (p[occ] > 0.5 - 1e-6).all() and np.array_equal(labels[occ], cls[occ])

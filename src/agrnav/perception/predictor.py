@@ -175,6 +175,20 @@ class Predictor:
         classes = np.where(occupied, OCCUPIED_NO_SEMANTICS, 0).astype(np.uint8)
         return occupied, classes
 
+    def predict_proba(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(p_occupied float32 [X,Y,Z], classes uint8 [X,Y,Z]) for one window: the probability that a voxel
+        is not empty (1 - softmax of class 0), and the most likely non-empty class (semantic models; 255 for
+        occupancy-only ones). Thresholding p_occupied at t gives a confidence rule (the simulator's
+        `prediction_min_confidence`); `p >= 0.5` differs from `predict`'s argmax only where no single
+        non-empty class beats empty although all of them together do."""
+        logits = self._logits(occupancy, free)  # finite, float32 [C,X,Y,Z]
+        p_occ = (1.0 - torch.softmax(logits, dim=0)[0]).numpy()
+        if self.semantic:
+            classes = (logits[1:].argmax(dim=0) + 1).to(torch.uint8).numpy()
+        else:
+            classes = np.full(self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
+        return p_occ.astype(np.float32, copy=False), classes
+
 
 def _argmax_classes(logits: torch.Tensor) -> tuple[np.ndarray, int]:
     """(argmax over the class axis of [C, X, Y, Z] logits as uint8 [X, Y, Z], number of NaN/Inf logits).

@@ -177,7 +177,7 @@ def _perceive(ep: EpisodeState) -> bool:
         wp = None
         if pred is not None:
             wp = predict_window(ep.method.predictor, window, views.occupied, started_s=ep.step * ep.dt,
-                                free=views.free)
+                                free=views.free, min_confidence=cfg.prediction_min_confidence)
             ep.n.perception_calls += 1
             lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
             ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))

@@ -63,6 +63,9 @@ class EpisodeConfig:
         "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m (default: the "
                 "body radius; docs/decisions.md); null = inflation_m, predictions are obstacles like "
                 "observations, m"})
+    prediction_min_confidence: float | None = field(default=None, metadata={
+        "help": "a network's voxel is predicted occupied only where its probability of not being empty reaches "
+                "this (networks with probabilities; the oracles are exact); null = the class argmax (the paper)"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
     local_box_half_m: float = field(default=6.0, metadata={
@@ -102,6 +105,10 @@ class EpisodeConfig:
                 and 0 <= self.prediction_inflation_m <= self.inflation_m):
             raise BadArgumentError(f"EpisodeConfig.prediction_inflation_m: expected null or a number in "
                                    f"[0, inflation_m = {self.inflation_m}], found {self.prediction_inflation_m!r}")
+        c = self.prediction_min_confidence
+        if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and 0 < c < 1):
+            raise BadArgumentError(f"EpisodeConfig.prediction_min_confidence: expected null or a number in (0, 1), "
+                                   f"found {c!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):

@@ -255,19 +255,24 @@ def points_input(window: GridSpec, points_m) -> np.ndarray:
 
 
 def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0,
-                   free: np.ndarray | None = None) -> WindowPrediction:
+                   free: np.ndarray | None = None, min_confidence: float | None = None) -> WindowPrediction:
     """Run `predictor.predict` on the window input `x` (or `predictor.predict_window(window, x)`,
     for predictors that need the window's pose, e.g. the ground-truth oracle); a predictor with
-    `in_channels` 2 is given `free` (see `window_free`) as its second channel. The call's
-    wall-clock time is recorded."""
+    `in_channels` 2 is given `free` (see `window_free`) as its second channel. With `min_confidence`
+    and a predictor that has `predict_proba`, a voxel is predicted occupied only where its
+    probability of not being empty reaches it (the confidence rule; predictors without
+    probabilities, such as the oracles, are used as they are). The call's wall-clock time is recorded."""
     t0 = time.perf_counter()
     by_window = getattr(predictor, "predict_window", None)
+    channels = (x, free) if getattr(predictor, "in_channels", 1) > 1 else (x,)
     if callable(by_window):
         occ_w, cls_w = by_window(window, x)
-    elif getattr(predictor, "in_channels", 1) > 1:
-        occ_w, cls_w = predictor.predict(x, free)
+    elif min_confidence is not None and callable(getattr(predictor, "predict_proba", None)):
+        p_occ, cls_w = predictor.predict_proba(*channels)
+        occ_w = np.asarray(p_occ) >= min_confidence
+        cls_w = np.where(occ_w, cls_w, 0)
     else:
-        occ_w, cls_w = predictor.predict(x)
+        occ_w, cls_w = predictor.predict(*channels)
     wall = time.perf_counter() - t0
     occ_w = window.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
     cls_w = window.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
