@@ -378,7 +378,7 @@ def test_fan_answers_a_goal_that_is_not_three_numbers_with_bad_input(goal):
 
 
 def test_the_astar_in_chunks_expands_what_one_search_would(wall_map, monkeypatch):
-    import agrnav.planning.fan as fan
+    import agrnav.planning.fan_grid as fan
 
     whole = FanPlanner().global_path(np.array([-8.0, 0, 0]), np.array([-3.5, 2.0, 0]), wall_map)
     monkeypatch.setattr(fan, "ASTAR_CHUNK", 7)  # thousands of chunks
@@ -387,7 +387,7 @@ def test_the_astar_in_chunks_expands_what_one_search_would(wall_map, monkeypatch
 
 
 def test_fan_honours_its_budget_inside_the_astar(wall_map, monkeypatch):
-    import agrnav.planning.fan as fan
+    import agrnav.planning.fan_grid as fan
 
     monkeypatch.setattr(fan, "ASTAR_CHUNK", 1)
     expanded = []
@@ -421,7 +421,7 @@ def test_the_final_check_cuts_the_chain_before_a_primitive_that_clips_between_sa
 
 
 def test_every_fan_trajectory_is_free_at_fine_spacing(wall_map):
-    from agrnav.planning.fan import _free
+    from agrnav.planning.fan_grid import _free
 
     fp = FanPlanner()
     for start, goal in (([-8, 0, 0], [-3.5, 0, 0]), ([-8, 2, 0], [-3.5, -2.0, 0]), ([-7, -3, 0], [-2.0, 3.0, 0])):
