@@ -413,3 +413,38 @@ def test_registering_a_world_twice_is_idempotent_and_a_clash_names_both():
         assert generators._REGISTRY["square_room"].__name__ != "_tiny"
     finally:
         generators._REGISTRY.pop("tiny_for_test", None)
+
+
+def test_a_layout_dict_with_missing_or_unknown_keys_names_the_world_and_the_keys():
+    from agrnav.world import layout
+
+    good = {"bounds_min_m": (-5, -5, 0), "bounds_max_m": (5, 5, 3), "primitives": (), "start_m": (-3, 0, 0),
+            "goal_m": (3, 0, 0)}
+    cases = [({**good, "start_yaw": 0.0}, r"unknown \['start_yaw'\]"),
+             ({k: v for k, v in good.items() if k != "goal_m"}, r"missing \['goal_m'\]"),
+             ([good], "found list")]
+    try:
+        for i, (bad, match) in enumerate(cases):
+            register_world(f"_test_bad_layout_{i}")(lambda rng, bad=bad: bad)
+            with pytest.raises(BadArgumentError, match=rf"world '_test_bad_layout_{i}': expected .*{match}"):
+                make_world(f"_test_bad_layout_{i}", 0)
+        register_world("_test_good_layout")(lambda rng: dict(good))
+        assert make_world("_test_good_layout", 0).start_yaw_rad == 0.0
+    finally:
+        for name in [f"_test_bad_layout_{i}" for i in range(len(cases))] + ["_test_good_layout"]:
+            layout._REGISTRY.pop(name, None)
+
+
+def test_the_building_blocks_of_a_world_are_public():
+    room = [*gen.mixed_floor(np.random.default_rng(0), (-5, -5), (5, 5), (2, 2)),
+            *gen.perimeter((-5, -5), (5, 5), 0.2, 3.0), gen.square_pillar(0.0, 2.0, 1.0, 3.0)]
+    w = World("t", 0, (-5, -5, 0), (5, 5, 3), tuple(room), (-3, 0, 0), (3, 0, 0),
+              start_yaw_rad=gen.heading((-3, 0), (3, 0)))
+    assert {p.cls for p in w.floors} == set(FLOOR_CLASSES) and len(w.obstacles) == 5
+    assert gen.feasible(w) and gen.connected_on_ground(w)
+    mask = gen.footprint_mask(w, [room[-1]], 0.0)
+    assert mask.shape == (100, 100) and mask.sum() == 100  # the 1 x 1 m pillar covers 10 x 10 cells
+    placer = gen.Placer(np.random.default_rng(0))
+    placer.add(0.0, 0.0, 0.5)
+    assert not placer.fits(0.9, 0.0, 0.3, 0.2) and placer.fits(1.1, 0.0, 0.3, 0.2)
+    assert {"Placer", "mixed_floor", "perimeter", "square_pillar", "heading", "footprint_mask"} <= set(gen.__all__)

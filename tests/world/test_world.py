@@ -194,3 +194,15 @@ def test_sphere_collision_matches_sampled_distance():
         # Sampling over-estimates the distance by at most the sample spacing (about 0.03 m).
         assert not w.collides_sphere(c, max(dist - 0.035, 0.0) * 0.999) or dist < 0.035
         assert w.collides_sphere(c, dist + 1e-9)
+
+
+@pytest.mark.parametrize("start, goal, yaw", [((0, 0, 0), (1, 0, 0), 0.0), ((0, 0, 0), (0, 2, 0), math.pi / 2),
+                                              ((1, 1, 0), (-2, -2, 0), -3 * math.pi / 4), ((1, 1, 0), (1, 1, 0), 0.0)])
+def test_the_start_yaw_faces_the_goal_unless_given(start, goal, yaw):
+    w = World("t", 0, (-5, -5, 0), (5, 5, 5), (), start, goal)
+    assert isinstance(w.start_yaw_rad, float) and math.isclose(w.start_yaw_rad, yaw, abs_tol=1e-12)
+    given = World("t", 0, (-5, -5, 0), (5, 5, 5), (), start, goal, start_yaw_rad=np.float64(0.25))
+    assert type(given.start_yaw_rad) is float and given.start_yaw_rad == 0.25
+    for bad in (math.nan, "0", True):
+        with pytest.raises(BadArgumentError, match="World.start_yaw_rad: expected a finite number"):
+            World("t", 0, (-5, -5, 0), (5, 5, 5), (), start, goal, start_yaw_rad=bad)

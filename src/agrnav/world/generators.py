@@ -1,7 +1,10 @@
 """Seeded world generators in a registry: the benchmark worlds of AGRNav's Table 1 and `street`.
 
 The one place to import worlds from: importing it registers every built-in generator (they live in
-`foresight_worlds`, `wall_worlds` and `street`, over the shared pieces of `layout`).
+`foresight_worlds`, `wall_worlds` and `street`, over the shared pieces of `layout`), and it exports what a
+world of one's own needs: `register_world`, the checks `make_world` applies and the building blocks
+(`Placer`, `mixed_floor`, `perimeter`, `square_pillar`, `heading`, `footprint_mask`); the layout dict a
+generator returns is described in docs/CONTRACTS.md, "World layout contract".
 
 AGRNav (Wang et al. 2024) section V benchmarks in a 20 x 20 x 5 m square room and a 3 x 30 x 5 m
 corridor, which it describes as filled with random obstacles that leave many occluded, unknown regions.
@@ -64,11 +67,13 @@ from agrnav.world.foresight_worlds import (  # noqa: F401 - the private ones for
     _corridor,
     _square_room,
 )
-from agrnav.world.layout import (  # noqa: F401 - for tests
+from agrnav.world.layout import (  # noqa: F401 - the private ones for tests
     _NEEDS_HIDDEN,
     _REGISTRY,
     BENCHMARK_SEED_LIMIT,
     GROUND_WAY_CLEARANCE_M,
+    LAYOUT_OPTIONAL,
+    LAYOUT_REQUIRED,
     MAX_RESAMPLES,
     ROBOT_RADIUS_M,
     START_CAMERA_HEIGHT_M,
@@ -77,19 +82,27 @@ from agrnav.world.layout import (  # noqa: F401 - for tests
     TEST_SEED_BASE,
     TRAIN_SEED_BASE,
     VALID_SEED_BASE,
+    Placer,
     _perimeter,
     connected_around_tall,
     connected_on_ground,
     feasible,
+    footprint_mask,
+    heading,
     hidden_from,
     make_world,
+    mixed_floor,
+    perimeter,
     register_world,
+    square_pillar,
     world_names,
 )
 from agrnav.world.street import _street  # noqa: F401 - for tests
 from agrnav.world.wall_worlds import _corridor_wall, _square_room_wall  # noqa: F401 - for tests and digests
 
-__all__ = ["BENCHMARK_SEED_LIMIT", "CORRIDOR", "GROUND_WAY_CLEARANCE_M", "MAX_RESAMPLES", "ROBOT_RADIUS_M", "ROOM",
-           "START_CAMERA_HEIGHT_M", "START_GOAL_CLEARANCE_M", "TALL_OBSTACLE_M", "TEST_SEED_BASE", "TRAIN_SEED_BASE",
-           "VALID_SEED_BASE", "CorridorParams", "RoomParams", "connected_around_tall", "connected_on_ground",
-           "feasible", "hidden_from", "make_world", "register_world", "world_names"]
+__all__ = ["BENCHMARK_SEED_LIMIT", "CORRIDOR", "GROUND_WAY_CLEARANCE_M", "LAYOUT_OPTIONAL", "LAYOUT_REQUIRED",
+           "MAX_RESAMPLES", "ROBOT_RADIUS_M", "ROOM", "START_CAMERA_HEIGHT_M", "START_GOAL_CLEARANCE_M",
+           "TALL_OBSTACLE_M", "TEST_SEED_BASE", "TRAIN_SEED_BASE", "VALID_SEED_BASE", "CorridorParams", "Placer",
+           "RoomParams", "connected_around_tall", "connected_on_ground", "feasible", "footprint_mask", "heading",
+           "hidden_from", "make_world", "mixed_floor", "perimeter", "register_world", "square_pillar",
+           "world_names"]

@@ -3,7 +3,10 @@ bounded redraws, the feasibility checks (start and goal clear, connected around 
 on the ground, obstacles hidden from the start) and the placement building blocks.
 
 The generators themselves live in `wall_worlds`, `foresight_worlds` and `street`;
-`agrnav.world.generators` imports them all (registering them) and is where users import from.
+`agrnav.world.generators` imports them all (registering them) and is where users import from. The
+building blocks a world of one's own needs are public (`Placer`, `mixed_floor`, `perimeter`,
+`square_pillar`, `heading`, `footprint_mask`, the checks); the layout contract, field by field, is in
+docs/CONTRACTS.md, "World layout contract".
 """
 
 from __future__ import annotations
@@ -75,10 +78,28 @@ def make_world(name: str, seed: int) -> World:
     rng = np.random.default_rng(int(seed))
     for attempt in range(MAX_RESAMPLES + 1):
         layout = _REGISTRY[name](rng)
+        _check_layout(name, layout)
         world = World(name=name, seed=int(seed), resample_count=attempt, **layout)
         if feasible(world, require_hidden=name in _NEEDS_HIDDEN):
             return world
     raise AgrnavError(f"make_world: no feasible {name!r} layout for seed {seed} in {MAX_RESAMPLES} redraws")
+
+
+#: The keys of a layout dict (World's fields that a generator gives; docs/CONTRACTS.md, "World layout contract").
+LAYOUT_REQUIRED = ("bounds_min_m", "bounds_max_m", "primitives", "start_m", "goal_m")
+LAYOUT_OPTIONAL = ("start_yaw_rad", "hidden_indices")
+
+
+def _check_layout(name: str, layout) -> None:
+    """A generator's return value names only World's layout fields, and all the required ones."""
+    if not isinstance(layout, dict):
+        raise BadArgumentError(f"world {name!r}: expected its generator to return a layout dict, found "
+                               f"{type(layout).__name__}")
+    missing = [k for k in LAYOUT_REQUIRED if k not in layout]
+    unknown = sorted(k for k in layout if k not in LAYOUT_REQUIRED + LAYOUT_OPTIONAL)
+    if missing or unknown:
+        raise BadArgumentError(f"world {name!r}: expected a layout dict with {list(LAYOUT_REQUIRED)} and optionally "
+                               f"{list(LAYOUT_OPTIONAL)}, found missing {missing}, unknown {unknown}")
 
 
 # ----- feasibility ---------------------------------------------------------------------------
@@ -183,7 +204,7 @@ def hidden_from(prims, start_m, camera_height_m: float = START_CAMERA_HEIGHT_M) 
 
 
 # ----- building blocks -----------------------------------------------------------------------
-class _Placer:
+class Placer:
     """Rejection placement of footprints (circles, and axis-aligned rectangles) with a minimum gap."""
 
     def __init__(self, rng: np.random.Generator):
@@ -224,8 +245,9 @@ class _Placer:
         self._b = np.concatenate([self._b, [[x0, y0, x1, y1]]])
 
 
-def _mixed_floor(rng: np.random.Generator, lo_xy, hi_xy, tiles_xy) -> list[GroundPatch]:
-    """A tiling of the floor rectangle by road / sidewalk / terrain patches, every class present."""
+def mixed_floor(rng: np.random.Generator, lo_xy, hi_xy, tiles_xy) -> list[GroundPatch]:
+    """A tiling of the floor rectangle `lo_xy`..`hi_xy` (m) by `tiles_xy` = (nx, ny) road / sidewalk / terrain
+    patches, every class present when there are at least 3 tiles (draws from `rng`)."""
     nx, ny = tiles_xy
     xs = np.linspace(lo_xy[0], hi_xy[0], nx + 1)
     ys = np.linspace(lo_xy[1], hi_xy[1], ny + 1)
@@ -237,14 +259,16 @@ def _mixed_floor(rng: np.random.Generator, lo_xy, hi_xy, tiles_xy) -> list[Groun
             for i in range(nx) for j in range(ny)]
 
 
-def _perimeter(lo, hi, thickness: float, height: float) -> list[Box]:
+def perimeter(lo, hi, thickness: float, height: float) -> list[Box]:
+    """Four building walls `thickness` m thick and `height` m tall just inside the rectangle `lo`..`hi` (x-y, m)."""
     (x0, y0), (x1, y1), t = lo, hi, thickness
     return [Box((x0, y0, 0), (x0 + t, y1, height), CLS_BUILDING), Box((x1 - t, y0, 0), (x1, y1, height), CLS_BUILDING),
             Box((x0 + t, y0, 0), (x1 - t, y0 + t, height), CLS_BUILDING),
             Box((x0 + t, y1 - t, 0), (x1 - t, y1, height), CLS_BUILDING)]
 
 
-def _square_pillar(x, y, w, h, cls=CLS_POLE) -> Box:
+def square_pillar(x, y, w, h, cls=CLS_POLE) -> Box:
+    """A `w` x `w` m pillar `h` m tall standing on the floor, centred on (x, y)."""
     return Box((x - w / 2, y - w / 2, 0), (x + w / 2, y + w / 2, h), cls)
 
 
@@ -257,5 +281,10 @@ def _tall_height(rng) -> float:
 
 
 
-def _heading(a, b) -> float:
+def heading(a, b) -> float:
+    """Heading from point `a` to point `b` about z (rad; 0 = +x): a start yaw that faces the goal."""
     return float(math.atan2(b[1] - a[1], b[0] - a[0]))
+
+
+# The shipped generators' names for the public building blocks.
+_Placer, _mixed_floor, _perimeter, _square_pillar, _heading = Placer, mixed_floor, perimeter, square_pillar, heading

@@ -38,7 +38,10 @@ def _points(x, what: str) -> tuple[np.ndarray, bool]:
 
 @dataclass(frozen=True)
 class World:
-    """A bounded scene of primitives; floor at z = 0; start and goal on the ground (z = 0)."""
+    """A bounded scene of primitives; floor at z = 0; start and goal on the ground (z = 0).
+
+    Every field, required or optional, with its units and default: docs/CONTRACTS.md, "World layout contract".
+    """
 
     name: str
     seed: int
@@ -47,8 +50,9 @@ class World:
     primitives: tuple[Primitive, ...]
     start_m: tuple[float, float, float]
     goal_m: tuple[float, float, float]
-    #: Heading the robot starts with (rad, about z; 0 = +x): towards the goal by default.
-    start_yaw_rad: float = 0.0
+    #: Heading the robot starts with (rad, about z; 0 = +x). None (the default): towards the goal,
+    #: atan2 of goal - start in x-y (0 when they coincide); the field always holds a float afterwards.
+    start_yaw_rad: float | None = None
     #: How many layouts the generator drew and rejected before this one (docs/bad_inputs.md row 25).
     resample_count: int = 0
     #: Indices into `primitives` of obstacles placed to be hidden behind others from the start.
@@ -69,6 +73,15 @@ class World:
             if v.shape != (3,) or not np.all(np.isfinite(v)):
                 raise BadArgumentError(f"World.{name}: expected 3 finite numbers, found {getattr(self, name)!r}")
             object.__setattr__(self, name, tuple(float(c) for c in v))
+        if self.start_yaw_rad is None:
+            dx, dy = self.goal_m[0] - self.start_m[0], self.goal_m[1] - self.start_m[1]
+            object.__setattr__(self, "start_yaw_rad", math.atan2(dy, dx) if (dx or dy) else 0.0)
+        elif isinstance(self.start_yaw_rad, bool) or not isinstance(self.start_yaw_rad, (int, float, np.number)) \
+                or not math.isfinite(self.start_yaw_rad):
+            raise BadArgumentError(f"World.start_yaw_rad: expected a finite number (rad) or None (towards the goal), "
+                                   f"found {self.start_yaw_rad!r}")
+        else:
+            object.__setattr__(self, "start_yaw_rad", float(self.start_yaw_rad))
         object.__setattr__(self, "bounds_min_m", lo)
         object.__setattr__(self, "bounds_max_m", hi)
         object.__setattr__(self, "primitives", prims)
