@@ -2,6 +2,7 @@
 and the files it promises."""
 
 import json
+import sys
 
 import pytest
 
@@ -118,3 +119,55 @@ def test_field_flags_reach_the_config_typed_and_checked(tmp_path):
     with pytest.raises(Exception, match="prediction_inflation_m"):
         bench_config_from_args(out_dir=str(tmp_path), fields={"episode.prediction_inflation_m": "0.9"})
     assert main(["bench", "--episode.dt-s", "fast", "--out", str(tmp_path / "x")]) == 2
+
+
+PLUGIN_ROOM = '''
+from agrnav.world.generators import perimeter, register_world
+from agrnav.world.primitives import CLS_CAR, CLS_ROAD, Box, GroundPatch
+
+
+@register_world("cli_plugin_room")
+def room(rng):  # a 10 x 10 m room with one box beside the way: an easy drive
+    y = float(rng.uniform(-1.0, 1.0))
+    prims = [GroundPatch((-5, -5), (5, 5), CLS_ROAD), *perimeter((-5, -5), (5, 5), 0.2, 3.0),
+             Box((-0.5, y + 1.5, 0.0), (0.5, y + 2.5, 1.0), CLS_CAR)]
+    return {"bounds_min_m": (-5, -5, 0), "bounds_max_m": (5, 5, 3), "primitives": tuple(prims),
+            "start_m": (-3.0, y, 0.0), "goal_m": (3.0, y, 0.0)}
+'''
+
+
+def test_bench_runs_a_world_of_a_plugin_file_in_two_worker_processes(tmp_path, capsys):
+    from agrnav.plugins import plugin_module_name
+    from agrnav.world import layout
+
+    plugin = tmp_path / "my_world.py"
+    plugin.write_text(PLUGIN_ROOM)
+    out = tmp_path / "b"
+    try:
+        assert main(["bench", "--plugin", str(plugin), "--envs", "cli_plugin_room", "--methods", "zhang",
+                     "--trials", "2", "--workers", "2", "--out", str(out), "--episode.timeout-s", "20"]) == 0
+    finally:
+        layout._REGISTRY.pop("cli_plugin_room", None)
+        sys.modules.pop(plugin_module_name(plugin), None)
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert sorted(r["trial"] for r in rows) == [0, 1]
+    assert all(r["outcome"] == "success" for r in rows), [(r["outcome"], r.get("error")) for r in rows]
+    assert f"plugins:\n- {plugin.resolve()}" in (out / "config.yaml").read_text()
+    # the folder without the plug-in: its world is unknown, and the message says how to bring it in
+    capsys.readouterr()
+    assert main(["bench", "--envs", "cli_plugin_room", "--methods", "zhang", "--trials", "2", "--workers", "2",
+                 "--out", str(out), "--resume"]) == 2
+    assert "--plugin" in capsys.readouterr().err
+
+
+def test_a_broken_plugin_stops_bench_before_any_folder_with_exit_code_2(tmp_path, capsys):
+    plugin = tmp_path / "broken_world.py"
+    plugin.write_text("from agrnav.world.generators import register_world\n\nraise ValueError('half written')\n")
+    out = tmp_path / "b"
+    assert main(["bench", "--plugin", str(plugin), "--envs", "corridor", "--trials", "1", "--workers", "2",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "broken_world.py" in err and "ValueError: half written" in err and "broken_world.py:3" in err
+    assert not out.exists()
+    assert main(["list", "--plugin", "no_such_module_for_test"]) == 2
+    assert "no_such_module_for_test" in capsys.readouterr().err

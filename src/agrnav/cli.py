@@ -56,6 +56,18 @@ def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2, default=str))
 
 
+def _add_plugin_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plugin", action="append", metavar="FILE.py|MODULE",
+                   help="import this .py file or dotted module first, so its register_world / register_method / "
+                        "register_model calls take effect (repeatable)")
+
+
+def _load_plugins(args) -> None:
+    from agrnav.plugins import load_plugins
+
+    load_plugins(args.plugin or ())
+
+
 # ----- agrnav data synth -----------------------------------------------------------------------
 def _cmd_data_synth(args) -> int:
     from tqdm import tqdm
@@ -71,6 +83,7 @@ def _cmd_data_synth(args) -> int:
 
 # ----- agrnav data loop ------------------------------------------------------------------------
 def _cmd_data_loop(args) -> int:
+    _load_plugins(args)
     from tqdm import tqdm
 
     from agrnav.sim.loop_data import LoopDataConfig, episode_specs, generate_loop_dataset
@@ -201,7 +214,8 @@ def _cmd_bench(args) -> int:
     cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
                                  backend=args.backend, address=args.address, config_file=args.config,
-                                 perception_dtype=args.perception_dtype, fields=field_flag_values(args))
+                                 perception_dtype=args.perception_dtype, fields=field_flag_values(args),
+                                 plugins=args.plugin)
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
     if summary.is_file():
@@ -213,12 +227,14 @@ def _cmd_bench(args) -> int:
 def _cmd_demo(args) -> int:
     from agrnav.bench.navigation import demo
 
-    summary = demo(args.out, seed=args.seed)
+    _load_plugins(args)
+    summary = demo(args.out, seed=args.seed, env=args.env, method=args.method)
     _print_json(summary)
     return 0
 
 
 def _cmd_list(args) -> int:
+    _load_plugins(args)
     from agrnav.world.generators import world_names
 
     print("worlds:  ", ", ".join(world_names()))
@@ -274,6 +290,7 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--checkpoints", default=None,
                    help="folder holding <model>/ checkpoints for the methods' networks (default: the shipped ones)")
     p.add_argument("--resume", action="store_true", help="continue a stopped run in --out (same settings)")
+    _add_plugin_flag(p)
     p.set_defaults(func=_cmd_data_loop)
 
     # ssc
@@ -345,6 +362,7 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
+    _add_plugin_flag(p)  # BenchConfig.plugins: loaded here and in every worker
     if config_flags:  # every episode and planner setting as a flag, generated from the dataclasses
         from agrnav.config import add_field_flags
         from agrnav.planning.planner import PlannerConfig
@@ -357,9 +375,13 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="one AGRNav episode in the square room: a figure and a short summary")
     p.add_argument("--out", default="out/demo")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env", default="square_room", help="registered world (default square_room)")
+    p.add_argument("--method", default="agrnav", help="registered method (default agrnav)")
+    _add_plugin_flag(p)
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("list", help="registered worlds, methods and models")
+    _add_plugin_flag(p)
     p.set_defaults(func=_cmd_list)
     return parser
 

@@ -1,4 +1,4 @@
-"""The one rule of the name registries (worlds, methods): registering a name again with the same
+"""The one rule of the name registries (worlds, methods, models): registering a name again with the same
 function (the same module and qualified name, e.g. a notebook cell run twice, or a plug-in imported
 in a worker) replaces it quietly; a different function under a taken name is an error naming both."""
 

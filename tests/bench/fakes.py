@@ -25,3 +25,15 @@ def slow_execute(spec):
     if spec.trial == 0:
         time.sleep(10.0)
     return fake_execute(spec)
+
+
+def world_execute(spec):
+    """`fake_execute`, after building the trial's world in this process (a worker must know the world's
+    name: a plug-in's world needs the plug-in loaded there); adds its primitive count and the pid."""
+    import os
+
+    from agrnav.world.generators import make_world
+
+    world = make_world(spec.env, spec.world_seed)
+    metrics, trace = fake_execute(spec)
+    return {**metrics, "primitives": len(world.primitives), "pid": os.getpid()}, trace

@@ -5,7 +5,7 @@ import json
 import time
 
 import pytest
-from fakes import fake_execute, raising_execute, slow_execute
+from fakes import fake_execute, raising_execute, slow_execute, world_execute
 
 from agrnav.bench.navigation import (
     BenchConfig,
@@ -18,6 +18,7 @@ from agrnav.bench.navigation import (
 from agrnav.errors import BadArgumentError, BadConfigError
 
 FAKE = functools.partial(run_trial, execute=fake_execute)
+WORLD = functools.partial(run_trial, execute=world_execute)
 
 
 def _cfg(tmp_path, name="run", **kw):
@@ -260,3 +261,68 @@ def test_a_second_run_on_a_folder_being_written_is_refused_and_a_dead_ones_lock_
     # the writer is gone now: its lock is stale and the resumed run completes
     run_benchmark(_cfg(tmp_path, trials=2, resume=True), trial_fn=FAKE)
     assert len(read_rows(out / "results.jsonl")) == 8 and not (out / ".lock").exists()
+
+
+PLUGIN = """
+from agrnav.world.generators import perimeter, register_world
+from agrnav.world.primitives import CLS_ROAD, GroundPatch
+
+
+@register_world("bench_plugin_room")
+def room(rng):
+    y = float(rng.uniform(-1.0, 1.0))
+    return {"bounds_min_m": (-5, -5, 0), "bounds_max_m": (5, 5, 3), "start_m": (-3.0, y, 0.0), "goal_m": (3.0, y, 0.0),
+            "primitives": (GroundPatch((-5, -5), (5, 5), CLS_ROAD), *perimeter((-5, -5), (5, 5), 0.2, 3.0))}
+"""
+
+
+def test_plugins_reach_every_worker_are_saved_resolved_and_must_match_on_resume(tmp_path, monkeypatch):
+    import os
+    import sys
+
+    from agrnav.plugins import plugin_module_name
+    from agrnav.world import layout
+
+    (tmp_path / "plug").mkdir()
+    plugin = tmp_path / "plug" / "room.py"
+    plugin.write_text(PLUGIN)
+    other = tmp_path / "plug" / "nothing.py"
+    other.write_text("")
+    monkeypatch.chdir(tmp_path)
+    try:
+        cfg = _cfg(tmp_path, envs=("bench_plugin_room",), trials=3, workers=2, plugins=("plug/room.py",))
+        out = run_benchmark(cfg, trial_fn=WORLD)
+        rows = read_rows(out / "results.jsonl")
+        assert len(rows) == 6 and {r["outcome"] for r in rows} <= {"success", "collision"}
+        assert all(r["primitives"] == 5 and r["pid"] != os.getpid() for r in rows)  # built in the workers
+        assert f"plugins:\n- {plugin.resolve()}" in (out / "config.yaml").read_text()
+        # the same plug-in named another way (absolute, from elsewhere) resumes; another list does not
+        monkeypatch.chdir(tmp_path / "plug")
+        out2 = run_benchmark(_cfg(tmp_path, envs=("bench_plugin_room",), trials=4, workers=2, resume=True,
+                                  plugins=(str(plugin),)), trial_fn=WORLD)
+        assert out2 == out and len(read_rows(out / "results.jsonl")) == 8
+        with pytest.raises(BadConfigError, match=r"different \['plugins'\]"):
+            run_benchmark(_cfg(tmp_path, envs=("bench_plugin_room",), trials=4, resume=True,
+                               plugins=("room.py", "nothing.py")), trial_fn=WORLD)
+    finally:
+        layout._REGISTRY.pop("bench_plugin_room", None)
+        for p in (plugin, other):
+            sys.modules.pop(plugin_module_name(p), None)
+
+
+def test_a_world_registered_in_this_process_only_is_refused_before_the_first_worker_trial(tmp_path):
+    from agrnav.world import layout
+    from agrnav.world.generators import register_world
+
+    # as a notebook cell or an `if __name__ == "__main__":` block does: spawned workers never run this
+    register_world("bench_local_room")(lambda rng: {})
+    try:
+        cfg = _cfg(tmp_path, envs=("bench_local_room",), trials=2, workers=2)
+        with pytest.raises(BadArgumentError, match=r"\['bench_local_room'\] registered in this process only.*--plugin"):
+            run_benchmark(cfg, trial_fn=FAKE)
+        assert read_rows(tmp_path / "run" / "results.jsonl") == []
+        # in this process (workers 1) the same trials run
+        out = run_benchmark(_cfg(tmp_path, "one", envs=("bench_local_room",), trials=2, workers=1), trial_fn=FAKE)
+        assert len(read_rows(out / "results.jsonl")) == 4
+    finally:
+        layout._REGISTRY.pop("bench_local_room", None)

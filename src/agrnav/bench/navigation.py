@@ -17,6 +17,11 @@ stopped (SIGALRM in the worker's main thread) and recorded as `trial_timeout`; a
 dies takes its trial with it (recorded as `error` after a second death); the run goes on. A trial
 stuck inside one native call that never returns to Python is not interruptible this way.
 
+Plug-ins (`plugins`, `agrnav bench --plugin`; agrnav.plugins) are loaded before the config is checked and
+again in every worker process, so worlds and methods of one's own reach every trial; a world or method
+that the workers do not know (one registered in `__main__`, a notebook) is refused before the first
+trial instead of giving one `error` row per trial.
+
 Outputs in `out_dir`: config.yaml (the resolved BenchConfig), results.jsonl, results.csv,
 summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths of the first
 `trace_trials` trials, for the figures) and figures/*.png (agrnav.viz.bench_plots). An `out_dir`
@@ -90,12 +95,23 @@ class BenchConfig:
     episode: EpisodeConfig = field(default_factory=EpisodeConfig, metadata={"help": "simulation settings"})
     planner: PlannerConfig | None = field(default=None, metadata={
         "help": "PlannerConfig of the kinodynamic methods, not fan (null = the simulator's, sim_planner_config)"})
+    plugins: tuple[str, ...] = field(default=(), metadata={
+        "help": "plug-ins (.py files, stored resolved, or dotted module names) loaded in this process and in every "
+                "worker before the trials; a resumed run must name the same ones (agrnav.plugins)"})
 
 
 def validate(cfg: BenchConfig) -> BenchConfig:
-    """Raise BadArgumentError naming the field for anything that cannot run (docs/bad_inputs.md row 27)."""
+    """Raise BadArgumentError naming the field for anything that cannot run (docs/bad_inputs.md row 27).
+
+    Loads `cfg.plugins` first (their worlds and methods are then known) and returns `cfg` with them in
+    their canonical form (files as resolved paths)."""
+    from agrnav.plugins import load_plugins
     from agrnav.sim.methods import method_names
     from agrnav.world.generators import world_names
+
+    if isinstance(cfg.plugins, str) or not isinstance(cfg.plugins, (tuple, list)):
+        raise BadArgumentError(f"plugins: expected a list of .py files or module names, found {cfg.plugins!r}")
+    cfg = dataclasses.replace(cfg, plugins=load_plugins(cfg.plugins))
 
     if isinstance(cfg.trials, bool) or not isinstance(cfg.trials, int) or cfg.trials <= 0:
         raise BadArgumentError(f"trials: expected a whole number > 0, found {cfg.trials!r}")
@@ -130,7 +146,8 @@ def validate(cfg: BenchConfig) -> BenchConfig:
             raise BadArgumentError(f"{name}: expected at least one of {known}, found none")
         unknown = [x for x in items if x not in known]
         if unknown:
-            raise BadArgumentError(f"{name}: expected names from {known}, found unknown {unknown}")
+            raise BadArgumentError(f"{name}: expected names from {known}, found unknown {unknown} (one of your own "
+                                   f"comes in with --plugin FILE.py or MODULE)")
         dup = sorted({x for x in items if items.count(x) > 1})
         if dup:
             raise BadArgumentError(f"{name}: expected each name once, found duplicates {dup}")
@@ -139,7 +156,8 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
                            resume=False, backend=None, address=None, config_file=None,
-                           perception_dtype=None, fields: dict[str, str] | None = None) -> BenchConfig:
+                           perception_dtype=None, fields: dict[str, str] | None = None,
+                           plugins=None) -> BenchConfig:
     """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
     by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
     fields start from the simulator's planner (`sim_planner_config`'s base) when the YAML names none."""
@@ -147,9 +165,9 @@ def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, work
     changes: dict[str, Any] = {}
     for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
                         ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address),
-                        ("perception_dtype", perception_dtype)):
+                        ("perception_dtype", perception_dtype), ("plugins", plugins)):
         if value is not None:
-            changes[name] = tuple(value) if name in ("envs", "methods") else value
+            changes[name] = tuple(value) if name in ("envs", "methods", "plugins") else value
     if resume:
         changes["resume"] = True
     if changes:
@@ -259,11 +277,41 @@ def run_trial(spec: TrialSpec, execute: Callable[[TrialSpec], tuple[dict, dict |
     return row, trace
 
 
-def _worker_init() -> None:
+def _worker_init(plugins: tuple[str, ...] = ()) -> None:
     # One thread per worker: workers are the parallelism, and a fixed thread count keeps the
     # networks' float results identical whatever the number of workers.
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ[var] = "1"
+    # the same registries as the main process: its plug-ins, imported under the same module names
+    from agrnav.plugins import load_plugins
+
+    load_plugins(plugins)
+
+
+def _worker_registries() -> tuple[list[str], list[str]]:
+    """(world names, method names) as a worker process sees them."""
+    from agrnav.sim.methods import method_names
+    from agrnav.world.generators import world_names
+
+    return world_names(), method_names()
+
+
+def _check_worker_registries(ex, specs, plugins) -> None:
+    """Refuse, before the first trial, names that the workers of `ex` do not know (registered in the
+    main process only, e.g. in `__main__` or a notebook): each of their trials would be an `error` row."""
+    try:
+        worlds, methods = ex.submit(_worker_registries).result()
+    except cf.process.BrokenProcessPool as e:
+        raise AgrnavError(f"worker processes: expected them to start and load the plug-ins {list(plugins)}, found "
+                          f"them dead before the first trial ({e}; their stderr says why)") from None
+    lost_w = sorted({s.env for s in specs} - set(worlds))
+    lost_m = sorted({s.method for s in specs} - set(methods))
+    if lost_w or lost_m:
+        raise BadArgumentError(
+            f"envs / methods: expected names the worker processes know, found {lost_w + lost_m} registered in this "
+            f"process only (in __main__ or a notebook, which spawned workers do not import); put the "
+            f"register_world / register_method code in a file or module and pass it as --plugin "
+            f"(BenchConfig.plugins), or run with workers 1")
 
 
 # ----- output folder, rows ------------------------------------------------------------------------
@@ -366,15 +414,20 @@ def _check_resume_compatible(old_path: Path, cfg: BenchConfig) -> None:
 
 
 # ----- the run ----------------------------------------------------------------------------------
-def _run_process_pool(specs, workers, trial_fn, sink) -> None:
-    """Run specs on a spawn-context process pool; a dead worker's trials are retried once."""
+def _run_process_pool(specs, workers, trial_fn, sink, plugins: tuple[str, ...] = ()) -> None:
+    """Run specs on a spawn-context process pool whose workers load `plugins`; a dead worker's trials are
+    retried once. Names the workers do not know are refused before the first trial."""
     deaths: dict[tuple, int] = {}
     remaining = list(specs)
     ctx = multiprocessing.get_context("spawn")
+    checked = False
     while remaining:
         broken: list[TrialSpec] = []
         with cf.ProcessPoolExecutor(max_workers=min(workers, len(remaining)), mp_context=ctx,
-                                    initializer=_worker_init) as ex:
+                                    initializer=_worker_init, initargs=(tuple(plugins),)) as ex:
+            if not checked:
+                _check_worker_registries(ex, remaining, plugins)
+                checked = True
             futs = {ex.submit(trial_fn, s): s for s in remaining}
             for f in cf.as_completed(futs):
                 s = futs[f]
@@ -402,7 +455,7 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
     `progress`: True for a progress bar with ETA on stderr, or a callable (done, total, row).
     `trial_fn`: the function that runs one TrialSpec (module-level, so worker processes can import it).
     """
-    validate(cfg)
+    cfg = validate(cfg)
     out = Path(cfg.out_dir)
     if cfg.resume:
         out = _writable_dir(out)
@@ -457,12 +510,12 @@ def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
             elif cfg.backend == "ray":
                 from agrnav.bench.ray_backend import run_trials_ray
 
-                run_trials_ray(pending, cfg.address, cfg.workers, trial_fn, sink, failure_row)
+                run_trials_ray(pending, cfg.address, cfg.workers, trial_fn, sink, failure_row, plugins=cfg.plugins)
             elif cfg.workers == 1:
                 for s in pending:
                     sink(*trial_fn(s))
             else:
-                _run_process_pool(pending, cfg.workers, trial_fn, sink)
+                _run_process_pool(pending, cfg.workers, trial_fn, sink, cfg.plugins)
         finally:
             if bar is not None:
                 bar.close()

@@ -24,19 +24,24 @@ def _ray():
     return ray
 
 
-def _call(trial_fn: Callable, spec):
-    """The Ray task: `trial_fn` travels as an argument (Ray only decorates plain functions)."""
+def _call(trial_fn: Callable, spec, plugins: tuple[str, ...] = ()):
+    """The Ray task: `trial_fn` travels as an argument (Ray only decorates plain functions); the run's
+    plug-ins are loaded first (once per worker process: loading is idempotent, agrnav.plugins)."""
     import os
 
+    from agrnav.plugins import load_plugins
+
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    load_plugins(plugins)
     return trial_fn(spec)
 
 
 def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable, sink: Callable,
-                   failure_row: Callable) -> None:
+                   failure_row: Callable, plugins: tuple[str, ...] = ()) -> None:
     """Run `trial_fn(spec)` for every spec as Ray tasks; call `sink(row, trace)` as each finishes;
     a task that fails becomes `failure_row(spec, "error", message)` (the runner's row, passed in so
-    that this module needs nothing from it)."""
+    that this module needs nothing from it). Each task loads `plugins` first (file plug-ins must exist
+    at the same path on every node)."""
     ray = _ray()
     started_here = not ray.is_initialized()
     if started_here:
@@ -48,7 +53,7 @@ def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable,
     try:
         remote = ray.remote(num_cpus=1, max_retries=1)(_call)
         fn_ref = ray.put(trial_fn)
-        refs = {remote.remote(fn_ref, s): s for s in specs}
+        refs = {remote.remote(fn_ref, s, tuple(plugins)): s for s in specs}
         pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)

@@ -19,28 +19,33 @@ from agrnav.errors import BadArgumentError
 from agrnav.perception.lmscnet import LMSCNetSS
 from agrnav.perception.opnet import OPNet, OPNetConfig
 from agrnav.perception.sconet import SCONet, SCONetConfig
+from agrnav.plugins import load_entry_points
+from agrnav.registry import register
 
 _MODELS: dict[str, Callable[..., nn.Module]] = {}
 
 
 def register_model(name: str) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
-    """Decorator: register `factory(**kwargs) -> nn.Module` under `name` (names must be unique)."""
+    """Decorator: register `factory(**kwargs) -> nn.Module` under `name`; the rule of `agrnav.registry`
+    (the same function again is quiet, e.g. a plug-in loaded twice; another function under a taken name
+    is a BadArgumentError naming both)."""
 
     def deco(factory: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
-        if name in _MODELS:
-            raise BadArgumentError(f"register_model: name {name!r} is already registered")
-        _MODELS[name] = factory
+        register(_MODELS, "model", name, factory)
         return factory
 
     return deco
 
 
 def model_names() -> list[str]:
+    """Registered model names, sorted (entry points of group `agrnav.models` included; agrnav.plugins)."""
+    load_entry_points("models")
     return sorted(_MODELS)
 
 
 def build_model(name: str, **kwargs: Any) -> nn.Module:
     """Build the registered model `name`; an unknown name lists the registered ones."""
+    load_entry_points("models")
     if name not in _MODELS:
         raise BadArgumentError(f"model name: expected one of {model_names()}, found {name!r}")
     return _MODELS[name](**kwargs)

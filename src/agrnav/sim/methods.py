@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from agrnav.errors import BadArgumentError, BadInputFileError
+from agrnav.plugins import load_entry_points
 from agrnav.registry import register
 
 UpdateRule = Literal["none", "merge", "query"]
@@ -87,13 +88,16 @@ def register_method(name: str):
 
 
 def method_names() -> list[str]:
-    """Registered method names, in registration order (the paper's order for the built-ins)."""
+    """Registered method names, in registration order (the paper's order for the built-ins; then the entry
+    points of group `agrnav.methods`, agrnav.plugins)."""
+    load_entry_points("methods")
     return list(_REGISTRY)
 
 
 def make_method(name: str, checkpoints_dir: str | Path | None = None, predictor: Any = None,
                 planner_config: Any = None, perception_dtype: str = "auto") -> Method:
     """Build method `name`; `predictor` (an object with `.predict`) replaces the checkpoint when given."""
+    load_entry_points("methods")
     if name not in _REGISTRY:
         raise BadArgumentError(f"method: expected one of {method_names()}, found {name!r}")
     extra = {"perception_dtype": perception_dtype} if _TAKES_DTYPE[name] else {}

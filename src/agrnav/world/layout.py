@@ -18,6 +18,7 @@ import numpy as np
 from scipy import ndimage
 
 from agrnav.errors import AgrnavError, BadArgumentError
+from agrnav.plugins import load_entry_points
 from agrnav.registry import register
 from agrnav.world.primitives import (
     CLS_BUILDING,
@@ -66,11 +67,14 @@ def register_world(name: str):
 
 
 def world_names() -> list[str]:
+    """Registered world names, sorted (entry points of group `agrnav.worlds` included; agrnav.plugins)."""
+    load_entry_points("worlds")
     return sorted(_REGISTRY)
 
 
 def make_world(name: str, seed: int) -> World:
     """The world `name` for `seed` (deterministic); see the module docstring for the resampling."""
+    load_entry_points("worlds")
     if name not in _REGISTRY:
         raise BadArgumentError(f"make_world.name: expected one of {world_names()}, found {name!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
