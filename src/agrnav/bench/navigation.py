@@ -22,8 +22,9 @@ again in every worker process, so worlds and methods of one's own reach every tr
 that the workers do not know (one registered in `__main__`, a notebook) is refused before the first
 trial instead of giving one `error` row per trial.
 
-Outputs in `out_dir`: config.yaml (the resolved BenchConfig), results.jsonl, results.csv,
-summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths of the first
+Outputs in `out_dir`: config.yaml (the resolved BenchConfig), provenance.json (agrnav.provenance: git
+revision, versions, machine, start and end of every run on the folder, resumptions appended),
+results.jsonl, results.csv, summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths of the first
 `trace_trials` trials, for the figures) and figures/*.png (agrnav.viz.bench_plots). An `out_dir`
 that already holds results is never overwritten: without `resume` the run goes to a new folder
 `<out_dir>-2`, `-3`, ... (the returned path says which).
@@ -464,7 +465,9 @@ def run_benchmark(cfg: BenchConfig, progress: bool | Callable[[int, int, dict], 
     else:
         out = _writable_dir(_fresh_dir(out))
     # one run per folder: a second `--resume` on a folder still being written is refused (FolderLock)
-    with FolderLock(out / ".lock"):
+    from agrnav.provenance import recorded_run
+
+    with FolderLock(out / ".lock"), recorded_run(out, extra={"kind": "bench", "resume": bool(cfg.resume)}):
         return _run_in(dataclasses.replace(cfg, out_dir=str(out)), out, progress, trial_fn)
 
 
