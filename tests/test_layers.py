@@ -12,6 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "agrnav"
 #: inside the same part). `viz` draws what `bench` and `cli` give it and imports the worlds only.
 RANK = {
     "errors": 0, "paper": 0, "folder_lock": 1, "grid": 1, "registry": 1, "config": 1, "traversal": 2,
+    "plugins": 1, "provenance": 1,  # the registries pass plugins their own register; provenance imports no part
     "world": 3, "metrics": 3,
     "datasets": 4, "perception": 4, "mapping": 4,
     "training": 5, "planning": 5,

@@ -236,4 +236,4 @@ def test_the_real_lookup_returns_each_entry_point_once(monkeypatch):
     monkeypatch.setattr(plugins.importlib.metadata, "entry_points", lambda group: [ep, ep] if group == "g" else [])
     assert plugins._entry_points("g") == [ep]
     with pytest.raises(BadArgumentError, match=r"load_entry_points.kind: expected one of .*found 'planners'"):
-        plugins.load_entry_points("planners")
+        plugins.load_entry_points("planners", lambda name, fn: None)

@@ -31,7 +31,7 @@ import importlib.util
 import re
 import sys
 import traceback
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import ModuleType
 
@@ -148,22 +148,7 @@ def _entry_points(group: str) -> list:
     return out
 
 
-def _register(kind: str, name: str, obj) -> None:
-    if kind == "worlds":
-        from agrnav.world.layout import register_world
-
-        register_world(name)(obj)
-    elif kind == "methods":
-        from agrnav.sim.methods import register_method
-
-        register_method(name)(obj)
-    else:
-        from agrnav.perception.registry import register_model
-
-        register_model(name)(obj)
-
-
-def _load_entry_point(ep, kind: str) -> None:
+def _load_entry_point(ep, kind: str, register: Callable[[str, Callable], None]) -> None:
     dist = getattr(getattr(ep, "dist", None), "name", None) or "an unknown distribution"
     what = f"entry point {ep.name!r} = {ep.value!r} (group {ep.group!r}) of {dist}"
     try:
@@ -176,13 +161,15 @@ def _load_entry_point(ep, kind: str) -> None:
         raise BadConfigError(f"{what}: expected a module or a callable to register as {kind[:-1]} "
                              f"{ep.name!r}, found {type(obj).__name__}")
     try:
-        _register(kind, ep.name, obj)
+        register(ep.name, obj)
     except BadArgumentError as e:
         raise BadConfigError(f"{what}: {e}") from e
 
 
-def load_entry_points(kind: str) -> None:
-    """Load the entry points of registry `kind` ('worlds', 'methods' or 'models'), once per process.
+def load_entry_points(kind: str, register: Callable[[str, Callable], None]) -> None:
+    """Load the entry points of registry `kind` ('worlds', 'methods' or 'models'), once per process;
+    `register(name, fn)` is the registry's own decorator applied to an entry point naming a callable (the
+    registries pass it, so that this module imports none of them).
 
     The registries call this when first listed or used; a failing entry point raises each time (the
     group is marked loaded only when all of its entry points loaded)."""
@@ -194,7 +181,7 @@ def load_entry_points(kind: str) -> None:
     _loaded_groups.add(kind)  # first, so a plug-in that lists the registry while loading does not recurse
     try:
         for ep in _entry_points(ENTRY_POINT_GROUPS[kind]):
-            _load_entry_point(ep, kind)
+            _load_entry_point(ep, kind, register)
     except BaseException:
         _loaded_groups.discard(kind)
         raise

@@ -37,15 +37,20 @@ def register_model(name: str) -> Callable[[Callable[..., nn.Module]], Callable[.
     return deco
 
 
+def _register_entry_point(name: str, fn: Callable) -> None:
+    """How an entry point of group `agrnav.models` that names a callable is registered (agrnav.plugins)."""
+    register_model(name)(fn)
+
+
 def model_names() -> list[str]:
     """Registered model names, sorted (entry points of group `agrnav.models` included; agrnav.plugins)."""
-    load_entry_points("models")
+    load_entry_points("models", _register_entry_point)
     return sorted(_MODELS)
 
 
 def build_model(name: str, **kwargs: Any) -> nn.Module:
     """Build the registered model `name`; an unknown name lists the registered ones."""
-    load_entry_points("models")
+    load_entry_points("models", _register_entry_point)
     if name not in _MODELS:
         raise BadArgumentError(f"model name: expected one of {model_names()}, found {name!r}")
     return _MODELS[name](**kwargs)

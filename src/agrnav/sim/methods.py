@@ -87,17 +87,22 @@ def register_method(name: str):
     return deco
 
 
+def _register_entry_point(name: str, fn: Callable) -> None:
+    """How an entry point of group `agrnav.methods` that names a callable is registered (agrnav.plugins)."""
+    register_method(name)(fn)
+
+
 def method_names() -> list[str]:
     """Registered method names, in registration order (the paper's order for the built-ins; then the entry
     points of group `agrnav.methods`, agrnav.plugins)."""
-    load_entry_points("methods")
+    load_entry_points("methods", _register_entry_point)
     return list(_REGISTRY)
 
 
 def make_method(name: str, checkpoints_dir: str | Path | None = None, predictor: Any = None,
                 planner_config: Any = None, perception_dtype: str = "auto") -> Method:
     """Build method `name`; `predictor` (an object with `.predict`) replaces the checkpoint when given."""
-    load_entry_points("methods")
+    load_entry_points("methods", _register_entry_point)
     if name not in _REGISTRY:
         raise BadArgumentError(f"method: expected one of {method_names()}, found {name!r}")
     extra = {"perception_dtype": perception_dtype} if _TAKES_DTYPE[name] else {}

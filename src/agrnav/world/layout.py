@@ -66,15 +66,20 @@ def register_world(name: str):
     return deco
 
 
+def _register_entry_point(name: str, fn: Callable) -> None:
+    """How an entry point of group `agrnav.worlds` that names a callable is registered (agrnav.plugins)."""
+    register_world(name)(fn)
+
+
 def world_names() -> list[str]:
     """Registered world names, sorted (entry points of group `agrnav.worlds` included; agrnav.plugins)."""
-    load_entry_points("worlds")
+    load_entry_points("worlds", _register_entry_point)
     return sorted(_REGISTRY)
 
 
 def make_world(name: str, seed: int) -> World:
     """The world `name` for `seed` (deterministic); see the module docstring for the resampling."""
-    load_entry_points("worlds")
+    load_entry_points("worlds", _register_entry_point)
     if name not in _REGISTRY:
         raise BadArgumentError(f"make_world.name: expected one of {world_names()}, found {name!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
