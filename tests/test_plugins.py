@@ -237,3 +237,12 @@ def test_the_real_lookup_returns_each_entry_point_once(monkeypatch):
     assert plugins._entry_points("g") == [ep]
     with pytest.raises(BadArgumentError, match=r"load_entry_points.kind: expected one of .*found 'planners'"):
         plugins.load_entry_points("planners", lambda name, fn: None)
+
+
+def test_a_ray_task_loads_the_runs_plugins_before_its_trial(tmp_path, registered):
+    from agrnav.bench.ray_backend import _call  # the task body; ray itself is not needed to run it
+
+    path = _room_file(tmp_path, registered, "plugin_room_ray")
+    assert "plugin_room_ray" not in layout.world_names()
+    names = _call(lambda spec: layout.world_names(), None, (str(path),))
+    assert "plugin_room_ray" in names
