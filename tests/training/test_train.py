@@ -255,6 +255,12 @@ def test_resume_replays_an_uninterrupted_run(tiny_data, tmp_path):
     sa = torch.load(straight / "last" / "trainer_state.pt", weights_only=True)
     sb = torch.load(resumed / "last" / "trainer_state.pt", weights_only=True)
     assert sa["scheduler"] == sb["scheduler"] and sa["epoch"] == sb["epoch"] == 2
+    # provenance: one record per run of the folder, each completed, the resumed run appended
+    from agrnav.provenance import read_provenance
+
+    runs = read_provenance(resumed)["runs"]
+    assert len(runs) == 2 and [r["status"] for r in runs] == ["completed", "completed"]
+    assert all(r["extra"]["kind"] == "train" and r["ended_utc"] for r in runs)
 
 
 def test_resume_refuses_a_changed_config_and_a_missing_state(tiny_data, tmp_path):

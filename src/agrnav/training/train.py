@@ -417,11 +417,22 @@ def _write_log(out: Path, row: dict) -> None:
 
 def train(cfg: TrainConfig) -> Path:
     """Train per `cfg`; returns the output folder. Joins a torchrun process group when launched by one."""
+    from agrnav.provenance import finish_provenance
+
     ctx = ddp.init_distributed(cfg.device)
     try:
-        return _train(cfg, ctx)
+        out = _train(cfg, ctx)
+    except BaseException as e:
+        if ctx.is_main and (Path(cfg.out_dir) / "provenance.json").is_file():  # the run got as far as starting
+            status = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
+            finish_provenance(cfg.out_dir, status, None if status == "interrupted" else
+                              {"error": f"{type(e).__name__}: {e}"})
+        raise
     finally:
         ddp.cleanup(ctx)
+    if ctx.is_main:
+        finish_provenance(out, "completed")
+    return out
 
 
 def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
@@ -442,8 +453,11 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         raise BadArgumentError(f"{out}: expected a new output folder (or resume=true), found a previous run there")
     ddp.barrier(ctx)  # nobody writes before every rank has checked the folder
     if ctx.is_main:
+        from agrnav.provenance import write_provenance
+
         out.mkdir(parents=True, exist_ok=True)
         save_yaml(cfg, out / "config.yaml")
+        write_provenance(out, extra={"kind": "train", "world_size": ctx.world_size})
 
     train_ds, valid_ds = _datasets(cfg)
     counts_path = out / "class_counts.json"
