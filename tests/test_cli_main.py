@@ -70,6 +70,13 @@ def test_ssc_speed_times_a_model(tmp_path, capsys, monkeypatch):
     assert main(["ssc", "speed", "--model", "sconet", "--grid", "16", "16", "8", "--warmup", "1", "--iters", "2",
                  "--json", "-"]) == 0
     assert json.loads(capsys.readouterr().out) and not (tmp_path / "-").exists()
+    # the 2-channel form: the first conv reads twice the height channels, so more parameters and MACs
+    capsys.readouterr()
+    assert main(["ssc", "speed", "--model", "sconet", "--grid", "16", "16", "8", "--warmup", "1", "--iters", "2",
+                 "--in-channels", "2", "--json", "-"]) == 0
+    two = json.loads(capsys.readouterr().out)["sconet"]
+    one = json.loads(js.read_text())["sconet"]
+    assert two["params"] > one["params"] and two["macs"] > one["macs"]
 
 
 def test_plan_writes_a_figure_and_json(tmp_path):

@@ -166,10 +166,11 @@ def _cmd_ssc_speed(args) -> int:
                                f"in several precisions, found models {models} and dtypes {dtypes}")
     if len(dtypes) > 1:
         results = speed.compare_dtypes(models[0], grid=tuple(args.grid), dtypes=dtypes, device=args.device,
-                                       batch=args.batch, warmup=args.warmup, iters=args.iters)
+                                       batch=args.batch, warmup=args.warmup, iters=args.iters,
+                                       in_channels=args.in_channels)
     else:
         results = speed.compare(models, grid=tuple(args.grid), device=args.device, dtype=dtypes[0],
-                                batch=args.batch, warmup=args.warmup, iters=args.iters)
+                                batch=args.batch, warmup=args.warmup, iters=args.iters, in_channels=args.in_channels)
     print(format_speed_table(results), file=sys.stderr if args.json == "-" else sys.stdout)
     _write_json(args.json, results)
     return 0
@@ -326,6 +327,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--dtype", nargs="+", default=["fp32"], choices=["fp32", "fp16", "bf16"],
                    help="precision; several (e.g. fp32 bf16) time one model in each, interleaved in one process")
     p.add_argument("--batch", type=_positive_int, default=1)
+    p.add_argument("--in-channels", type=int, default=1, choices=[1, 2],
+                   help="input channels (1: occupancy, the paper's form; 2: occupancy + observed free)")
     p.add_argument("--warmup", type=_positive_int, default=3)
     p.add_argument("--iters", type=_positive_int, default=10)
     p.add_argument("--json", help="also write the figures as JSON to this file (- = standard output)")

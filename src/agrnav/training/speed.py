@@ -69,7 +69,7 @@ def count_macs(model: nn.Module, grid: Sequence[int], batch: int = 1) -> int:
     from torch.utils.flop_counter import FlopCounterMode
 
     meta = _clone_to_meta(model)
-    x = torch.zeros(batch, 1, *[int(n) for n in grid], device="meta")
+    x = torch.zeros(batch, int(getattr(model, "in_channels", 1)), *[int(n) for n in grid], device="meta")
     counter = FlopCounterMode(display=False)
     with counter, torch.no_grad():
         meta(x)
@@ -88,9 +88,10 @@ def _sync(dev: torch.device) -> None:
         torch.cuda.synchronize(dev)
 
 
-def _input(grid: Sequence[int], batch: int, dev: torch.device, dtype: torch.dtype, seed: int) -> torch.Tensor:
+def _input(grid: Sequence[int], batch: int, dev: torch.device, dtype: torch.dtype, seed: int,
+           channels: int = 1) -> torch.Tensor:
     g = torch.Generator().manual_seed(seed)
-    x = (torch.rand(batch, 1, *[int(n) for n in grid], generator=g) < 0.1).to(dtype)  # ~10 % occupied
+    x = (torch.rand(batch, channels, *[int(n) for n in grid], generator=g) < 0.1).to(dtype)  # ~10 % set
     return x.to(dev)
 
 
@@ -110,7 +111,7 @@ class _Timed:
         self.macs = count_macs(model, grid, batch)
         self.model = inference_layout(model.to(dev, DTYPES[dtype]), dev, DTYPES[dtype])  # as the Predictor runs it
         self.dtype = dtype
-        self.x = _input(grid, batch, dev, DTYPES[dtype], seed)
+        self.x = _input(grid, batch, dev, DTYPES[dtype], seed, int(getattr(model, "in_channels", 1)))
         if dev.type == "cuda":
             _sync(dev)
             torch.cuda.reset_peak_memory_stats(dev)
@@ -151,18 +152,20 @@ def measure(model_name: str, grid: Sequence[int], device: str = "cpu", dtype: st
 
 
 def compare(models: Sequence[str], grid: Sequence[int], device: str = "cpu", dtype: str = "fp32", batch: int = 1,
-            warmup: int = 2, iters: int = 10, seed: int = 0) -> dict[str, dict]:
+            warmup: int = 2, iters: int = 10, seed: int = 0, in_channels: int = 1) -> dict[str, dict]:
     """`measure` for several models in one process, interleaved; each result also has `ratio` =
-    its median latency / the first model's median latency."""
+    its median latency / the first model's median latency. `in_channels` 2 times the 2-channel form."""
     if len(models) < 1 or len(set(models)) != len(models):
         raise BadArgumentError(f"models: expected distinct model names, found {list(models)}")
     dev = _check(grid, device, dtype, batch, warmup, iters)
-    timed = [_Timed(m, grid, dev, dtype, batch, warmup, None, seed) for m in models]
+    kw = {"in_channels": int(in_channels)} if in_channels != 1 else None
+    timed = [_Timed(m, grid, dev, dtype, batch, warmup, kw, seed) for m in models]
     return dict(zip(models, _round_robin(timed, iters, grid, dev)))
 
 
 def compare_dtypes(model_name: str, grid: Sequence[int], dtypes: Sequence[str], device: str = "cpu",
-                   batch: int = 1, warmup: int = 2, iters: int = 10, seed: int = 0) -> dict[str, dict]:
+                   batch: int = 1, warmup: int = 2, iters: int = 10, seed: int = 0,
+                   in_channels: int = 1) -> dict[str, dict]:
     """`measure` of one model in several precisions in one process, interleaved as in `compare`;
     keyed by dtype, each with `ratio` = its median latency / the first dtype's."""
     if len(dtypes) < 1 or len(set(dtypes)) != len(dtypes):
@@ -170,7 +173,8 @@ def compare_dtypes(model_name: str, grid: Sequence[int], dtypes: Sequence[str], 
     dev = None
     for d in dtypes:
         dev = _check(grid, device, d, batch, warmup, iters)
-    timed = [_Timed(model_name, grid, dev, d, batch, warmup, None, seed) for d in dtypes]
+    kw = {"in_channels": int(in_channels)} if in_channels != 1 else None
+    timed = [_Timed(model_name, grid, dev, d, batch, warmup, kw, seed) for d in dtypes]
     return dict(zip(dtypes, _round_robin(timed, iters, grid, dev)))
 
 
