@@ -198,6 +198,17 @@ def _cmd_ssc_export(args) -> int:
     return 0
 
 
+# ----- agrnav predict ----------------------------------------------------------------------------
+def _cmd_predict(args) -> int:
+    from agrnav.perception.points import SensorPose
+    from agrnav.training.predict_points import predict_points
+
+    summary = predict_points(args.points, args.checkpoint, args.out, pose=SensorPose(*args.pose),
+                             grid_shape=args.grid, voxel_m=args.voxel_m)
+    _print_json(summary)
+    return 0
+
+
 # ----- agrnav plan / bench / demo ----------------------------------------------------------------
 def _cmd_plan(args) -> int:
     from agrnav.bench.plan_demo import plan_world
@@ -339,6 +350,20 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output .onnx path")
     p.add_argument("--opset", type=_positive_int, default=17)
     p.set_defaults(func=_cmd_ssc_export)
+
+    # predict
+    p = sub.add_parser("predict", help="one real point cloud (.npy, .bin, .ply, .pcd) through a checkpoint: "
+                                       "SemanticKITTI files, an npz and a PNG")
+    p.add_argument("--points", required=True, help="point cloud file in the sensor frame (x forward, y left, z up)")
+    p.add_argument("--checkpoint", required=True, help="checkpoint folder, e.g. src/agrnav/checkpoints/sconet")
+    p.add_argument("--pose", type=float, nargs=4, default=[0.0, 0.0, 0.0, 0.0], metavar=("X", "Y", "Z", "YAW"),
+                   help="sensor position (m; Z = height above the ground) and yaw (rad) in the world frame "
+                        "(default 0 0 0 0)")
+    p.add_argument("--grid", type=_positive_int, nargs=3, metavar=("X", "Y", "Z"),
+                   help="window in voxels (default and only allowed value: the checkpoint's)")
+    p.add_argument("--voxel-m", type=_positive_float, help="voxel size in metres (default: the checkpoint's)")
+    p.add_argument("--out", default="out/predict", help="output folder (default out/predict)")
+    p.set_defaults(func=_cmd_predict)
 
     # plan
     p = sub.add_parser("plan", help="map a world from a few camera frames, plan start -> goal, write PNG + JSON")
