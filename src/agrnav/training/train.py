@@ -23,6 +23,7 @@ Output folder (`cfg.out_dir`):
     best/                   model.safetensors + config.yaml (+ train_state.json: epoch, metric)
     last/                   the same for the last epoch, + trainer_state.pt (optimizer, scheduler,
                             epoch, best so far, elapsed time) for `resume`
+    tensorboard/            with `tensorboard: true`: the log rows as TensorBoard scalars (`tb_log`)
 Multi-process: `torchrun --nproc_per_node N --no-python agrnav ssc train --config FILE` (or
 `ddp.launch_local`). The batch size is per process; gradients are averaged by DDP, the
 validation confusion matrix and the training loss are summed over ranks, rank 0 writes.
@@ -45,7 +46,7 @@ import yaml
 
 from agrnav.config import from_dict, load_yaml, preset_names, register_preset, save_yaml, to_dict
 from agrnav.errors import BadArgumentError, BadConfigError, BadInputFileError
-from agrnav.training import ddp
+from agrnav.training import ddp, tb_log
 from agrnav.training.losses import (
     SEMANTIC_KITTI_CLASS_COUNTS,
     class_weights,
@@ -63,7 +64,8 @@ VALIDATION_EXTRA_KEYS = ("iou_above_floor", "precision_above_floor", "recall_abo
                          "unobserved_precision", "unobserved_recall", "unobserved_iou")
 
 #: Fields a resumed run may change; every other field must match the saved config.
-RESUMABLE_CHANGES = frozenset({"epochs", "max_time_s", "progress", "num_workers", "device", "num_threads", "resume"})
+RESUMABLE_CHANGES = frozenset({"epochs", "max_time_s", "progress", "num_workers", "device", "num_threads", "resume",
+                               "tensorboard"})
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,9 @@ class TrainConfig:
         metadata={"help": "wall-time budget over all runs of out_dir; the epoch in progress stops, is validated "
                           "and saved"})
     progress: bool = field(default=True, metadata={"help": "tqdm progress bars (rank 0 only)"})
+    tensorboard: bool = field(
+        default=False, metadata={"help": "also write the loss, lr and validation metrics of every epoch as "
+                                         "TensorBoard scalars to out_dir/tensorboard/ (rank 0; the tb extra)"})
     resume: bool = field(default=False, metadata={"help": "continue from out_dir/last (optimizer and scheduler "
                                                           "state included)"})
 
@@ -442,6 +447,8 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
 
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
+    if cfg.tensorboard:  # a missing package stops the run before anything is written
+        tb_log.require_tensorboard()
     out = Path(cfg.out_dir)
     last_dir, best_dir = out / "last", out / "best"
     state_path = last_dir / "trainer_state.pt"
@@ -458,6 +465,7 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         out.mkdir(parents=True, exist_ok=True)
         save_yaml(cfg, out / "config.yaml")
         write_provenance(out, extra={"kind": "train", "world_size": ctx.world_size})
+    writer = tb_log.open_writer(out) if cfg.tensorboard and ctx.is_main else None
 
     train_ds, valid_ds = _datasets(cfg)
     counts_path = out / "class_counts.json"
@@ -581,7 +589,11 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
                         "best_value": best_value, "optimizer": optimizer.state_dict(),
                         "scheduler": scheduler.state_dict()}, state_path)
             _write_log(out, row)
+            if writer is not None:
+                tb_log.write_row(writer, row)
         ddp.barrier(ctx)
+    if writer is not None:
+        writer.close()
     return out
 
 
