@@ -179,3 +179,11 @@ def test_bad_files_are_named(tmp_path, capsys, name, content, words):
     err = capsys.readouterr().err
     for w in words:
         assert w in err, err
+
+
+def test_negative_pose_values_parse_as_numbers_not_flags():
+    from agrnav.cli import build_parser
+
+    args = build_parser(config_flags=False).parse_args(
+        ["predict", "--points", "a.npy", "--checkpoint", "c", "--pose", "-1", "-2.5", "1.73", "-0.5"])
+    assert args.pose == [-1.0, -2.5, 1.73, -0.5]
