@@ -247,3 +247,36 @@ def test_combined_applies_unknown_policy():
     from agrnav.mapping.occupancy import OccupancyConfig
     m = OccupancyMap(MAP, OccupancyConfig(unknown_is_free=False))
     assert combined_occupancy(m, PredictionLayer(MAP)).all()
+
+
+def test_expire_drops_only_predictions_older_than_the_frame():
+    from agrnav.grid import GridSpec
+    from agrnav.mapping.prediction_update import NO_CLASS, PredictionLayer
+
+    g = GridSpec((0.0, 0.0, 0.0), 0.1, (6, 5, 4))
+    layer = PredictionLayer(g)
+    rng = np.random.default_rng(3)
+    occ = rng.random(g.shape) < 0.4
+    layer.write_all(occ, np.full(g.shape, 9, np.uint8), np.full(g.shape[:2], 7, np.uint8), frame=3)
+    newer = occ & (rng.random(g.shape) < 0.5)
+    layer._stamp[newer] = 8  # as if a later call had renewed these
+    assert layer.expire(3) == 0  # nothing is older than frame 3
+    n = layer.expire(5)
+    assert n == int((occ & ~newer).sum())
+    assert np.array_equal(layer.occupied, newer)
+    assert (layer.classes[~newer] == NO_CLASS).all() and (layer.classes[newer] == 9).all()
+    assert np.array_equal(layer._col_count, newer.sum(axis=2))  # the per-column counts stay exact
+    assert (layer.ground_class == 7).all()
+
+
+def test_expiry_setting_is_checked():
+    from agrnav.errors import BadArgumentError
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    for bad in (0.0, -1.0, float("inf"), True):
+        with pytest.raises(BadArgumentError, match="prediction_expiry_s"):
+            EpisodeConfig(prediction_expiry_s=bad)
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(BadArgumentError, match="prediction_min_confidence"):
+            EpisodeConfig(prediction_min_confidence=bad)
+    assert EpisodeConfig(prediction_expiry_s=2.0, prediction_min_confidence=0.7).prediction_expiry_s == 2.0

@@ -64,3 +64,29 @@ def test_a_map_that_cannot_fit_in_memory_is_refused_up_front():
     assert map_grid(world, EpisodeConfig(), memory_bytes=64 * 2**30).shape == (3000, 3000, 30)
     coarse = EpisodeConfig(map_voxel_m=0.5, window_voxel_m=0.5)
     assert map_grid(world, coarse, memory_bytes=8 * 2**30).shape == (600, 600, 6)
+
+
+def test_apply_with_expiry_drops_predictions_no_later_call_renewed():
+    from agrnav.grid import GridSpec
+    from agrnav.mapping.occupancy import OccupancyMap
+    from agrnav.sim.perception_step import WindowPrediction, window_grid
+    from agrnav.sim.planning_maps import PredictionState
+
+    grid = GridSpec((0.0, 0.0, 0.0), 0.1, (120, 40, 20))
+    omap = OccupancyMap(grid)
+    state = PredictionState(grid, "query", robot_radius_m=0.0)
+
+    def prediction(cx):
+        w = window_grid(grid, (cx, 2.0), 0.2, (16, 16, 8), -0.2)
+        occ = np.zeros(w.shape, bool)
+        occ[8, 8, 3] = True  # one obstacle at the window's centre column
+        return WindowPrediction(w, occ, np.where(occ, 5, 0).astype(np.uint8), occ, 0.0, 0.0)
+
+    far = np.array([100.0, 100.0, 0.0])  # keep the robot-radius rule out of the way
+    state.apply(prediction(2.0), omap, far)
+    for _ in range(3):  # three empty frames: the map's frame counter moves on
+        omap.integrate(np.array([[11.5, 3.5, 1.0]]), np.array([11.0, 3.5, 1.0]))
+    state.apply(prediction(9.0), omap, far, expire_frames=None)
+    assert state.predicted.sum() == 2 * 8  # both obstacles (2 x 2 x 2 map voxels each)
+    state.apply(prediction(9.0), omap, far, expire_frames=2)  # the first one is 3 frames old: gone
+    assert state.predicted.sum() == 8 and state.predicted[80:100].any() and not state.predicted[:40].any()

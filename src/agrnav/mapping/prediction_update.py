@@ -145,6 +145,18 @@ class PredictionLayer:
         self._ground[...] = NO_CLASS
         self._col_count[...] = 0
 
+    def expire(self, before_frame: int) -> int:
+        """Drop the predicted voxels written before map frame `before_frame` and not written again since
+        (a prediction no later network call renewed); returns how many. Ground classes are kept: they
+        only raise a speed, never block."""
+        old = self._occ & (self._stamp < int(before_frame))
+        n = int(np.count_nonzero(old))
+        if n:
+            self._occ[old] = False
+            self._cls[old] = NO_CLASS
+            self._col_count -= old.sum(axis=2, dtype=np.int32)
+        return n
+
 
 # ----- shared preparation: validation and the per-axis index tables ------------------------------
 

@@ -196,8 +196,10 @@ def _perceive(ep: EpisodeState) -> bool:
     if not (ep.pending and ep.pending[0][0] <= ep.step):
         return False
     t0 = time.perf_counter()
+    expire = (None if cfg.prediction_expiry_s is None else
+              int(math.ceil(cfg.prediction_expiry_s / cfg.camera_period_s - 1e-9)))
     while ep.pending and ep.pending[0][0] <= ep.step:
-        pred.apply(ep.pending.pop(0)[1], ep.omap, ep.robot.position_m)
+        pred.apply(ep.pending.pop(0)[1], ep.omap, ep.robot.position_m, expire)
     ep.wall["update"] += time.perf_counter() - t0
     return True
 

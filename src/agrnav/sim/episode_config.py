@@ -66,6 +66,9 @@ class EpisodeConfig:
     prediction_min_confidence: float | None = field(default=None, metadata={
         "help": "a network's voxel is predicted occupied only where its probability of not being empty reaches "
                 "this (networks with probabilities; the oracles are exact); null = the class argmax (the paper)"})
+    prediction_expiry_s: float | None = field(default=None, metadata={
+        "help": "a predicted voxel that no later network call renews within this time is dropped (counted in "
+                "camera frames); null = predictions stay until replaced or observed, s"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
     local_box_half_m: float = field(default=6.0, metadata={
@@ -105,6 +108,11 @@ class EpisodeConfig:
                 and 0 <= self.prediction_inflation_m <= self.inflation_m):
             raise BadArgumentError(f"EpisodeConfig.prediction_inflation_m: expected null or a number in "
                                    f"[0, inflation_m = {self.inflation_m}], found {self.prediction_inflation_m!r}")
+        e = self.prediction_expiry_s
+        if e is not None and not (isinstance(e, (int, float)) and not isinstance(e, bool) and math.isfinite(e)
+                                  and e > 0):
+            raise BadArgumentError(f"EpisodeConfig.prediction_expiry_s: expected null or a finite number > 0, "
+                                   f"found {e!r}")
         c = self.prediction_min_confidence
         if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and 0 < c < 1):
             raise BadArgumentError(f"EpisodeConfig.prediction_min_confidence: expected null or a number in (0, 1), "

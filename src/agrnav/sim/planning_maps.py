@@ -156,9 +156,13 @@ class PredictionState:
         self.observed_free_wins = observed_free_wins
         self.cfg = PredictionUpdateConfig(robot_radius_m=robot_radius_m)
 
-    def apply(self, wp, omap, robot_p) -> None:
+    def apply(self, wp, omap, robot_p, expire_frames: int | None = None) -> None:
+        """Write one window prediction by the update rule; with `expire_frames`, predictions that no
+        call renewed within that many map frames are dropped first."""
         from agrnav.mapping.prediction_update import merge_update, query_update
 
+        if expire_frames is not None:
+            self.layer.expire(omap.frame_count - int(expire_frames))
         update = query_update if self.rule == "query" else merge_update
         update(omap, self.layer, wp.window, wp.occupied, wp.classes, robot_pos_m=np.asarray(robot_p, dtype=float),
                cfg=self.cfg)
