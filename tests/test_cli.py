@@ -16,13 +16,19 @@ def test_help_and_version_run_as_module():
     (["data", "synth", "--out", "x", "--voxel-m", "-1"], "voxel-m"),
     (["bench", "--trials", "0"], "trials"),
     (["bench", "--trials", "abc"], "trials"),
-    (["plan", "--method", "teleport"], "method"),
 ])
 def test_bad_arguments_are_named(argv, word, capsys):
     with pytest.raises(SystemExit) as e:
         build_parser().parse_args(argv)
     assert e.value.code == 2
     assert word in capsys.readouterr().err
+
+
+def test_an_unknown_plan_method_is_named_with_the_registered_ones(capsys, tmp_path):
+    # any registered method may plan (its planner is the benchmark's), so the name is checked by the registry
+    assert main(["plan", "--method", "teleport", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "method" in err and "teleport" in err and "agrnav_nopred" in err
 
 
 def test_evaluate_needs_exactly_one_source(capsys, tmp_path):
