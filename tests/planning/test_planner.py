@@ -272,3 +272,29 @@ def test_back_end_falls_back_from_the_optimised_spline_to_the_fitted_one_to_the_
     p = res.trajectory.sample(np.array([0.0, res.trajectory.duration_s]))[0]
     np.testing.assert_allclose(p[0], [-8, 0, 0], atol=1e-6)
     assert np.linalg.norm(p[-1] - [-3.0, 0.0, 0.0]) < 0.5
+
+
+def test_a_start_inside_the_inflation_but_outside_the_obstacle_escapes():
+    from agrnav.planning.planner import escape_map
+
+    grid = GridSpec((-5.0, -5.0, 0.0), 0.1, (100, 100, 30))
+    occ = np.zeros(grid.shape, dtype=bool)
+    occ[52:56, 40:60, :12] = True  # a wall at x in [0.2, 0.6)
+    pmap = PlanningMap.from_occupancy(grid, occ, 0.4)
+    start = State([0.0, 0.0, 0.0])  # 0.2 m from the wall: inside its 0.4 m inflation, physically free
+    assert not pmap.is_free(start.p_m)
+    off = Planner(PlannerConfig(start_escape_m=0.0, time_budget_s=10.0)).plan(start, [-3.0, 0.0, 0.0], pmap)
+    assert off.status == PlanStatus.START_OCCUPIED
+    res = Planner(PlannerConfig(time_budget_s=10.0)).plan(start, [-3.0, 0.0, 0.0], pmap)
+    assert res.ok and "inflation lifted" in res.message
+    # only the start's neighbourhood is lifted: past 0.5 m from the start the trajectory keeps the full margin
+    p = res.trajectory.sample(np.linspace(0.0, res.trajectory.duration_s, 400))[0]
+    far = np.linalg.norm(p - start.p_m, axis=1) > 0.5
+    assert far.any() and pmap.is_free(p[far]).all()
+    lifted = escape_map(pmap, start.p_m, 0.5)
+    assert lifted.occupied_inflated[occ].all()  # obstacles themselves are never lifted
+    assert not (lifted.occupied_inflated & ~pmap.occupied_inflated).any()  # nothing is added
+    gone = np.argwhere(pmap.occupied_inflated & ~lifted.occupied_inflated)
+    assert len(gone) > 0 and (np.linalg.norm(grid.index_to_world(gone) - start.p_m, axis=1) <= 0.5 + 1e-9).all()
+    # a start inside an obstacle cannot escape
+    assert escape_map(pmap, np.array([0.35, 0.0, 0.05]), 0.5) is None

@@ -19,6 +19,7 @@ node and time budgets. Goals are on the ground: a goal below `ground_z_m` is put
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import time
@@ -65,6 +66,8 @@ class PlannerConfig:
     fit_sample_s: float = _f(0.05, "spacing of the search path samples the B-spline is fitted to")
     verify_step_s: float = _f(0.005, "spacing of the final collision check along the trajectory (<= 2.2 cm at "
                                      "the speed limit, a fifth of a voxel)")
+    start_escape_m: float = _f(0.5, "a start inside the inflated map but outside every obstacle plans on a map whose "
+                                    "inflation within this radius of the start is lifted (0: START_OCCUPIED)")
     snap_goal: bool = _f(True, "move an occupied goal to the nearest free ground cell (else GOAL_OCCUPIED)")
     goal_snap_radius_m: float = _f(1.0, "how far a goal may be moved")
     time_budget_s: float = _f(0.1, "budget of one plan() call (search + optimisation)")
@@ -188,6 +191,29 @@ def ground_curvature_ok(traj: Trajectory, kmax: float, min_speed_mps: float, ste
     return bool(k.max() <= kmax * (1.0 + tolerance))
 
 
+def escape_map(pmap: PlanningMap, start_m: np.ndarray, radius_m: float) -> PlanningMap | None:
+    """`pmap` with the inflation lifted within `radius_m` of `start_m` (voxels that are inflated but not
+    obstacles: ESDF distance > 0 at their centre), or None when the start is inside an obstacle or still
+    blocked. A robot that was brought within the inflation margin of an obstacle (one seen only when it
+    was that close, or a prediction proved wrong) is physically free; without this it could never plan
+    again and froze (START_OCCUPIED) until the episode ended. Only the start's neighbourhood is lifted:
+    the rest of the trajectory keeps the full margin."""
+    g = pmap.grid
+    ijk = g.world_to_index(np.asarray(start_m, dtype=float)[None])[0]
+    if not g.contains_index(ijk[None])[0] or pmap.distance[tuple(ijk)] <= 0.0:
+        return None
+    r = int(math.ceil(radius_m / g.voxel_m))
+    lo = np.maximum(ijk - r, 0)
+    hi = np.minimum(ijk + r + 1, np.asarray(g.shape))
+    box = tuple(slice(a, b) for a, b in zip(lo, hi))
+    centres = [g.axis_centers_m(a)[lo[a]:hi[a]] - start_m[a] for a in range(3)]
+    d2 = centres[0][:, None, None] ** 2 + centres[1][None, :, None] ** 2 + centres[2][None, None, :] ** 2
+    occ = pmap.occupied_inflated.copy()
+    occ[box] &= ~((d2 <= radius_m ** 2) & (pmap.distance[box] > 0.0))
+    out = dataclasses.replace(pmap, occupied_inflated=occ)
+    return out if out.is_free(start_m) else None
+
+
 def snap_to_free_ground(pmap: PlanningMap, goal_m: np.ndarray, radius_m: float) -> np.ndarray | None:
     """The nearest free ground point (z = 0, a voxel centre in x-y) within radius_m of goal_m, or None."""
     g = pmap.grid
@@ -263,8 +289,12 @@ class Planner:
             if not (grid.contains_point(p) and p[2] >= 0.0):
                 return done(PlanStatus.OUT_OF_BOUNDS, msg=f"{name} {p.tolist()} outside the map "
                                                           f"[{grid.origin.tolist()}, {grid.max_m.tolist()})")
+        escaped = ""
         if not pmap.is_free(p0):
-            return done(PlanStatus.START_OCCUPIED, msg=f"start {p0.tolist()} is inside the inflated map")
+            lifted = escape_map(pmap, p0, cfg.start_escape_m) if cfg.start_escape_m > 0 else None
+            if lifted is None:
+                return done(PlanStatus.START_OCCUPIED, msg=f"start {p0.tolist()} is inside the inflated map")
+            pmap, escaped = lifted, f" (start in the inflated map: inflation lifted within {cfg.start_escape_m} m)"
         snapped = None
         if not pmap.is_free(goal):
             snapped = snap_to_free_ground(pmap, goal, cfg.goal_snap_radius_m) if cfg.snap_goal else None
@@ -317,7 +347,7 @@ class Planner:
         t_opt = time.perf_counter()
         traj, how = self._back_end(res, p0, v0, a0, pmap, cap, budget - (t_opt - t_begin))
         timings["optimize"] = time.perf_counter() - t_opt
-        return done(PlanStatus.OK, traj, f"{res.message}; {how}", snapped, res.nodes_expanded)
+        return done(PlanStatus.OK, traj, f"{res.message}; {how}{escaped}", snapped, res.nodes_expanded)
 
     def _back_end(self, res: SearchResult, p0, v0, a0, pmap: PlanningMap, cap, remaining_s: float):
         cfg = self.cfg
