@@ -227,6 +227,7 @@ def _cmd_bench(args) -> int:
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
                                  keep_errors=args.keep_errors, backend=args.backend, address=args.address,
                                  config_file=args.config, perception_dtype=args.perception_dtype,
+                                 checkpoints_dir=args.checkpoints,
                                  fields=field_flag_values(args), plugins=args.plugin)
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
@@ -393,6 +394,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
                    help="with --resume, keep error / trial_timeout rows (default: run those trials again)")
     p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
     p.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p.add_argument("--checkpoints", help="folder holding <model>/ checkpoints (sconet/, opnet/, ...) for the methods' "
+                                         "networks (default: the shipped ones)")
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")

@@ -417,3 +417,13 @@ def test_a_world_registered_in_this_process_only_is_refused_before_the_first_wor
         assert len(read_rows(out / "results.jsonl")) == 4
     finally:
         layout._REGISTRY.pop("bench_local_room", None)
+
+
+def test_checkpoints_flag_reaches_the_config_and_a_missing_folder_fails_up_front(tmp_path, capsys):
+    from agrnav.cli import main
+
+    cfg = bench_config_from_args(checkpoints_dir=str(tmp_path), methods=["zhang"])
+    assert cfg.checkpoints_dir == str(tmp_path)
+    rc = main(["bench", "--methods", "agrnav", "--trials", "1", "--workers", "1", "--checkpoints", str(tmp_path),
+               "--out", str(tmp_path / "run")])
+    assert rc == 2 and "method 'agrnav' cannot be built" in capsys.readouterr().err

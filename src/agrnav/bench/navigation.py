@@ -169,7 +169,7 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
                            resume=False, keep_errors=False, backend=None, address=None, config_file=None,
                            perception_dtype=None, fields: dict[str, str] | None = None,
-                           plugins=None) -> BenchConfig:
+                           plugins=None, checkpoints_dir=None) -> BenchConfig:
     """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
     by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
     fields start from the simulator's planner (`sim_planner_config`'s base) when the YAML names none."""
@@ -177,7 +177,8 @@ def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, work
     changes: dict[str, Any] = {}
     for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
                         ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address),
-                        ("perception_dtype", perception_dtype), ("plugins", plugins)):
+                        ("perception_dtype", perception_dtype), ("plugins", plugins),
+                        ("checkpoints_dir", checkpoints_dir)):
         if value is not None:
             changes[name] = tuple(value) if name in ("envs", "methods", "plugins") else value
     if resume:
