@@ -75,3 +75,27 @@ def test_the_window_oracle_scores_perfectly_on_never_observed_space():
     m = run_episode(make_world("square_room", 0), make_method("oracle_window"), EpisodeConfig(timeout_s=4.0)).metrics
     assert m["unobs_tp"] > 1000 and m["unobs_fp"] == 0 and m["unobs_fn"] == 0
     assert m["unobs_precision"] == m["unobs_recall"] == m["unobs_iou"] == 1.0
+
+
+def test_the_window_oracle_at_map_resolution_writes_the_world_at_0_1_m():
+    from agrnav.grid import GridSpec
+    from agrnav.sim.oracle import WindowOracle
+    from agrnav.sim.perception_step import fine_window, predict_window, window_grid
+    from agrnav.world.generators import make_world
+
+    world = make_world("corridor", 0)
+    oracle = WindowOracle()
+    oracle.bind_world(world)
+    map_grid = GridSpec((-1.5, -15.0, 0.0), 0.1, (30, 300, 30))
+    w = window_grid(map_grid, (0.0, -8.0), 0.2, (64, 64, 16), -0.2)
+    x = np.zeros(w.shape, bool)
+    wp = predict_window(oracle, w, x, map_voxel_m=0.1)
+    fine = fine_window(w, 0.1)
+    assert wp.window == fine and wp.occupied.shape == (128, 128, 32)
+    assert np.array_equal(wp.occupied, world.voxelize(fine)[0])
+    assert np.array_equal(wp.coarse, world.voxelize(w)[0])
+    # the 0.2 m blocks cover the 0.1 m truth and more: the fattening the map resolution avoids
+    blocks = wp.coarse.repeat(2, 0).repeat(2, 1).repeat(2, 2)
+    assert not (wp.occupied & ~blocks).any() and (blocks & ~wp.occupied).any()
+    with pytest.raises(BadArgumentError, match="whole divisor"):
+        fine_window(w, 0.15)

@@ -177,7 +177,8 @@ def _perceive(ep: EpisodeState) -> bool:
         wp = None
         if pred is not None:
             wp = predict_window(ep.method.predictor, window, views.occupied, started_s=ep.step * ep.dt,
-                                free=views.free, min_confidence=cfg.prediction_min_confidence)
+                                free=views.free, min_confidence=cfg.prediction_min_confidence,
+                                map_voxel_m=ep.grid.voxel_m if cfg.prediction_resolution == "map" else None)
             ep.n.perception_calls += 1
             lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
             ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))
@@ -185,7 +186,8 @@ def _perceive(ep: EpisodeState) -> bool:
         t0 = time.perf_counter()
         truth, classes = ep.world.voxelize(window)
         if wp is not None:
-            tp, fp, fn = unobserved_scores(wp.occupied, truth, views.observed, views.inside, views.floor_layers)
+            scored = wp.occupied if wp.coarse is None else wp.coarse  # at the network's resolution
+            tp, fp, fn = unobserved_scores(scored, truth, views.observed, views.inside, views.floor_layers)
             ep.n.unobs_tp += tp
             ep.n.unobs_fp += fp
             ep.n.unobs_fn += fn

@@ -66,6 +66,10 @@ class EpisodeConfig:
     prediction_min_confidence: float | None = field(default=None, metadata={
         "help": "a network's voxel is predicted occupied only where its probability of not being empty reaches "
                 "this (networks with probabilities; the oracles are exact); null = the class argmax (the paper)"})
+    prediction_resolution: Literal["window", "map"] = field(default="window", metadata={
+        "help": "'window': each predicted window voxel fills its block of map voxels (the paper); 'map': a "
+                "predictor that takes the window's pose (the oracles) answers at the map's resolution, the "
+                "ceiling of a prediction that does not fatten obstacles; networks keep their blocks"})
     prediction_expiry_s: float | None = field(default=None, metadata={
         "help": "a predicted voxel that no later network call renews within this time is dropped (counted in "
                 "camera frames); null = predictions stay until replaced or observed, s"})
@@ -108,6 +112,9 @@ class EpisodeConfig:
                 and 0 <= self.prediction_inflation_m <= self.inflation_m):
             raise BadArgumentError(f"EpisodeConfig.prediction_inflation_m: expected null or a number in "
                                    f"[0, inflation_m = {self.inflation_m}], found {self.prediction_inflation_m!r}")
+        if self.prediction_resolution not in ("window", "map"):
+            raise BadArgumentError(f"EpisodeConfig.prediction_resolution: expected 'window' or 'map', found "
+                                   f"{self.prediction_resolution!r}")
         e = self.prediction_expiry_s
         if e is not None and not (isinstance(e, (int, float)) and not isinstance(e, bool) and math.isfinite(e)
                                   and e > 0):

@@ -37,6 +37,8 @@ class WindowPrediction:
     started_s: float             # sim time the input was taken
     wall_s: float                # wall-clock time of the network call
     free: np.ndarray | None = None  # bool [window shape]: the second input channel, when given
+    coarse: np.ndarray | None = None  # bool [network window]: the network-resolution occupancy, when the
+    #                                   prediction was resampled to the map (`window` is then the finer grid)
 
 
 @dataclass(frozen=True)
@@ -254,19 +256,43 @@ def points_input(window: GridSpec, points_m) -> np.ndarray:
     return window.points_to_occupancy(np.asarray(points_m, dtype=float).reshape(-1, 3))
 
 
+def fine_window(window: GridSpec, voxel_m: float) -> GridSpec:
+    """The window's extent on the finer lattice of `voxel_m` (a whole divisor of the window voxel)."""
+    ratio = window.voxel_m / voxel_m
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-9:
+        raise BadArgumentError(f"fine_window.voxel_m: expected a whole divisor of the window voxel {window.voxel_m}, "
+                               f"found {voxel_m}")
+    return GridSpec(tuple(float(v) for v in window.origin), voxel_m, tuple(int(n) * k for n in window.shape))
+
+
 def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0,
-                   free: np.ndarray | None = None, min_confidence: float | None = None) -> WindowPrediction:
+                   free: np.ndarray | None = None, min_confidence: float | None = None,
+                   map_voxel_m: float | None = None) -> WindowPrediction:
     """Run `predictor.predict` on the window input `x` (or `predictor.predict_window(window, x)`,
     for predictors that need the window's pose, e.g. the ground-truth oracle); a predictor with
     `in_channels` 2 is given `free` (see `window_free`) as its second channel. With `min_confidence`
     and a predictor that has `predict_proba`, a voxel is predicted occupied only where its
     probability of not being empty reaches it (the confidence rule; predictors without
-    probabilities, such as the oracles, are used as they are). The call's wall-clock time is recorded."""
+    probabilities, such as the oracles, are used as they are).
+
+    With `map_voxel_m` finer than the window voxel, a predictor that takes the window's pose (the
+    oracles) is asked for the window at the map's resolution (`fine_window`) as well, and that is what
+    enters the map (`coarse` keeps the window-resolution answer, which is what is scored): the ceiling
+    of a prediction that does not fatten obstacles to the window's 0.2 m lattice. A network has no
+    sub-voxel information and keeps its blocks (interpolating its probabilities to 0.1 m barely moves a
+    wall's boundary, 0.75 in one dimension, and drops isolated thin obstacles, 0.75^3 < 0.5). The
+    call's wall-clock time is recorded."""
     t0 = time.perf_counter()
     by_window = getattr(predictor, "predict_window", None)
     channels = (x, free) if getattr(predictor, "in_channels", 1) > 1 else (x,)
+    k = 1 if map_voxel_m is None else int(round(window.voxel_m / map_voxel_m))
+    out_grid, coarse = window, None
     if callable(by_window):
         occ_w, cls_w = by_window(window, x)
+        if k > 1:
+            out_grid, coarse = fine_window(window, map_voxel_m), np.asarray(occ_w, dtype=bool)
+            occ_w, cls_w = by_window(out_grid, x)
     elif min_confidence is not None and callable(getattr(predictor, "predict_proba", None)):
         p_occ, cls_w = predictor.predict_proba(*channels)
         occ_w = np.asarray(p_occ) >= min_confidence
@@ -274,6 +300,6 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     else:
         occ_w, cls_w = predictor.predict(*channels)
     wall = time.perf_counter() - t0
-    occ_w = window.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
-    cls_w = window.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
-    return WindowPrediction(window, occ_w, cls_w, x, float(started_s), wall, free)
+    occ_w = out_grid.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
+    cls_w = out_grid.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
+    return WindowPrediction(out_grid, occ_w, cls_w, x, float(started_s), wall, free, coarse)
