@@ -479,3 +479,23 @@ def test_flip_xy_flips_extra_masks_the_same_way():
     np.testing.assert_array_equal(fb, b[::-1, ::-1])
     np.testing.assert_array_equal(fm, m[::-1, ::-1])
     assert fm.flags.c_contiguous and fa.flags.c_contiguous
+
+
+def test_named_sequences_of_the_kitti_360_layout_load_and_score(tmp_path):
+    from agrnav.training.evaluate import evaluate_prediction_files
+
+    name = "2013_05_28_drive_0000_sync"
+    assert sk.sequence_name(name) == name
+    for bad in ("8", "..", "a/b", "", "x" * 129):
+        with pytest.raises(BadArgumentError, match="sequence"):
+            sk.sequence_name(bad)
+    rng = np.random.default_rng(0)
+    vdir = tmp_path / "sequences" / name / "voxels"
+    grid = rng.random(SHAPE) < 0.2
+    label = np.where(rng.random(SHAPE) < 0.3, 40, 0).astype(np.uint16)  # raw 40 = road
+    sk.write_frame(vdir, 0, grid, label=label, invalid=np.zeros(SHAPE, bool))
+    ds = sk.SemanticKittiDataset(tmp_path, sequences=[name], shape=SHAPE)
+    assert ds.frames == [(name, "000000")]
+    sk.write_prediction(tmp_path / "pred", name, 0, sk.raw_to_completion(label))
+    r = evaluate_prediction_files(tmp_path, tmp_path / "pred", sequences=[name], shape=SHAPE)
+    assert r["sequences"] == [name] and r["metrics"]["iou"] == 1.0

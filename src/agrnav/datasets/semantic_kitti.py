@@ -54,6 +54,9 @@ SPLITS: dict[str, tuple[str, ...]] = {
 _LABEL_DTYPE = np.dtype("<u2")  # SemanticKITTI files are little-endian whatever the host is
 _FRAME_RE = re.compile(r"^\d{6}$")
 _SEQ_RE = re.compile(r"^\d{2}$")
+#: A named sequence (SSCBench-KITTI-360 style, e.g. 2013_05_28_drive_0000_sync): letters, digits, _ . -, not
+#: all digits (a number is SemanticKITTI's two-digit form), not "." or "..".
+_SEQ_NAME_RE = re.compile(r"^(?=.*[^\d])(?!\.{1,2}$)[A-Za-z0-9_.\-]{1,128}$")
 
 PathLike = str | Path
 
@@ -95,14 +98,17 @@ def frame_name(frame_id) -> str:
 
 
 def sequence_name(sequence) -> str:
-    """'08' for 8 or '08'; anything else is a BadArgumentError."""
+    """'08' for 8 or '08'; a named sequence folder (SSCBench-KITTI-360 style, e.g.
+    '2013_05_28_drive_0000_sync') as it is; anything else (a number not in two digits such as '8', a
+    path, '..') is a BadArgumentError."""
     if isinstance(sequence, (int, np.integer)) and not isinstance(sequence, bool):
         if not 0 <= int(sequence) <= 99:
             raise BadArgumentError(f"sequence: expected an integer in [0, 99], found {sequence!r}")
         return f"{int(sequence):02d}"
-    if isinstance(sequence, str) and _SEQ_RE.match(sequence):
+    if isinstance(sequence, str) and (_SEQ_RE.match(sequence) or _SEQ_NAME_RE.match(sequence)):
         return sequence
-    raise BadArgumentError(f"sequence: expected an int or a 2-digit string like '08', found {sequence!r}")
+    raise BadArgumentError(f"sequence: expected an int, a 2-digit string like '08' or a folder name of letters, "
+                           f"digits, '_', '.', '-' (not all digits), found {sequence!r}")
 
 
 def _read_exact(path: PathLike, nbytes: int, what: str) -> bytes:
