@@ -1,7 +1,7 @@
 """Latency of the navigation Predictor (what the simulator calls once per perception step): checkpoints
 side by side in one process, interleaved, on the same random windows. Prints figures; asserts nothing.
 
-    python benchmarks/bench_predictor.py [--dtype bf16] [--iters 50] [CKPT_DIR ...]
+    python benchmarks/bench_predictor.py [--dtype bf16] [--iters 50] [--threads N] [CKPT_DIR ...]
 
 Default checkpoints: the shipped SCONet (1 channel) and the loop-trained one (benchmarks/checkpoints_loop/sconet,
 2 channels). Each call: input checks, the forward pass, the argmax (`predict`) or the probabilities and
@@ -30,7 +30,10 @@ def main() -> None:
                                                         str(ROOT / "benchmarks" / "checkpoints_loop" / "sconet")])
     ap.add_argument("--dtype", default="auto")
     ap.add_argument("--iters", type=int, default=50)
+    ap.add_argument("--threads", type=int, default=None, help="torch threads (the simulator's workers use 1)")
     args = ap.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     preds = [Predictor.from_checkpoint(d, dtype=args.dtype) for d in args.checkpoints]
     rng = np.random.default_rng(0)
     shape = preds[0].grid_shape

@@ -121,6 +121,8 @@ def test_nan_logits_raise_never_returned(sconet_dir):
         pred.model.head.conv_out.bias[3] = float("-inf")  # found by the min, not the max
     with pytest.raises(AgrnavError, match="NaN/Inf"):
         pred.predict(_grid())
+    with pytest.raises(AgrnavError, match="NaN/Inf"):  # the probabilities' path checks the same way
+        pred.predict_proba(_grid())
 
 
 def test_bf16_predictor_close_to_fp32(sconet_dir):
