@@ -113,3 +113,28 @@ def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(name, floor
         metrics.update(classes, target, unobserved=~s.views.observed)
     m = metrics.compute()
     assert m["iou_above_floor"] > floor, m["iou_above_floor"]
+
+
+def test_loop_trained_opnet_keeps_its_occupancy_quality_on_loop_windows():
+    """benchmarks/checkpoints_loop/opnet (occupancy only): IoU of occupied above the floor layer on the windows of
+    the same short test-seed episode (measured 0.877)."""
+    from agrnav.perception import Predictor
+    from agrnav.sim.episode import EpisodeConfig, run_episode
+    from agrnav.sim.methods import make_method
+    from agrnav.world.generators import TEST_SEED_BASE, make_world
+
+    d = Path(__file__).resolve().parents[2] / "benchmarks" / "checkpoints_loop" / "opnet"
+    predictor = Predictor.from_checkpoint(d, expect_model="opnet")
+    assert predictor.in_channels == 2 and not predictor.semantic
+    samples = []
+    run_episode(make_world("corridor", TEST_SEED_BASE + 7), make_method("zhang"), EpisodeConfig(timeout_s=6.0),
+                recorder=samples.append)
+    tp = fp = fn = 0
+    for s in samples:
+        occ, _ = predictor.predict(s.views.occupied, s.views.free)
+        scored = s.views.inside.copy()
+        scored[:, :, :1] = False
+        tp += int((occ & s.truth_occupied & scored).sum())
+        fp += int((occ & ~s.truth_occupied & scored).sum())
+        fn += int((~occ & s.truth_occupied & scored).sum())
+    assert tp / (tp + fp + fn) > 0.75
