@@ -54,7 +54,7 @@ CELL_M = 0.1
 
 # ----- layout ---------------------------------------------------------------------------------
 def is_perimeter(world: World, p) -> bool:
-    """A full-height wall box touching the world's side (the generators' `_perimeter`)."""
+    """A full-height wall box touching the world's side (the generators' `perimeter`)."""
     if not isinstance(p, Box) or p.max_m[2] < world.bounds_max_m[2]:
         return False
     return (p.min_m[0] <= world.bounds_min_m[0] or p.max_m[0] >= world.bounds_max_m[0]

@@ -214,7 +214,7 @@ def test_foresight_worlds_are_feasible_with_a_ground_way_and_hidden_obstacles(na
 
 
 def test_connected_on_ground_sees_low_obstacles_that_connected_around_tall_ignores():
-    walls = tuple(gen._perimeter((-5, -5), (5, 5), 0.2, 3.0))
+    walls = tuple(gen.perimeter((-5, -5), (5, 5), 0.2, 3.0))
     wall = Box((-0.1, -4.8, 0), (0.1, 4.8, 1.0), 13)  # a low wall from side wall to side wall
     w = World("t", 0, (-5, -5, 0), (5, 5, 3), (*walls, wall), (-3, 0, 0), (3, 0, 0))
     assert gen.connected_around_tall(w) and not gen.connected_on_ground(w)

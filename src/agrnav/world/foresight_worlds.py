@@ -13,12 +13,12 @@ from scipy import ndimage
 
 from agrnav.world.layout import (
     GROUND_WAY_CLEARANCE_M,
-    _heading,
-    _mixed_floor,
-    _perimeter,
-    _square_pillar,
+    heading,
     hidden_from,
+    mixed_floor,
+    perimeter,
     register_world,
+    square_pillar,
 )
 from agrnav.world.primitives import (
     CLS_BUILDING,
@@ -188,8 +188,8 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
     of the parent's pillars grown into low walls, some tall; a ground way always. See the module docstring."""
     half, t = prm.half_size_m, prm.wall_thickness_m
     inner = half - t
-    prims: list = _mixed_floor(rng, (-half, -half), (half, half), prm.floor_tiles)
-    walls = _perimeter((-half, -half), (half, half), t, prm.height_m)
+    prims: list = mixed_floor(rng, (-half, -half), (half, half), prm.floor_tiles)
+    walls = perimeter((-half, -half), (half, half), t, prm.height_m)
     prims += walls
     start = (prm.start_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
     goal = (prm.goal_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
@@ -197,7 +197,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
     fp = _Footprints((-half, -half), (half, half), start[:2], goal[:2], prm.closed_gap_max_m, prm.open_gap_min_m,
                      prm.ground_clearance_m)
     fp.add([_footprint(w) for w in walls])
-    heading = _heading(start, goal)
+    yaw = heading(start, goal)
 
     def low() -> float:
         return _uniform(rng, prm.low_height_m)
@@ -217,13 +217,13 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
     # Occluder pairs: a pillar ahead of the start and another right behind it on the same sight line.
     for k in range(int(rng.integers(prm.occluder_pairs[0], prm.occluder_pairs[1] + 1))):
         for _ in range(prm.tries):
-            ang = heading + _uniform(rng, (-prm.occluder_bearing_rad, prm.occluder_bearing_rad))
+            ang = yaw + _uniform(rng, (-prm.occluder_bearing_rad, prm.occluder_bearing_rad))
             d = _uniform(rng, prm.occluder_distance_m)
             wf, wb = _uniform(rng, (1.0, prm.pillar_width_m[1])), _uniform(rng, (prm.pillar_width_m[0], 1.0))
             db = d + wf / 2 + _uniform(rng, prm.occluder_back_gap_m) + wb / 2
             hf = _uniform(rng, FORESIGHT_TALL_HEIGHT_M) if k % 3 == 0 else low()
-            front = _square_pillar(start[0] + d * math.cos(ang), start[1] + d * math.sin(ang), wf, hf)
-            back_p = _square_pillar(start[0] + db * math.cos(ang), start[1] + db * math.sin(ang), wb, low())
+            front = square_pillar(start[0] + d * math.cos(ang), start[1] + d * math.sin(ang), wf, hf)
+            back_p = square_pillar(start[0] + db * math.cos(ang), start[1] + db * math.sin(ang), wb, low())
             # a sight line at an angle brings the squares' corners closer than the gap along it
             pair_gap = _rect_gaps(np.array([_footprint(front)]), _footprint(back_p))[0]
             if pair_gap >= prm.open_gap_min_m and place([front, back_p]):
@@ -233,7 +233,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
     for _ in range(int(rng.integers(prm.partitions[0], prm.partitions[1] + 1))):
         for _ in range(prm.tries):
             xp = _uniform(rng, prm.partition_x_m)
-            line_y = start[1] + (xp - start[0]) * math.tan(heading)
+            line_y = start[1] + (xp - start[0]) * math.tan(yaw)
             holes = []
             for _ in range(int(rng.integers(prm.openings[0], prm.openings[1] + 1))):
                 off = _uniform(rng, prm.opening_offset_m) * (1 if rng.random() < 0.5 else -1)
@@ -258,11 +258,11 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
             ws = _uniform(rng, prm.pillar_width_m)
             side, back = _uniform(rng, prm.cup_side_gap_m), _uniform(rng, prm.cup_back_gap_m)
             x0 = _uniform(rng, prm.cup_x_m)
-            line_y = start[1] + (x0 - start[0]) * math.tan(heading)
+            line_y = start[1] + (x0 - start[0]) * math.tan(yaw)
             yc = line_y + _uniform(rng, (-prm.cup_y_offset_m, prm.cup_y_offset_m))
             w_in, d_in, ft, h = ws + 2 * side, ws + back, prm.low_wall_thickness_m, low()
             y0, y1 = yc - w_in / 2, yc + w_in / 2
-            screen = _square_pillar(x0 + ws / 2, yc, ws, low())
+            screen = square_pillar(x0 + ws / 2, yc, ws, low())
             cup = [Box((x0, y0 - ft, 0), (x0 + d_in + ft, y0, h), CLS_FENCE),
                    Box((x0, y1, 0), (x0 + d_in + ft, y1 + ft, h), CLS_FENCE),
                    Box((x0 + d_in, y0, 0), (x0 + d_in + ft, y1, h), CLS_FENCE)]
@@ -303,7 +303,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
         else:
             x, y = _uniform(rng, (-inner, inner)), _uniform(rng, (-inner, inner))
             ux, uy = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)][int(rng.integers(4))]
-        p = _square_pillar(x, y, w, h)
+        p = square_pillar(x, y, w, h)
         if place([p]):
             pillars.append(p)
             if chain is None:
@@ -312,7 +312,7 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
                 chain[0].append(p)
                 chain[1] = (ux, uy)
     return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, prm.height_m),
-            "primitives": tuple(prims), "start_m": start, "goal_m": goal, "start_yaw_rad": heading,
+            "primitives": tuple(prims), "start_m": start, "goal_m": goal, "start_yaw_rad": yaw,
             "hidden_indices": hidden_from(prims, start)}
 
 
@@ -360,8 +360,8 @@ def _corridor(rng: np.random.Generator, prm: CorridorParams = CORRIDOR) -> dict:
     what stands right behind them; a drivable way always, a full-width low fence rarely."""
     hx, hy, t = prm.half_width_m, prm.half_length_m, prm.wall_thickness_m
     inner = hx - t
-    prims: list = _mixed_floor(rng, (-hx, -hy), (hx, hy), prm.floor_tiles)
-    walls = _perimeter((-hx, -hy), (hx, hy), t, prm.height_m)
+    prims: list = mixed_floor(rng, (-hx, -hy), (hx, hy), prm.floor_tiles)
+    walls = perimeter((-hx, -hy), (hx, hy), t, prm.height_m)
     prims += walls
     start = (_uniform(rng, prm.end_x_range_m), prm.start_y_m, 0.0)
     goal = (_uniform(rng, prm.end_x_range_m), prm.goal_y_m, 0.0)
@@ -416,5 +416,5 @@ def _corridor(rng: np.random.Generator, prm: CorridorParams = CORRIDOR) -> dict:
                 prims.append(Box((r[0], r[1], 0), (r[2], r[3], _uniform(rng, prm.low_height_m)), CLS_FENCE))
                 break
     return {"bounds_min_m": (-hx, -hy, 0.0), "bounds_max_m": (hx, hy, prm.height_m), "primitives": tuple(prims),
-            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal),
+            "start_m": start, "goal_m": goal, "start_yaw_rad": heading(start, goal),
             "hidden_indices": hidden_from(prims, start)}

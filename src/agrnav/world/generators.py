@@ -83,7 +83,6 @@ from agrnav.world.layout import (  # noqa: F401 - the private ones for tests
     TRAIN_SEED_BASE,
     VALID_SEED_BASE,
     Placer,
-    _perimeter,
     connected_around_tall,
     connected_on_ground,
     feasible,

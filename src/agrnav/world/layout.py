@@ -294,6 +294,3 @@ def heading(a, b) -> float:
     """Heading from point `a` to point `b` about z (rad; 0 = +x): a start yaw that faces the goal."""
     return float(math.atan2(b[1] - a[1], b[0] - a[0]))
 
-
-# The shipped generators' names for the public building blocks.
-_Placer, _mixed_floor, _perimeter, _square_pillar, _heading = Placer, mixed_floor, perimeter, square_pillar, heading

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agrnav.world.layout import _heading, _Placer, register_world
+from agrnav.world.layout import Placer, heading, register_world
 from agrnav.world.primitives import (
     CLS_BUILDING,
     CLS_CAR,
@@ -38,7 +38,7 @@ def _street(rng: np.random.Generator) -> dict:
                    GroundPatch((-half, r1), (half, w1), CLS_SIDEWALK),
                    GroundPatch((-half, -half), (half, w0), CLS_TERRAIN),
                    GroundPatch((-half, w1), (half, half), CLS_TERRAIN)]
-    placer = _Placer(rng)
+    placer = Placer(rng)
     lane = road_w / 4
     start = (-14.0 + float(rng.uniform(-2, 2)), float(rng.uniform(-lane, lane) * 0.5), 0.0)
     goal = (14.0 + float(rng.uniform(-2, 2)), float(rng.uniform(-lane, lane) * 0.5), 0.0)
@@ -116,4 +116,4 @@ def _street(rng: np.random.Generator) -> dict:
                 placer.add_box(x - lx / 2, y - 0.04, x + lx / 2, y + 0.04)
     # hidden_indices stay empty: the street is for training data, where nobody asks for them.
     return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, height), "primitives": tuple(prims),
-            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal)}
+            "start_m": start, "goal_m": goal, "start_yaw_rad": heading(start, goal)}

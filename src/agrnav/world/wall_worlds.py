@@ -11,15 +11,15 @@ import numpy as np
 
 from agrnav.world.layout import (
     TALL_OBSTACLE_M,
-    _heading,
+    Placer,
     _low_height,
-    _mixed_floor,
-    _perimeter,
-    _Placer,
-    _square_pillar,
     _tall_height,
+    heading,
     hidden_from,
+    mixed_floor,
+    perimeter,
     register_world,
+    square_pillar,
 )
 from agrnav.world.primitives import (
     CLS_BUILDING,
@@ -37,14 +37,14 @@ from agrnav.world.primitives import (
 def _square_room_wall(rng: np.random.Generator) -> dict:
     """20 x 20 x 5 m; pillars low and tall, cars, a 1 m wall across the room (no gap), occluder pairs."""
     half, height, wall_t = 10.0, 5.0, 0.2
-    prims: list = _mixed_floor(rng, (-half, -half), (half, half), (4, 4))
-    prims += _perimeter((-half, -half), (half, half), wall_t, height)
+    prims: list = mixed_floor(rng, (-half, -half), (half, half), (4, 4))
+    prims += perimeter((-half, -half), (half, half), wall_t, height)
     start = (-8.0, float(rng.uniform(-2, 2)), 0.0)
     goal = (8.0, float(rng.uniform(-2, 2)), 0.0)
     x_wall = float(rng.uniform(-1.5, 1.5))
     # The wall spans the room from wall to wall: a ground robot cannot pass, so it must take off.
     prims.append(Box((x_wall - 0.1, -half + wall_t, 0), (x_wall + 0.1, half - wall_t, 1.0), CLS_BUILDING))
-    placer = _Placer(rng)
+    placer = Placer(rng)
     placer.add(start[0], start[1], 1.2)
     placer.add(goal[0], goal[1], 1.2)
     inner = half - wall_t
@@ -69,8 +69,8 @@ def _square_room_wall(rng: np.random.Generator) -> dict:
                 continue
             h_front = _tall_height(rng) if k % 2 == 0 else _low_height(rng)
             h_back = min(h_front, _low_height(rng))
-            prims.append(_square_pillar(fx, fy, w_front, h_front))
-            prims.append(_square_pillar(bx, by, w_back, h_back))
+            prims.append(square_pillar(fx, fy, w_front, h_front))
+            prims.append(square_pillar(bx, by, w_back, h_back))
             placer.add(fx, fy, rf)
             placer.add(bx, by, rb)
             break
@@ -102,7 +102,7 @@ def _square_room_wall(rng: np.random.Generator) -> dict:
         if not (ok_xy(x, y, r) and placer.fits(x, y, r, 0.9)):
             continue
         if kind[i] == 0:
-            prims.append(_square_pillar(x, y, w, h))
+            prims.append(square_pillar(x, y, w, h))
         elif kind[i] == 1:
             prims.append(Cylinder((x, y), r, 0.0, h, CLS_POLE))
         else:
@@ -110,7 +110,7 @@ def _square_room_wall(rng: np.random.Generator) -> dict:
         placer.add(x, y, r)
         placed += 1
     return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, height), "primitives": tuple(prims),
-            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal),
+            "start_m": start, "goal_m": goal, "start_yaw_rad": heading(start, goal),
             "hidden_indices": hidden_from(prims, start)}
 
 
@@ -119,8 +119,8 @@ def _square_room_wall(rng: np.random.Generator) -> dict:
 def _corridor_wall(rng: np.random.Generator) -> dict:
     """3 x 30 x 5 m along y; rows of obstacles that leave a passage (tall) or span it (low)."""
     hx, hy, height, wall_t = 1.5, 15.0, 5.0, 0.2
-    prims: list = _mixed_floor(rng, (-hx, -hy), (hx, hy), (1, 10))
-    prims += _perimeter((-hx, -hy), (hx, hy), wall_t, height)
+    prims: list = mixed_floor(rng, (-hx, -hy), (hx, hy), (1, 10))
+    prims += perimeter((-hx, -hy), (hx, hy), wall_t, height)
     inner = hx - wall_t
     start = (float(rng.uniform(-0.4, 0.4)), -13.0, 0.0)
     goal = (float(rng.uniform(-0.4, 0.4)), 13.0, 0.0)
@@ -152,5 +152,5 @@ def _corridor_wall(rng: np.random.Generator) -> dict:
             prims.append(Box((x0, y, 0), (x0 + w, y + depth, _low_height(rng)), cls))
         y += depth
     return {"bounds_min_m": (-hx, -hy, 0.0), "bounds_max_m": (hx, hy, height), "primitives": tuple(prims),
-            "start_m": start, "goal_m": goal, "start_yaw_rad": _heading(start, goal),
+            "start_m": start, "goal_m": goal, "start_yaw_rad": heading(start, goal),
             "hidden_indices": hidden_from(prims, start)}
