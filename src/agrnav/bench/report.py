@@ -108,13 +108,12 @@ def perception_scores(rows: list[dict]) -> dict | None:
     counts pooled over trials; None for a method that made no perception call."""
     if not any(r.get("perception_calls") for r in rows):
         return None
+    from agrnav.sim.episode_state import unobserved_metrics  # the row's own rule, applied to pooled counts
+
     tp, fp, fn = (sum(int(r.get(k) or 0) for r in rows) for k in ("unobs_tp", "unobs_fp", "unobs_fn"))
-
-    def ratio(a: int, b: int) -> float | None:
-        return a / b if b else None
-
-    return {"tp": tp, "fp": fp, "fn": fn, "precision": ratio(tp, tp + fp), "recall": ratio(tp, tp + fn),
-            "iou": ratio(tp, tp + fp + fn), "calls": sum(int(r.get("perception_calls") or 0) for r in rows)}
+    m = unobserved_metrics(tp, fp, fn)
+    return {"tp": tp, "fp": fp, "fn": fn, "precision": m["unobs_precision"], "recall": m["unobs_recall"],
+            "iou": m["unobs_iou"], "calls": sum(int(r.get("perception_calls") or 0) for r in rows)}
 
 
 def paired_energy(rows: list[dict], reference: str = PAIRED_REFERENCE, confidence: float = 0.95) -> list[dict]:

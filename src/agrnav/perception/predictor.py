@@ -183,11 +183,9 @@ class Predictor:
         `prediction_min_confidence`); `p >= 0.5` differs from `predict`'s argmax only where no single
         non-empty class beats empty although all of them together do."""
         raw = self._raw_logits(occupancy, free)
-        last = raw.permute(1, 2, 3, 0)  # [X,Y,Z,C]
-        if last.is_contiguous() and not raw.is_contiguous():  # a channels-last head: rows of C logits
-            p_occ, classes, bad = _proba_rows(last.float().numpy().reshape(-1, raw.shape[0]))
-        else:
-            p_occ, classes, bad = _proba_rows(last.float().contiguous().numpy().reshape(-1, raw.shape[0]))
+        # rows of C logits: no copy from a channels-last head (already [X,Y,Z,C] in memory), one otherwise
+        rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
+        p_occ, classes, bad = _proba_rows(rows)
         if bad:
             raise self._not_finite(int(bad))
         p_occ = p_occ.reshape(self.grid_shape)

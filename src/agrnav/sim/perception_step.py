@@ -52,10 +52,16 @@ class MapBlock:
     floor_class: np.ndarray      # uint8 [hi - lo][:2]: predicted class of the floor layer (0 = none)
 
 
-def block_factor(map_grid: GridSpec, window_voxel_m: float) -> int:
-    ratio = window_voxel_m / map_grid.voxel_m
+def _whole_ratio(coarse_m: float, fine_m: float) -> int | None:
+    """coarse_m / fine_m when it is a whole number >= 1, else None."""
+    ratio = coarse_m / fine_m
     k = int(round(ratio))
-    if k < 1 or abs(ratio - k) > 1e-9:
+    return k if k >= 1 and abs(ratio - k) <= 1e-9 else None
+
+
+def block_factor(map_grid: GridSpec, window_voxel_m: float) -> int:
+    k = _whole_ratio(window_voxel_m, map_grid.voxel_m)
+    if k is None:
         raise BadArgumentError(f"window_voxel_m: expected a whole multiple of the map voxel {map_grid.voxel_m}, "
                                f"found {window_voxel_m}")
     return k
@@ -258,9 +264,8 @@ def points_input(window: GridSpec, points_m) -> np.ndarray:
 
 def fine_window(window: GridSpec, voxel_m: float) -> GridSpec:
     """The window's extent on the finer lattice of `voxel_m` (a whole divisor of the window voxel)."""
-    ratio = window.voxel_m / voxel_m
-    k = int(round(ratio))
-    if k < 1 or abs(ratio - k) > 1e-9:
+    k = _whole_ratio(window.voxel_m, voxel_m)
+    if k is None:
         raise BadArgumentError(f"fine_window.voxel_m: expected a whole divisor of the window voxel {window.voxel_m}, "
                                f"found {voxel_m}")
     return GridSpec(tuple(float(v) for v in window.origin), voxel_m, tuple(int(n) * k for n in window.shape))
