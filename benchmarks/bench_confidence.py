@@ -3,10 +3,11 @@ benchmark's), in the closed loop: per threshold, the in-loop precision / recall 
 space (pooled over episodes) and the energy per trip paired against `agrnav_nopred` on the same worlds.
 
     python benchmarks/bench_confidence.py --checkpoints DIR [--method agrnav] [--episodes 10]
-        [--thresholds none,0.5,0.6,0.7,0.8] [--worlds square_room,corridor]
+        [--thresholds none,0.5,0.6,0.7,0.8] [--worlds square_room,corridor] [--resolution window|map]
 
 DIR holds `<model>/model.safetensors` (e.g. a loop-trained `sconet/`). Prints one table row per
-(world, threshold); `none` is the argmax rule (the paper).
+(world, threshold); `none` is the argmax rule (the paper). `--resolution map` writes the predictions at the
+map's 0.1 m (`prediction_resolution`: a checkpoint with a fine head `<model>/fine/` answers there).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def main() -> None:
     ap.add_argument("--thresholds", default="none,0.5,0.6,0.7,0.8")
     ap.add_argument("--worlds", default="square_room,corridor")
     ap.add_argument("--seed", type=int, default=1000, help="offset inside the validation seed band")
+    ap.add_argument("--resolution", default="window", choices=["window", "map"])
     args = ap.parse_args()
     limit_threads(1)
     method = make_method(args.method, checkpoints_dir=args.checkpoints)
@@ -40,7 +42,8 @@ def main() -> None:
         worlds = [make_world(env, VALID_SEED_BASE + args.seed + i) for i in range(args.episodes)]
         ref = [run_episode(w, reference, EpisodeConfig()).metrics for w in worlds]
         for t in thresholds:
-            cfg = dataclasses.replace(EpisodeConfig(), prediction_min_confidence=t)
+            cfg = dataclasses.replace(EpisodeConfig(), prediction_min_confidence=t,
+                                      prediction_resolution=args.resolution)
             rows = [run_episode(w, method, cfg).metrics for w in worlds]
             tp, fp, fn = (sum(r[k] for r in rows) for k in ("unobs_tp", "unobs_fp", "unobs_fn"))
             ok = [(r, q) for r, q in zip(rows, ref) if r["outcome"] == q["outcome"] == "success"]

@@ -5,7 +5,8 @@ side by side in one process, interleaved, on the same random windows. Prints fig
 
 Default checkpoints: the shipped SCONet (1 channel) and the loop-trained one (benchmarks/checkpoints_loop/sconet,
 2 channels). Each call: input checks, the forward pass, the argmax (`predict`) or the probabilities and
-classes (`predict_proba`, the confidence rule's path). Target (issue: in-loop training data): SCONet at
+classes (`predict_proba`, the confidence rule's path), and with a fine head (`<ckpt>/fine/`) the network plus
+the head on the 128 x 128 x 32 fine window (`predict_fine`, the path at the map's resolution). Target (issue: in-loop training data): SCONet at
 64 x 64 x 16 under 30 ms on 2 cores (bf16, Predictor).
 """
 
@@ -44,6 +45,10 @@ def main() -> None:
         extra = (lambda k: (occ[k], free[k])) if p.in_channels == 2 else (lambda k: (occ[k],))
         calls[(i, "predict")] = (p.predict, extra)
         calls[(i, "predict_proba")] = (p.predict_proba, extra)
+        if p.fine_head is not None:
+            fine = [(o.repeat(2, 0).repeat(2, 1).repeat(2, 2), f.repeat(2, 0).repeat(2, 1).repeat(2, 2))
+                    for o, f in zip(occ, free)]
+            calls[(i, "predict_fine")] = (p.predict_fine, lambda k: (occ[k], free[k], *fine[k]))
     times = {k: [] for k in calls}
     for f, a in calls.values():  # warm-up
         for j in range(3):

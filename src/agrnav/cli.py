@@ -91,7 +91,7 @@ def _cmd_data_loop(args) -> int:
 
     cfg = LoopDataConfig(worlds=tuple(args.worlds), methods=tuple(args.methods), train_episodes=args.train_episodes,
                          valid_episodes=args.valid_episodes, test_episodes=args.test_episodes, seed=args.seed,
-                         every=args.every, checkpoints_dir=args.checkpoints)
+                         every=args.every, checkpoints_dir=args.checkpoints, fine_voxel_m=args.fine_voxel)
     limit_threads(1)
     frames = [0]
     with tqdm(total=len(episode_specs(cfg)), desc="loop episodes", unit="episode") as bar:
@@ -153,6 +153,20 @@ def _cmd_ssc_train(args) -> int:
     out = train(cfg)
     if int(os.environ.get("RANK", "0")) == 0:  # under torchrun, one line, not one per rank
         print(f"training finished; checkpoints in {out}")
+    return 0
+
+
+def _cmd_ssc_train_fine(args) -> int:
+    from agrnav.config import apply_fields, field_flag_values
+    from agrnav.training.fine_config import FineTrainConfig
+    from agrnav.training.train_fine import train_fine
+
+    cfg = apply_fields(FineTrainConfig(), field_flag_values(args), "fine")
+    for name in ("base", "data_root"):
+        if not getattr(cfg, name):
+            raise BadArgumentError(f"--fine.{name.replace('_', '-')}: expected a folder, found none given")
+    out = train_fine(cfg, resume=args.resume)
+    print(f"fine head trained; checkpoints in {out}/best (copy it to {cfg.base}/fine to use it)")
     return 0
 
 
@@ -302,6 +316,9 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--every", type=_positive_int, default=1, help="keep every n-th perception call (default 1)")
     p.add_argument("--checkpoints", default=None,
                    help="folder holding <model>/ checkpoints for the methods' networks (default: the shipped ones)")
+    p.add_argument("--fine-voxel", type=float, default=None, metavar="M",
+                   help="also write each window on this finer lattice into sequences/NN/voxels_fine/ (0.1 = the "
+                        "map's voxels: training data of the fine head, `agrnav ssc train-fine`)")
     p.add_argument("--resume", action="store_true", help="continue a stopped run in --out (same settings)")
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_data_loop)
@@ -330,6 +347,15 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--override", nargs="*", metavar="KEY=VALUE", help="override config fields, e.g. epochs=2")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in out_dir")
     p.set_defaults(func=_cmd_ssc_train)
+
+    p = ssc_sub.add_parser("train-fine", help="train the fine occupancy head (predictions at the map's 0.1 m) on a "
+                                              "frozen 2-channel network, from `agrnav data loop --fine-voxel 0.1` data")
+    p.add_argument("--resume", action="store_true", help="continue from last/ in the output folder")
+    from agrnav.config import add_field_flags
+    from agrnav.training.fine_config import FineTrainConfig
+
+    add_field_flags(p, FineTrainConfig, "fine")
+    p.set_defaults(func=_cmd_ssc_train_fine)
 
     p = ssc_sub.add_parser("speed", help="latency, FPS, parameters, MACs and peak memory of models")
     p.add_argument("--model", default="sconet", help="registered model name")

@@ -139,3 +139,41 @@ def test_unknown_world_or_method_is_named():
         LoopDataConfig(worlds=("nowhere",))
     with pytest.raises(BadConfigError, match="methods"):
         LoopDataConfig(methods=("nobody",))
+
+
+def test_fine_windows_are_the_map_voxels_of_the_same_window(tmp_path):
+    from agrnav.datasets.semantic_kitti import FINE_VOXELS_DIR
+
+    cfg = LoopDataConfig(worlds=("corridor",), methods=("zhang",), train_episodes=1, valid_episodes=0,
+                         fine_voxel_m=0.1)
+    index = json.loads(generate_loop_dataset(tmp_path, cfg, episode_cfg=SHORT).read_text())
+    assert len(index["frames"]) >= 3
+    seen_sub_block = False
+    for r in index["frames"]:
+        coarse = read_frame(tmp_path / "sequences/00/voxels", r["frame_id"], (64, 64, 16), require_labels=True)
+        fine = read_frame(tmp_path / "sequences/00" / FINE_VOXELS_DIR, r["frame_id"], (128, 128, 32),
+                          require_labels=True)
+        fw = GridSpec.from_dict(r["fine_grid"])
+        assert fw.voxel_m == 0.1 and fw.shape == (128, 128, 32)
+        assert np.allclose(fw.origin, GridSpec.from_dict(r["grid"]).origin)  # the same window
+        # above the floor slab each coarse voxel is the any-of its 2x2x2 fine block: input, free-or-occupied, truth
+        blocks = lambda g: g.reshape(64, 2, 64, 2, 16, 2).any(axis=(1, 3, 5))[:, :, 1:]  # noqa: E731
+        assert np.array_equal(blocks(fine.input), coarse.input[:, :, 1:])
+        assert np.array_equal(blocks(~fine.occluded), ~coarse.occluded[:, :, 1:])
+        occ_f, _ = make_world("corridor", r["world_seed"]).voxelize(fw)
+        inside = ~fine.invalid
+        assert np.array_equal((fine.label > 0)[inside], occ_f[inside])
+        # the fine input is finer than its blocks somewhere (the point of writing it)
+        seen_sub_block |= bool((fine.input != coarse.input.repeat(2, 0).repeat(2, 1).repeat(2, 2)).any())
+    assert seen_sub_block
+
+
+def test_an_index_written_before_fine_voxel_m_existed_resumes(tmp_path):
+    cfg = LoopDataConfig(worlds=("square_room",), methods=("zhang",), train_episodes=1, valid_episodes=0)
+    path = generate_loop_dataset(tmp_path, cfg, episode_cfg=SHORT)
+    index = json.loads(path.read_text())
+    del index["config"]["fine_voxel_m"]  # as the first loop datasets were written
+    path.write_text(json.dumps(index))
+    generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=SHORT)  # nothing to do, no refusal
+    with pytest.raises(BadConfigError, match="fine_voxel_m"):
+        LoopDataConfig(fine_voxel_m=-0.1)

@@ -222,3 +222,52 @@ def test_predict_proba_matches_the_softmax_and_the_argmax():
     occ, labels = pred.predict(x)
     # wherever the argmax says occupied, the occupied classes together beat empty
     assert (p[occ] > 0.5 - 1e-6).all() and np.array_equal(labels[occ], cls[occ])
+
+
+class FineStandIn:
+    """A 2-channel predictor with a fine head of factor 2: p = 0.9 on fine voxels its fine input marks occupied."""
+
+    in_channels = 2
+    fine_factor = 2
+
+    def __init__(self):
+        self.calls = []
+
+    def predict(self, x, free):
+        raise AssertionError("with a fine head at the map's resolution, predict_fine answers")
+
+    def predict_fine(self, x, free, fine_occ, fine_free):
+        self.calls.append((x.copy(), free.copy(), fine_occ.copy(), fine_free.copy()))
+        p_c = np.where(x, 0.7, 0.1).astype(np.float32)
+        p_f = np.where(fine_occ, 0.9, np.where(fine_free, 0.0, 0.6)).astype(np.float32)
+        return p_c, np.full(x.shape, 9, np.uint8), p_f, np.full(fine_occ.shape, 9, np.uint8)
+
+
+def test_a_fine_head_answers_at_the_map_resolution_with_the_map_views():
+    from agrnav.sim.perception_step import WindowViews, fine_window
+
+    w = _window()
+    x = np.zeros(w.shape, bool)
+    x[2, 2, 2] = True
+    free = np.zeros(w.shape, bool)
+    fw = fine_window(w, 0.1)
+    focc = np.zeros(fw.shape, bool)
+    focc[4, 5, 4] = True
+    ffree = np.zeros(fw.shape, bool)
+    ffree[0, 0, 0] = True
+    asked = []
+
+    def views(voxel_m):
+        asked.append(voxel_m)
+        return WindowViews(fw, focc, ffree, focc | ffree, np.ones(fw.shape, bool), 2)
+
+    net = FineStandIn()
+    for thr, n_fine in ((None, focc.size - 1), (0.8, 1)):  # 0.5: everything but the observed-free voxel; 0.8: focc
+        wp = predict_window(net, w, x, free=free, min_confidence=thr, map_voxel_m=0.1, fine_views=views)
+        assert wp.window == fw and int(wp.occupied.sum()) == n_fine and wp.occupied[4, 5, 4]
+        assert np.array_equal(wp.coarse, x if thr is None else np.zeros(w.shape, bool))  # p_c 0.7 where x, else 0.1
+        assert set(np.unique(wp.classes[wp.occupied])) == {9} and not wp.classes[~wp.occupied].any()
+    assert asked == [0.1, 0.1] and np.array_equal(net.calls[0][2], focc)
+    # at the window's resolution the fine head is not asked
+    with pytest.raises(AssertionError, match="predict_fine answers"):
+        predict_window(net, w, x, free=free, fine_views=views)

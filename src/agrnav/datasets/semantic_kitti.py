@@ -241,6 +241,9 @@ class Frame:
 
 
 FRAME_EXTENSIONS = ("bin", "label", "invalid", "occluded", "free")
+#: Our extension: a sequence's `voxels_fine/` holds the same frames on a finer lattice (the loop data's windows
+#: at the map's 0.1 m, `agrnav data loop --fine-voxel`), in the same file formats.
+FINE_VOXELS_DIR = "voxels_fine"
 
 
 def frame_paths(voxels_dir: PathLike, frame_id) -> dict[str, Path]:

@@ -21,6 +21,7 @@ config.yaml layout (format_version 1):
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -120,12 +121,14 @@ def _check_grid_fits(model: nn.Module, grid_shape: tuple[int, int, int], where: 
 
 def save_checkpoint(directory: str | os.PathLike, model: nn.Module, model_name: str,
                     model_kwargs: dict | None = None, extra_config: dict | None = None, *,
-                    grid_shape: tuple[int, int, int] | None = None, voxel_m: float | None = None) -> Path:
+                    grid_shape: tuple[int, int, int] | None = None, voxel_m: float | None = None,
+                    builder: Callable[..., nn.Module] = build_model) -> Path:
     """Write `model`'s weights and the config that rebuilds it into `directory` (created if needed).
 
     The grid comes from `grid_shape`/`voxel_m`, or else from `extra_config` (keys `grid_shape` and
     `voxel_m`, or `grid` = a GridSpec.to_dict()). Before anything is written the model is checked
-    against `build_model(model_name, **model_kwargs)`, so a saved checkpoint always loads.
+    against `builder(model_name, **model_kwargs)` (the model registry's `build_model`; the fine head
+    passes its own), so a saved checkpoint always loads.
     Files are written to temporaries and renamed, so a crash never leaves a half-written pair.
     Returns the directory.
     """
@@ -134,7 +137,7 @@ def save_checkpoint(directory: str | os.PathLike, model: nn.Module, model_name: 
     kwargs = dict(model_kwargs or {})
     extra = dict(extra_config or {})
     shape, voxel = _grid_from(grid_shape, voxel_m, extra)
-    reference = build_model(model_name, **kwargs)
+    reference = builder(model_name, **kwargs)
     state = {k: v.detach().to("cpu").contiguous() for k, v in model.state_dict().items()}
     problems = _state_mismatch(reference.state_dict(), state)
     if problems:
@@ -199,7 +202,8 @@ def read_checkpoint_config(directory: str | os.PathLike) -> CheckpointConfig:
 
 def load_checkpoint(directory: str | os.PathLike, device: str | torch.device = "cpu", *,
                     expect_model: str | None = None,
-                    expect_grid_shape: tuple[int, int, int] | None = None) -> tuple[nn.Module, CheckpointConfig]:
+                    expect_grid_shape: tuple[int, int, int] | None = None,
+                    builder: Callable[..., nn.Module] = build_model) -> tuple[nn.Module, CheckpointConfig]:
     """Rebuild the model of `directory`, load its weights strictly, move it to `device`, eval mode.
 
     `expect_model` / `expect_grid_shape`: refuse (CheckpointMismatchError) a checkpoint of another
@@ -216,7 +220,7 @@ def load_checkpoint(directory: str | os.PathLike, device: str | torch.device = "
         raise CheckpointMismatchError(f"{cpath}: grid_shape: expected {list(expect_grid_shape)}, "
                                       f"found {list(cfg.grid_shape)}")
     try:
-        model = build_model(cfg.model_name, **cfg.model_kwargs)
+        model = builder(cfg.model_name, **cfg.model_kwargs)
     except (BadArgumentError, ValueError) as e:
         raise CheckpointMismatchError(f"{cpath}: cannot rebuild model {cfg.model_name!r} with "
                                       f"model_kwargs {cfg.model_kwargs}: {e}") from None

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -96,23 +97,60 @@ class Predictor:
             raise BadArgumentError(f"Predictor: model {self.model_name!r} in_channels: expected 1 (occupancy) or 2 "
                                    f"(occupancy, observed free), found {self.in_channels}")
 
+        #: The fine occupancy head (agrnav.perception.fine_head), when the checkpoint has one (`attach_fine_head`).
+        self.fine_head: nn.Module | None = None
+        #: Fine voxels per window voxel along each axis (None without a fine head).
+        self.fine_factor: int | None = None
+
     @classmethod
     def from_checkpoint(cls, directory: str | os.PathLike, device: str | torch.device = "cpu", *,
-                        expect_model: str | None = None, dtype: str = "fp32") -> Predictor:
+                        expect_model: str | None = None, dtype: str = "fp32", fine: bool = True) -> Predictor:
+        """The network of `directory`; with `fine` (default) also its fine head `directory/fine/` when there is one."""
+        from agrnav.perception.fine_head import FINE_HEAD_DIR
+
         model, cfg = load_checkpoint(directory, device, expect_model=expect_model)
-        return cls(model, cfg, device, dtype)
+        pred = cls(model, cfg, device, dtype)
+        if fine and (Path(directory) / FINE_HEAD_DIR).is_dir():
+            pred.attach_fine_head(Path(directory) / FINE_HEAD_DIR)
+        return pred
+
+    def attach_fine_head(self, directory: str | os.PathLike | nn.Module) -> None:
+        """Load a fine head checkpoint (or take a FineOccupancyHead) that refines this network's output to the
+        finer lattice; it must fit this network's window (CheckpointMismatchError otherwise)."""
+        from agrnav.errors import CheckpointMismatchError
+        from agrnav.perception.fine_head import FINE_HEAD_NAME, build_fine_head
+
+        if isinstance(directory, nn.Module):
+            head, where = directory, "fine head"
+        else:
+            head, _ = load_checkpoint(directory, self.device, expect_model=FINE_HEAD_NAME, builder=build_fine_head)
+            where = str(Path(directory) / "config.yaml")
+        hc = head.config
+        if hc.coarse_z != self.grid_shape[2] or (hc.in_channels != 2):
+            raise CheckpointMismatchError(f"{where}: expected a fine head for a {self.grid_shape} window with 2 fine "
+                                          f"input channels, found coarse_z {hc.coarse_z}, in_channels {hc.in_channels}")
+        self.fine_head = head.to(self.device, self.dtype).eval()
+        self.fine_factor = int(hc.factor)
+
+    @property
+    def fine_shape(self) -> tuple[int, int, int] | None:
+        """The fine window's shape (None without a fine head)."""
+        k = self.fine_factor
+        return None if k is None else tuple(n * k for n in self.grid_shape)
 
     @property
     def semantic(self) -> bool:
         """True when the model predicts semantic classes, False for occupancy-only models."""
         return self.num_classes > 2
 
-    def _checked(self, grid: np.ndarray, name: str) -> np.ndarray:
-        """`grid` as an array of the checkpoint's shape holding only 0/1 (else BadArgumentError naming `name`)."""
+    def _checked(self, grid: np.ndarray, name: str, shape: tuple[int, int, int] | None = None) -> np.ndarray:
+        """`grid` as an array of `shape` (default the checkpoint's) holding only 0/1 (else BadArgumentError
+        naming `name`)."""
         a = np.asarray(grid)
-        if a.shape != self.grid_shape:
-            raise BadArgumentError(f"{name}: expected shape {self.grid_shape} (the checkpoint's grid), "
-                                   f"found {a.shape}")
+        want = self.grid_shape if shape is None else shape
+        if a.shape != want:
+            raise BadArgumentError(f"{name}: expected shape {want} (the checkpoint's grid"
+                                   f"{'' if shape is None else ' on the fine lattice'}), found {a.shape}")
         if a.dtype != np.bool_:
             if not np.issubdtype(a.dtype, np.number):
                 raise BadArgumentError(f"{name}: expected a bool or numeric 0/1 grid, found dtype {a.dtype}")
@@ -194,6 +232,38 @@ class Predictor:
         else:
             classes = np.full(self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
         return p_occ.astype(np.float32, copy=False), classes
+
+
+    def predict_fine(self, occupancy: np.ndarray, free: np.ndarray | None, fine_occupancy: np.ndarray,
+                     fine_free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The window at the fine head's resolution: (p_occupied coarse [X,Y,Z], classes coarse, p_occupied fine
+        float32 [kX,kY,kZ], classes fine uint8) -- the coarse answers are `predict_proba`'s, the fine classes
+        are the coarse voxel's most likely non-empty class (the fine head predicts occupancy only).
+        `fine_occupancy` / `fine_free`: the map's own occupied / observed-free voxels of the window on the
+        fine lattice (0/1 grids of `fine_shape`)."""
+        if self.fine_head is None:
+            raise BadArgumentError(f"predict_fine: model {self.model_name!r} has no fine head (expected a checkpoint "
+                                   f"with a fine/ folder, or attach_fine_head)")
+        fshape = self.fine_shape
+        fo, ff = (self._checked(g, n, fshape) for g, n in ((fine_occupancy, "fine_occupancy"),
+                                                                 (fine_free, "fine_free")))
+        x = self._as_input(occupancy, free)
+        fx = torch.from_numpy(np.stack([fo, ff]).astype(np.float32)).unsqueeze(0).to(self.device, self.dtype)
+        with torch.inference_mode():
+            raw = self.model(x)
+            fine = self.fine_head(raw, fx)[0].float()
+        raw = raw[0]
+        rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
+        p_occ, classes, bad = _proba_rows(rows)
+        if bad or not bool(torch.isfinite(fine).all()):
+            raise self._not_finite(int(bad) + int((~torch.isfinite(fine)).sum()))
+        p_occ = p_occ.reshape(self.grid_shape)
+        classes = classes.reshape(self.grid_shape) if self.semantic else np.full(
+            self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
+        k = self.fine_factor
+        p_fine = torch.sigmoid(fine).numpy().astype(np.float32, copy=False)
+        cls_fine = classes.repeat(k, 0).repeat(k, 1).repeat(k, 2)
+        return p_occ.astype(np.float32, copy=False), classes, p_fine, cls_fine
 
 
 def _argmax_classes(logits: torch.Tensor) -> tuple[np.ndarray, int]:

@@ -163,7 +163,13 @@ def _perceive(ep: EpisodeState) -> bool:
     """Start the network on the robot-centred window when due (and hand the call to the recorder),
     score its output on never-observed space against the ground truth, and write every prediction
     whose latency has passed through the method's update rule; True when the map changed."""
-    from agrnav.sim.perception_step import predict_window, unobserved_scores, window_grid, window_views
+    from agrnav.sim.perception_step import (
+        fine_window,
+        predict_window,
+        unobserved_scores,
+        window_grid,
+        window_views,
+    )
 
     pred, cfg = ep.prediction, ep.cfg
     if getattr(ep.method.predictor, "whole_world", False):
@@ -174,11 +180,16 @@ def _perceive(ep: EpisodeState) -> bool:
         window = window_grid(ep.grid, ep.robot.position_m[:2], cfg.window_voxel_m, cfg.window_shape,
                              cfg.window_z_min_m)
         views = window_views(ep.grid, ep.omap, window, cfg.perception_input, ep.last_points)
+
+        def views_at(voxel_m: float):  # the same window on a finer lattice, from the same map state
+            return window_views(ep.grid, ep.omap, fine_window(window, voxel_m), cfg.perception_input, ep.last_points)
+
         wp = None
         if pred is not None:
             wp = predict_window(ep.method.predictor, window, views.occupied, started_s=ep.step * ep.dt,
                                 free=views.free, min_confidence=cfg.prediction_min_confidence,
-                                map_voxel_m=ep.grid.voxel_m if cfg.prediction_resolution == "map" else None)
+                                map_voxel_m=ep.grid.voxel_m if cfg.prediction_resolution == "map" else None,
+                                fine_views=views_at)
             ep.n.perception_calls += 1
             lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
             ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))
@@ -192,8 +203,12 @@ def _perceive(ep: EpisodeState) -> bool:
             ep.n.unobs_fp += fp
             ep.n.unobs_fn += fn
         if ep.recorder is not None:
+            def at_voxel(voxel_m: float):
+                v = views_at(voxel_m)
+                return (v, *ep.world.voxelize(v.window))
+
             ep.recorder(PerceptionSample(views, truth, classes, ep.step * ep.dt, ep.robot.position_m.copy(),
-                                         ep.yaw, wp))
+                                         ep.yaw, wp, at_voxel))
         ep.wall["score"] += time.perf_counter() - t0
     if not (ep.pending and ep.pending[0][0] <= ep.step):
         return False

@@ -9,6 +9,7 @@ every perception call (agrnav.sim.loop_data).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -154,6 +155,10 @@ class PerceptionSample:
     position_m: np.ndarray
     yaw_rad: float
     prediction: object | None    # agrnav.sim.perception_step.WindowPrediction
+    #: `at_voxel(voxel_m)` -> (views, truth_occupied, truth_classes) of the same window on the finer
+    #: lattice of `voxel_m` (a whole divisor of the window voxel; the map's 0.1 m gives the map's own
+    #: voxels), computed from the same map state; valid only during the recorder call.
+    at_voxel: Callable[[float], tuple] | None = None
 
 
 

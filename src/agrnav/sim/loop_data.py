@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from agrnav.config import save_yaml, to_dict
+from agrnav.datasets.semantic_kitti import FINE_VOXELS_DIR
 from agrnav.errors import BadArgumentError, BadConfigError, BadInputFileError
 from agrnav.folder_lock import FolderLock
 from agrnav.world.generators import TEST_SEED_BASE, TRAIN_SEED_BASE, VALID_SEED_BASE, world_names
@@ -58,6 +59,9 @@ class LoopDataConfig:
     every: int = field(default=1, metadata={"help": "keep every n-th perception call of an episode"})
     checkpoints_dir: str | None = field(default=None, metadata={
         "help": "where the methods' networks come from (<dir>/<model>/); null = the shipped ones"})
+    fine_voxel_m: float | None = field(default=None, metadata={
+        "help": "also write each window on this finer lattice (the map's 0.1 m: the fine head's data) into "
+                "sequences/NN/voxels_fine/; null = the window only, m"})
 
     def __post_init__(self) -> None:
         known = world_names()
@@ -74,6 +78,9 @@ class LoopDataConfig:
                 raise BadConfigError(f"LoopDataConfig.{name}: expected an integer >= 0, found {v!r}")
         if isinstance(self.every, bool) or not isinstance(self.every, int) or self.every < 1:
             raise BadConfigError(f"LoopDataConfig.every: expected an integer >= 1, found {self.every!r}")
+        fv = self.fine_voxel_m
+        if fv is not None and (isinstance(fv, bool) or not isinstance(fv, (int, float)) or not fv > 0):
+            raise BadConfigError(f"LoopDataConfig.fine_voxel_m: expected null or a number > 0, found {fv!r}")
         if self.train_episodes + self.valid_episodes + self.test_episodes == 0:
             raise BadConfigError("LoopDataConfig: expected at least one episode, found 0 in every split")
         if self.seed + max(self.train_episodes, self.valid_episodes, self.test_episodes) > TRAIN_SEED_BASE:
@@ -124,6 +131,16 @@ def write_sample(voxels_dir: Path, frame_id: int, sample) -> None:
                 free=f["free"])
 
 
+
+
+def fine_sample(sample, voxel_m: float):
+    """The PerceptionSample's window on the finer lattice of `voxel_m` (same map state, same truth rule)."""
+    from agrnav.sim.episode_state import PerceptionSample
+
+    views, occ, cls = sample.at_voxel(voxel_m)
+    return PerceptionSample(views, occ, cls, sample.t_s, sample.position_m, sample.yaw_rad, None)
+
+
 def _read_index(path: Path) -> dict:
     try:
         index = json.loads(path.read_text())
@@ -161,7 +178,7 @@ def generate_loop_dataset(out_dir, cfg: LoopDataConfig | None = None, resume: bo
             raise BadArgumentError(f"generate_loop_dataset.out_dir: expected a new or empty folder, found an "
                                    f"existing dataset in {out} (resume=True continues it)")
         index = _read_index(index_path)
-        if index["config"] != to_dict(cfg):
+        if {**to_dict(LoopDataConfig()), **index["config"]} != to_dict(cfg):  # fields added since: defaults
             raise BadArgumentError(f"generate_loop_dataset: {index_path} was written with config {index['config']}, "
                                    f"expected the same to resume, found {to_dict(cfg)}")
     else:
@@ -177,11 +194,11 @@ def generate_loop_dataset(out_dir, cfg: LoopDataConfig | None = None, resume: bo
 def _drop_orphans(out: Path, counters: dict[str, int]) -> None:
     """Delete the frame files of an episode that was stopped half way (numbered past the index)."""
     for seq, n in counters.items():
-        vdir = out / "sequences" / seq / "voxels"
-        if vdir.is_dir():
-            for f in vdir.iterdir():
-                if f.stem.isdigit() and int(f.stem) >= n:
-                    f.unlink()
+        for vdir in (out / "sequences" / seq / "voxels", out / "sequences" / seq / FINE_VOXELS_DIR):
+            if vdir.is_dir():
+                for f in vdir.iterdir():
+                    if f.stem.isdigit() and int(f.stem) >= n:
+                        f.unlink()
 
 
 def _run(out: Path, index_path: Path, index: dict, cfg: LoopDataConfig, episode_cfg, progress) -> Path:
@@ -213,7 +230,12 @@ def _run(out: Path, index_path: Path, index: dict, cfg: LoopDataConfig, episode_
             counters[seq] += 1
             write_sample(vdir, fid, sample)
             v = sample.views
-            records.append({"sequence": seq, "frame_id": f"{fid:06d}", "world": spec.world,
+            extra = {}
+            if cfg.fine_voxel_m is not None:
+                fs = fine_sample(sample, cfg.fine_voxel_m)
+                write_sample(vdir.parent / FINE_VOXELS_DIR, fid, fs)
+                extra = {"fine_grid": fs.views.window.to_dict()}
+            records.append({**extra, "sequence": seq, "frame_id": f"{fid:06d}", "world": spec.world,
                             "world_seed": spec.world_seed, "method": spec.method, "t_s": sample.t_s,
                             "position_m": [float(x) for x in sample.position_m], "yaw_rad": float(sample.yaw_rad),
                             "grid": v.window.to_dict(), "input_voxels": int(v.occupied.sum()),

@@ -273,7 +273,7 @@ def fine_window(window: GridSpec, voxel_m: float) -> GridSpec:
 
 def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float = 0.0,
                    free: np.ndarray | None = None, min_confidence: float | None = None,
-                   map_voxel_m: float | None = None) -> WindowPrediction:
+                   map_voxel_m: float | None = None, fine_views=None) -> WindowPrediction:
     """Run `predictor.predict` on the window input `x` (or `predictor.predict_window(window, x)`,
     for predictors that need the window's pose, e.g. the ground-truth oracle); a predictor with
     `in_channels` 2 is given `free` (see `window_free`) as its second channel. With `min_confidence`
@@ -285,9 +285,12 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     oracles) is asked for the window at the map's resolution (`fine_window`) as well, and that is what
     enters the map (`coarse` keeps the window-resolution answer, which is what is scored): the ceiling
     of a prediction that does not fatten obstacles to the window's 0.2 m lattice. A network has no
-    sub-voxel information and keeps its blocks (interpolating its probabilities to 0.1 m barely moves a
-    wall's boundary, 0.75 in one dimension, and drops isolated thin obstacles, 0.75^3 < 0.5). The
-    call's wall-clock time is recorded."""
+    sub-voxel information of its own and keeps its blocks (interpolating its probabilities to 0.1 m barely
+    moves a wall's boundary, 0.75 in one dimension, and drops isolated thin obstacles, 0.75^3 < 0.5),
+    unless it has a fine head (agrnav.perception.fine_head) of that factor: then the head reads the
+    map's own window at `map_voxel_m` (`fine_views(map_voxel_m)` -> WindowViews) and its probability,
+    thresholded at `min_confidence` (0.5 when None), is what enters the map. The call's wall-clock
+    time is recorded."""
     t0 = time.perf_counter()
     by_window = getattr(predictor, "predict_window", None)
     channels = (x, free) if getattr(predictor, "in_channels", 1) > 1 else (x,)
@@ -298,6 +301,14 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
         if k > 1:
             out_grid, coarse = fine_window(window, map_voxel_m), np.asarray(occ_w, dtype=bool)
             occ_w, cls_w = by_window(out_grid, x)
+    elif k > 1 and getattr(predictor, "fine_factor", None) == k and fine_views is not None:
+        fv = fine_views(map_voxel_m)
+        p_c, _, p_f, cls_f = predictor.predict_fine(x, channels[1] if len(channels) > 1 else None,
+                                                    fv.occupied, fv.free)
+        thr = 0.5 if min_confidence is None else min_confidence
+        coarse = np.asarray(p_c) >= thr
+        out_grid, occ_w = fv.window, np.asarray(p_f) >= thr
+        cls_w = np.where(occ_w, cls_f, 0)
     elif min_confidence is not None and callable(getattr(predictor, "predict_proba", None)):
         p_occ, cls_w = predictor.predict_proba(*channels)
         occ_w = np.asarray(p_occ) >= min_confidence
