@@ -6,6 +6,8 @@
 #            two worlds, training-band seeds; -> $DATA
 #   train    the head on the frozen SCONet of $BASE (agrnav ssc train-fine), $BUDGET_S of wall time, 2 threads;
 #            a folder with a trainer state is resumed
+#   eval     held-out test windows (sequence 11): the head at 0.5 against the block rule on never-observed fine voxels
+#            -> $RUN/test_metrics.json
 #   install  a copy of $BASE with the trained head as sconet/fine/ -> $CKPT (what `agrnav bench --checkpoints` reads)
 # Usage: benchmarks/train_fine.sh [stage...]    Environment: DATA, RUN, BASE, CKPT, BUDGET_S, THREADS
 set -euo pipefail
@@ -16,7 +18,7 @@ BASE=${BASE:-benchmarks/checkpoints_loop/sconet}
 CKPT=${CKPT:-benchmarks/checkpoints_fine}
 BUDGET_S=${BUDGET_S:-1800}
 THREADS=${THREADS:-2}
-STAGES=${*:-"data train install"}
+STAGES=${*:-"data train eval install"}
 has() { [[ " $STAGES " == *" $1 "* ]]; }
 
 if has data; then
@@ -34,6 +36,25 @@ if has train; then
   $cmd 2>&1 | tee "$RUN.log"
 fi
 
+if has eval; then
+  python - "$BASE" "$RUN" "$DATA" <<'PY'
+import json, sys
+from agrnav.perception.predictor import Predictor
+from agrnav.training.train_fine import evaluate_head, load_fine_frames
+base, run, data = sys.argv[1:]
+pred = Predictor.from_checkpoint(base, dtype="auto", fine=False)
+pred.attach_fine_head(f"{run}/best")
+frames = load_fine_frames(data, ["11"], pred, floor_layers=2)
+m = evaluate_head(pred.fine_head.float(), frames, amp=False)
+m["frames"] = len(frames)
+json.dump(m, open(f"{run}/test_metrics.json", "w"), indent=1)
+for who in ("block", "head"):
+    k = m[who]
+    print(f"{who:<6} precision {k['precision']:.4f} recall {k['recall']:.4f} IoU {k['iou']:.4f} "
+          f"(tp {k['tp']}, fp {k['fp']}, fn {k['fn']}; {len(frames)} frames)")
+PY
+fi
+
 if has install; then
   mkdir -p "$CKPT"
   rm -rf "$CKPT/sconet"
@@ -41,6 +62,7 @@ if has install; then
   rm -f "$CKPT/sconet/run.tar.gz"
   cp -r "$RUN/best" "$CKPT/sconet/fine"
   cp "$RUN/train_log.jsonl" "$CKPT/sconet/fine/"
+  [ -e "$RUN/test_metrics.json" ] && cp "$RUN/test_metrics.json" "$CKPT/sconet/fine/"
   echo "benchmarks/train_fine.sh $STAGES  (DATA=$DATA RUN=$RUN BASE=$BASE BUDGET_S=$BUDGET_S THREADS=$THREADS)" \
       > "$CKPT/sconet/fine/COMMAND.txt"
   echo "installed: $CKPT/sconet (fine head in $CKPT/sconet/fine)"

@@ -179,3 +179,16 @@ def test_a_broken_plugin_stops_bench_before_any_folder_with_exit_code_2(tmp_path
     assert not out.exists()
     assert main(["list", "--plugin", "no_such_module_for_test"]) == 2
     assert "no_such_module_for_test" in capsys.readouterr().err
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback():
+    """`agrnav list | head -0`: the pipe closes before agrnav writes; a quiet exit, no BrokenPipeError trace."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the child starts writing
+    proc = subprocess.run([sys.executable, "-m", "agrnav", "list"], stdout=w, stderr=subprocess.PIPE, timeout=120)
+    os.close(w)
+    assert proc.returncode == 1 and b"Traceback" not in proc.stderr and b"BrokenPipe" not in proc.stderr

@@ -466,6 +466,10 @@ def main(argv: list[str] | None = None) -> int:
     except AgrnavError as e:
         print(f"agrnav: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `agrnav list | head`: the reader left; quiet, as other command-line tools are
+        # stdout is gone: point it at devnull so the interpreter's final flush does not raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":
