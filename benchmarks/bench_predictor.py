@@ -5,9 +5,9 @@ side by side in one process, interleaved, on the same random windows. Prints fig
 
 Default checkpoints: the shipped SCONet (1 channel) and the loop-trained one (benchmarks/checkpoints_loop/sconet,
 2 channels). Each call: input checks, the forward pass, the argmax (`predict`) or the probabilities and
-classes (`predict_proba`, the confidence rule's path), and with a fine head (`<ckpt>/fine/`) the network plus
-the head on the 128 x 128 x 32 fine window (`predict_fine`, the path at the map's resolution). Target (issue: in-loop training data): SCONet at
-64 x 64 x 16 under 30 ms on 2 cores (bf16, Predictor).
+classes (`predict_proba`, the confidence rule's path), and with a fine head (`<ckpt>/fine/`) the network
+plus the head on the 128 x 128 x 32 fine window (`predict_fine`, the path at the map's resolution).
+Target (issue: in-loop training data): SCONet at 64 x 64 x 16 under 30 ms on 2 cores (bf16, Predictor).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def main() -> None:
         if p.fine_head is not None:
             fine = [(o.repeat(2, 0).repeat(2, 1).repeat(2, 2), f.repeat(2, 0).repeat(2, 1).repeat(2, 2))
                     for o, f in zip(occ, free)]
-            calls[(i, "predict_fine")] = (p.predict_fine, lambda k: (occ[k], free[k], *fine[k]))
+            calls[(i, "predict_fine")] = (p.predict_fine, lambda k, fine=fine: (occ[k], free[k], *fine[k]))
     times = {k: [] for k in calls}
     for f, a in calls.values():  # warm-up
         for j in range(3):
