@@ -307,14 +307,14 @@ def test_a_hang_inside_native_code_is_killed_past_the_limit(tmp_path):
 
 def test_the_time_limit_is_not_swallowed_as_a_planner_crash():
     from agrnav.bench.navigation import TrialTimeLimit
-    from agrnav.sim.episode import _plan_once
+    from agrnav.sim.episode import plan_once
 
     class Hanging:
         def plan(self, *a):
             raise TrialTimeLimit("limit")
 
     with pytest.raises(TrialTimeLimit):
-        _plan_once(Hanging(), None, None, None)
+        plan_once(Hanging(), None, None, None)
 
 
 def test_resume_runs_error_rows_again_unless_kept(tmp_path):

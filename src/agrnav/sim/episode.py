@@ -71,10 +71,17 @@ from agrnav.sim.episode_state import (
     episode_trace,
     ticks,
 )
-from agrnav.sim.planning_maps import PlanningMaps, PredictionState, fallback_occupancy
+from agrnav.sim.planning_maps import (
+    PlanningMaps,
+    PredictionState,
+    fallback_occupancy,
+    fallback_planning_map,
+    planning_map,
+    prediction_expiry_frames,
+)
 
 __all__ = ["OUTCOMES", "STAGES", "EpisodeConfig", "EpisodeResult", "PerceptionSample", "map_grid", "occupancy_config",
-           "run_episode"]
+           "plan_once", "run_episode"]
 
 #: Outcomes of an episode (the runner adds `error` and `trial_timeout`).
 OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash")
@@ -82,7 +89,7 @@ OUTCOMES = ("success", "collision", "planner_failure", "timeout", "crash")
 _OK = PlanStatus.OK.name
 
 
-def _plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
+def plan_once(planner, start, goal_m, pmap) -> tuple[object, str, str | None]:
     """(result, status name, None), or (None, "CRASH", message naming the error and where it was raised)
     when the planner raises: a raising planner ends the episode as 'crash', it never escapes."""
     try:
@@ -132,24 +139,17 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None)
 # ----- 1. sense --------------------------------------------------------------------------------
 def _sense(ep: EpisodeState) -> bool:
     """A depth frame (every camera period), fused into the observed map; True when one was taken."""
-    from agrnav.world.camera import INTO_SURFACE_M, CameraPose
+    from agrnav.sim.depth_fusion import frame_points
+    from agrnav.world.camera import CameraPose
 
     if ep.step % ep.cam_every != 0:
         return False
     t0 = time.perf_counter()
     cam_pos = ep.robot.position_m + np.array([0.0, 0.0, ep.cfg.camera_height_m])
     rays = ep.camera.cast(ep.world, CameraPose(tuple(cam_pos), ep.yaw, 0.0))
-    hit = np.isfinite(rays.t_m)
-    # Rays with no return within range carve free space up to the range, as a depth sensor's
-    # "no return" does in the parents' mapping: the end point lies beyond max range (no hit).
-    far = ~hit & ~rays.too_near
-    # Hits are pushed 0.1 mm into the surface they hit (the training data's rule too): a hit on a
-    # face that lies on the map's lattice would otherwise round into the free voxel in front of it
-    # about half the time, and the map would hold obstacles one voxel fatter than they are.
-    surface = rays.origin_m + rays.dirs[hit] * (rays.t_m[hit, None] + INTO_SURFACE_M)
-    pts = np.concatenate([surface, rays.origin_m + rays.dirs[far] * (rays.max_t_m[far, None] * 1.05)])
-    cls = np.concatenate([rays.classes[hit], np.zeros(int(far.sum()), dtype=np.uint8)])
-    ep.last_points = surface
+    # Hits pushed into the surfaces they hit, rays without a return carving free space up to the
+    # range (agrnav.sim.depth_fusion: the rule `agrnav replay` applies to recorded frames too).
+    pts, cls, ep.last_points = frame_points(rays)
     t1 = time.perf_counter()
     ep.omap.integrate(pts, rays.origin_m, cls)
     ep.wall["camera"] += t1 - t0
@@ -163,13 +163,7 @@ def _perceive(ep: EpisodeState) -> bool:
     """Start the network on the robot-centred window when due (and hand the call to the recorder),
     score its output on never-observed space against the ground truth, and write every prediction
     whose latency has passed through the method's update rule; True when the map changed."""
-    from agrnav.sim.perception_step import (
-        fine_window,
-        predict_window,
-        unobserved_scores,
-        window_grid,
-        window_views,
-    )
+    from agrnav.sim.perception_step import episode_window, predict_views, unobserved_scores
 
     pred, cfg = ep.prediction, ep.cfg
     if getattr(ep.method.predictor, "whole_world", False):
@@ -177,19 +171,11 @@ def _perceive(ep: EpisodeState) -> bool:
     # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
     if (pred is not None or ep.recorder is not None) and (ep.step + ep.lat_steps) % ep.perc_every == 0:
         t0 = time.perf_counter()
-        window = window_grid(ep.grid, ep.robot.position_m[:2], cfg.window_voxel_m, cfg.window_shape,
-                             cfg.window_z_min_m)
-        views = window_views(ep.grid, ep.omap, window, cfg.perception_input, ep.last_points)
-
-        def views_at(voxel_m: float):  # the same window on a finer lattice, from the same map state
-            return window_views(ep.grid, ep.omap, fine_window(window, voxel_m), cfg.perception_input, ep.last_points)
-
+        views, views_at = episode_window(ep.grid, ep.omap, ep.robot.position_m, cfg, ep.last_points)
+        window = views.window
         wp = None
         if pred is not None:
-            wp = predict_window(ep.method.predictor, window, views.occupied, started_s=ep.step * ep.dt,
-                                free=views.free, min_confidence=cfg.prediction_min_confidence,
-                                map_voxel_m=ep.grid.voxel_m if cfg.prediction_resolution == "map" else None,
-                                fine_views=views_at)
+            wp = predict_views(ep.method.predictor, views, views_at, ep.grid, cfg, started_s=ep.step * ep.dt)
             ep.n.perception_calls += 1
             lat = wp.wall_s if cfg.latency_mode == "measured" else cfg.perception_latency_s
             ep.pending.append((ep.step + int(math.ceil(lat / ep.dt - 1e-9)), wp))
@@ -213,8 +199,7 @@ def _perceive(ep: EpisodeState) -> bool:
     if not (ep.pending and ep.pending[0][0] <= ep.step):
         return False
     t0 = time.perf_counter()
-    expire = (None if cfg.prediction_expiry_s is None else
-              int(math.ceil(cfg.prediction_expiry_s / cfg.camera_period_s - 1e-9)))
+    expire = prediction_expiry_frames(cfg)
     while ep.pending and ep.pending[0][0] <= ep.step:
         pred.apply(ep.pending.pop(0)[1], ep.omap, ep.robot.position_m, expire)
     ep.wall["update"] += time.perf_counter() - t0
@@ -258,7 +243,7 @@ def _needs_replan(ep: EpisodeState, changed: bool) -> bool:
 def _plan_on(ep: EpisodeState, start, pmap):
     """One planner call, timed; a raise ends the episode as 'crash' (returns None then)."""
     t0 = time.perf_counter()
-    res, status, crash = _plan_once(ep.method.planner, start, ep.goal, pmap)
+    res, status, crash = plan_once(ep.method.planner, start, ep.goal, pmap)
     ep.wall["plan"] += time.perf_counter() - t0
     if crash is not None:
         ep.outcome, ep.error = "crash", crash
@@ -268,21 +253,14 @@ def _plan_on(ep: EpisodeState, start, pmap):
 
 def _fallback_plan(ep: EpisodeState, start, occ: np.ndarray, observed: np.ndarray):
     """The plan on the observed map alone (plus the predictions within fallback_keep_m), or None."""
-    from agrnav.planning.map_view import PlanningMap
-
     # The predictions close every way: they are guesses about unseen space, so plan on what
     # was observed and drive on; seeing the space settles the guess either way.
     t0 = time.perf_counter()
-    first = ep.maps_obs is None
-    if first:
-        ep.maps_obs = PlanningMaps(ep.grid, ep.cfg)
-    keep = ep.cfg.fallback_keep_m
-    occ_fb = fallback_occupancy(ep.grid, observed.copy() if keep > 0 else observed, occ, ep.robot.position_m, keep)
-    t_esdf = ep.maps_obs.refresh(occ_fb, None if first else ep.robot.position_m)
+    ep.maps_obs, pmap, t_esdf = fallback_planning_map(ep.maps_obs, ep.grid, ep.cfg, ep.omap, occ, observed,
+                                                      ep.robot.position_m, ep.method.speed_compensation)
     ep.wall["esdf"] += t_esdf
-    ground_obs = ep.omap.ground_class if ep.method.speed_compensation else None
     ep.wall["update"] += time.perf_counter() - t0 - t_esdf
-    out = _plan_on(ep, start, PlanningMap(ep.grid, ep.maps_obs.inflated, ep.maps_obs.esdf, ground_obs))
+    out = _plan_on(ep, start, pmap)
     if out is None:
         return None
     ep.count_status(f"fallback_{out[1]}")
@@ -292,20 +270,13 @@ def _fallback_plan(ep: EpisodeState, start, occ: np.ndarray, observed: np.ndarra
 def _replan(ep: EpisodeState) -> None:
     """Refresh the planning maps around the robot, plan from the reference state (with the
     fallback when the predictions admit nothing), and take the new trajectory or count a failure."""
-    from agrnav.planning.map_view import PlanningMap
     from agrnav.planning.state import State
 
-    omap, pred = ep.omap, ep.prediction
+    pred = ep.prediction
     t0 = time.perf_counter()
-    observed = omap.blocked()
-    occ = pred.combined(omap, observed) if pred is not None else observed
-    split = pred is not None and ep.maps.observed is not None  # predictions have their own margin
-    t_esdf = ep.maps.refresh(occ, ep.robot.position_m, observed if split else None)
+    pmap, occ, observed, t_esdf = planning_map(ep.maps, ep.omap, pred, ep.method.speed_compensation,
+                                               ep.robot.position_m)
     ep.wall["esdf"] += t_esdf
-    ground_cls = None
-    if ep.method.speed_compensation:
-        ground_cls = pred.ground_class(omap) if pred is not None else omap.ground_class
-    pmap = PlanningMap(ep.grid, ep.maps.inflated, ep.maps.esdf, ground_cls)
     ep.wall["update"] += time.perf_counter() - t0 - t_esdf
     if ep.traj is not None and not ep.traj.finished(ep.step):
         start = State(*ep.traj.state(ep.step))

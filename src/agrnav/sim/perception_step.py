@@ -319,3 +319,29 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     occ_w = out_grid.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
     cls_w = out_grid.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
     return WindowPrediction(out_grid, occ_w, cls_w, x, float(started_s), wall, free, coarse)
+
+
+def episode_window(map_grid: GridSpec, omap, robot_m, cfg, last_points=None):
+    """(views, views_at): the robot-centred window of the episode settings `cfg` (an EpisodeConfig:
+    `window_voxel_m`, `window_shape`, `window_z_min_m`, `perception_input`) around `robot_m` and what the
+    map `omap` knows of it (`window_views`), and `views_at(voxel_m)`, the same window on a finer lattice
+    from the same map state (`fine_window`; a fine head's input). One rule for the simulator's loop and
+    `agrnav replay`."""
+    window = window_grid(map_grid, np.asarray(robot_m, dtype=float)[:2], cfg.window_voxel_m, cfg.window_shape,
+                         cfg.window_z_min_m)
+    views = window_views(map_grid, omap, window, cfg.perception_input, last_points)
+
+    def views_at(voxel_m: float) -> WindowViews:
+        return window_views(map_grid, omap, fine_window(window, voxel_m), cfg.perception_input, last_points)
+
+    return views, views_at
+
+
+def predict_views(predictor, views: WindowViews, views_at, map_grid: GridSpec, cfg, started_s: float = 0.0
+                  ) -> WindowPrediction:
+    """`predict_window` on the window of `episode_window` with the episode settings `cfg`
+    (`prediction_min_confidence`; `prediction_resolution` "map" asks for the map's voxel)."""
+    return predict_window(predictor, views.window, views.occupied, started_s=started_s, free=views.free,
+                          min_confidence=cfg.prediction_min_confidence,
+                          map_voxel_m=map_grid.voxel_m if cfg.prediction_resolution == "map" else None,
+                          fine_views=views_at)

@@ -192,3 +192,48 @@ class PredictionState:
     @property
     def predicted(self) -> np.ndarray:
         return self.layer.occupied
+
+
+def prediction_expiry_frames(cfg: EpisodeConfig) -> int | None:
+    """`EpisodeConfig.prediction_expiry_s` in camera frames (None: predictions never expire)."""
+    if cfg.prediction_expiry_s is None:
+        return None
+    return int(math.ceil(cfg.prediction_expiry_s / cfg.camera_period_s - 1e-9))
+
+
+def planning_map(maps: PlanningMaps, omap, prediction: PredictionState | None, speed_compensation: bool,
+                 center_m) -> tuple[object, np.ndarray, np.ndarray, float]:
+    """(pmap, occupancy, observed, ESDF seconds): refresh `maps` around `center_m` from the observed map
+    `omap` and the method's `prediction` layer (None for a method without one) and return the PlanningMap
+    the planner reads, with the occupancy it avoids (observed blocked or predicted), the observed part
+    alone and the wall-clock seconds the ESDF took. A method with speed compensation also reads the
+    floor classes (observed, else predicted). One rule for the simulator's replans and `agrnav replay`."""
+    from agrnav.planning.map_view import PlanningMap
+
+    observed = omap.blocked()
+    occ = prediction.combined(omap, observed) if prediction is not None else observed
+    split = prediction is not None and maps.observed is not None  # predictions have their own margin
+    t_esdf = maps.refresh(occ, center_m, observed if split else None)
+    ground_cls = None
+    if speed_compensation:
+        ground_cls = prediction.ground_class(omap) if prediction is not None else omap.ground_class
+    return PlanningMap(maps.grid, maps.inflated, maps.esdf, ground_cls), occ, observed, t_esdf
+
+
+def fallback_planning_map(maps_obs: PlanningMaps | None, grid, cfg: EpisodeConfig, omap, occupancy: np.ndarray,
+                          observed: np.ndarray, robot_m, speed_compensation: bool
+                          ) -> tuple[PlanningMaps, object, float]:
+    """(maps_obs, pmap, ESDF seconds): the prediction fallback's map (EpisodeConfig.prediction_fallback):
+    the observed occupancy plus the predictions within `fallback_keep_m` of the robot (`fallback_occupancy`),
+    in its own PlanningMaps (built, and refreshed everywhere, on the first call: pass None then; later
+    refreshed around the robot). `occupancy` and `observed` are `planning_map`'s; neither is modified."""
+    from agrnav.planning.map_view import PlanningMap
+
+    first = maps_obs is None
+    if first:
+        maps_obs = PlanningMaps(grid, cfg)
+    keep = cfg.fallback_keep_m
+    occ_fb = fallback_occupancy(grid, observed.copy() if keep > 0 else observed, occupancy, robot_m, keep)
+    t_esdf = maps_obs.refresh(occ_fb, None if first else robot_m)
+    ground_obs = omap.ground_class if speed_compensation else None
+    return maps_obs, PlanningMap(grid, maps_obs.inflated, maps_obs.esdf, ground_obs), t_esdf
