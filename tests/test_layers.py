@@ -18,6 +18,7 @@ RANK = {
     "training": 5, "planning": 5,
     "sim": 6, "viz": 6,
     "bench": 7,
+    "replay": 7,  # recorded data through the simulator's stages: imports sim and below, never bench (nor bench it)
     "cli": 8, "__main__": 9,
     "agrnav": 0,  # the root package itself: its version and folder, it imports no part
 }
