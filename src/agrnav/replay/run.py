@@ -162,6 +162,17 @@ def _poses(rec: Recording, s: ReplaySettings, msgtype: str) -> tuple[PoseTrack, 
     return PoseTrack(t, p, q), frame
 
 
+def _first_frame(rec: Recording, s: ReplaySettings, intr: Intrinsics) -> None:
+    """Decode the first depth frame up front, so that a recording whose frames cannot be replayed (another
+    encoding, a short image, an image of another size than the camera info's, no stamp) is refused before
+    the output folder is touched; later frames are checked as they come."""
+    for index, log_ns, msg in rec.messages(s.depth_topic):
+        where = f"{rec.path}: topic {s.depth_topic}: message {index}"
+        _stamp(msg, log_ns, s.clock, where)
+        DepthRays(intr, decode_depth(msg, where).depth_m.shape, s.pixel_stride)
+        return
+
+
 def _map_grid(track: PoseTrack, s: ReplaySettings, cfg, mount: CameraMount):
     """The map: `--map-bounds` in x-y, else the poses' x-y extent grown by the map's range plus the camera's
     offset; z from the ground (0) to `EpisodeConfig.map_height_m`; the memory check of `map_grid`."""
@@ -216,6 +227,7 @@ def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
         intr = _intrinsics(rec, s)
         track, pose_frame = _poses(rec, s, pose_type)
         kept = rec.log_times(s.depth_topic, s.every, s.max_frames)
+        _first_frame(rec, s, intr)
         period_s = float(np.median(np.diff(kept))) * 1e-9 if len(kept) > 1 else base.camera_period_s
         if not period_s > 0:
             raise BadInputFileError(f"{rec.path}: topic {s.depth_topic}: expected depth frames at distinct times, "
