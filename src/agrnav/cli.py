@@ -243,7 +243,21 @@ def _cmd_replay(args) -> int:
         pose_tolerance_s=args.pose_tolerance_s, camera_offset_m=tuple(args.camera_offset) if args.camera_offset
         else None, camera_pitch_rad=args.camera_pitch, pixel_stride=args.pixel_stride,
         map_bounds_m=tuple(args.map_bounds) if args.map_bounds else None, clock=args.clock, overwrite=args.overwrite)
-    summary = replay(settings)
+    from tqdm import tqdm
+
+    bar = None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, desc="replay frames", unit="frame")
+        bar.update(done - bar.n)
+
+    try:
+        summary = replay(settings, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
     _print_json({k: summary[k] for k in ("method", "frames", "pixels", "perception_calls", "plans", "map", "files")})
     return 0
 

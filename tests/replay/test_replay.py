@@ -264,3 +264,17 @@ def test_the_default_map_covers_the_poses_and_the_sensor_range(rec, tmp_path):
     lo, hi = np.asarray(g["origin_m"]), np.asarray(g["origin_m"]) + np.asarray(g["shape"]) * g["voxel_m"]
     assert lo[0] <= min(xs) - 5.0 and hi[0] >= max(xs) + 5.0 and lo[2] == 0.0
     assert hi[2] == pytest.approx(EpisodeConfig().map_height_m)
+
+
+def test_a_ros2_bag_without_message_definitions_is_read_with_the_standard_ones(rec, replays, tmp_path):
+    import sqlite3
+
+    bag = shutil.copytree(rec["bags"]["ros2_sqlite3"], tmp_path / "nodefs")
+    (db_file,) = bag.glob("*.db3")
+    with sqlite3.connect(db_file) as db:  # as rosbag2 of ROS 2 Humble records: no definitions
+        db.execute("DELETE FROM message_definitions")
+    db.close()
+    summary = replay(_settings(bag, tmp_path / "o", method="agrnav_nopred"))
+    m, base = np.load(tmp_path / "o" / "map.npz"), np.load(replays["ros1"][0] / "map.npz")
+    assert summary["frames"]["fused"] == 10
+    assert np.array_equal(m["log_odds"], base["log_odds"])  # the observed map does not depend on the network

@@ -46,10 +46,11 @@ INSTALL_HINT = 'pip install -c constraints.txt -e ".[replay]"'
 def _rosbags():
     try:
         from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
     except ImportError as e:
         raise BadArgumentError(f"agrnav replay: expected the optional package rosbags, found it missing ({e}); "
                                f"install the replay extra: {INSTALL_HINT}") from None
-    return AnyReader
+    return AnyReader, Stores, get_typestore
 
 
 def recording_kind(path: str | Path) -> str:
@@ -90,10 +91,20 @@ class Recording:
         self.topics: dict[str, Topic] = {}
 
     def __enter__(self) -> Recording:
-        AnyReader = _rosbags()
+        AnyReader, Stores, get_typestore = _rosbags()
+        # The standard messages' definitions for recordings that do not carry them (ROS 2 sqlite3 bags of
+        # Humble and earlier store none): those of ROS 1 Noetic or ROS 2 Humble, whose layouts of the messages
+        # read here are those of every distribution since.
+        default = get_typestore(Stores.ROS1_NOETIC if self.kind == "ros1" else Stores.ROS2_HUMBLE)
         try:
-            reader = AnyReader([self.path])
+            reader = AnyReader([self.path], default_typestore=default)
             reader.open()
+            # and for recordings that carry the definitions of some types only
+            missing = {k: v for k, v in default.fielddefs.items()
+                       if k in (IMAGE, CAMERA_INFO, *POSE_TYPES) and k not in reader.typestore.fielddefs}
+            if missing:
+                reader.typestore.register({k: v for k, v in default.fielddefs.items()
+                                           if k not in reader.typestore.fielddefs})
         except Exception as e:  # noqa: BLE001 - any parser failure on a corrupt file is the file's error
             raise BadInputFileError(f"{self.path}: expected a readable {self.kind} recording, found one the reader "
                                     f"cannot open ({type(e).__name__}: {e})") from None

@@ -207,8 +207,8 @@ def _out_folder(s: ReplaySettings) -> Path:
 def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
     """Replay `settings.bag` (see the module doc); returns the summary (also written to summary.json).
 
-    `predictor` replaces the method's checkpoint (as `make_method`); `progress(frames_done)` is called
-    after each used frame. Bad settings and bad recordings raise AgrnavError subclasses naming the flag,
+    `predictor` replaces the method's checkpoint (as `make_method`); `progress(frames_done, frames_total)`
+    is called after each used frame. Bad settings and bad recordings raise AgrnavError subclasses naming the flag,
     file, topic or message, before the output folder is touched where they can be found up front.
     """
     from agrnav.config import replace
@@ -352,7 +352,7 @@ class _Run:
                         plans.flush()
                         next_plan = _next_due(t_first, t_ns, plan_ns)
                     if progress is not None:
-                        progress(counts["used"])
+                        progress(counts["used"], self.n_kept)
                 if counts["fused"] == 0:
                     span = (self.track.t_ns[0] * 1e-9, self.track.t_ns[-1] * 1e-9)
                     raise BadInputFileError(
