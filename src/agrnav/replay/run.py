@@ -184,7 +184,7 @@ def _map_grid(track: PoseTrack, s: ReplaySettings, cfg, mount: CameraMount):
         margin = cfg.occupancy.max_range_m + float(np.linalg.norm(mount.offset_m))
         lo_xy = track.positions_m[:, :2].min(axis=0) - margin
         hi_xy = track.positions_m[:, :2].max(axis=0) + margin
-    extent = SimpleNamespace(name="replay", bounds_min_m=(float(lo_xy[0]), float(lo_xy[1]), 0.0),
+    extent = SimpleNamespace(name="replay map (--map-bounds)", bounds_min_m=(float(lo_xy[0]), float(lo_xy[1]), 0.0),
                              bounds_max_m=(float(hi_xy[0]), float(hi_xy[1]), float(cfg.map_height_m)))
     return map_grid(extent, cfg)
 
