@@ -255,7 +255,7 @@ def _cmd_demo(args) -> int:
     from agrnav.bench.navigation import demo
 
     _load_plugins(args)
-    summary = demo(args.out, seed=args.seed, env=args.env, method=args.method)
+    summary = demo(args.out, seed=args.seed, env=args.env, method=args.method, rerun=args.rerun)
     _print_json(summary)
     return 0
 
@@ -440,6 +440,9 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env", default="square_room", help="registered world (default square_room)")
     p.add_argument("--method", default="agrnav", help="registered method (default agrnav)")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="also write the episode's 3D recording (world, maps, "
+                   "predictions, ESDF slice, plans, robot over sim time) to this file; open it with `rerun FILE.rrd` "
+                   "(optional extra viewer)")
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_demo)
 

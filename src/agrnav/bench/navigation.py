@@ -569,13 +569,20 @@ def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
 
 def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav", env: str = "square_room",
          episode: EpisodeConfig | None = None, checkpoints_dir: str | None = None,
-         perception_dtype: str = "auto") -> dict:
-    """One episode of `method` in `env` (world seed `seed`): a figure and a short summary dict."""
+         perception_dtype: str = "auto", rerun: str | Path | None = None) -> dict:
+    """One episode of `method` in `env` (world seed `seed`): a figure and a short summary dict.
+
+    `rerun`: also write the episode's 3D recording to this `.rrd` file (agrnav.viz.rerun_log; the
+    optional extra `viewer`), checked before the episode runs."""
     from agrnav.sim.episode import run_episode
     from agrnav.sim.methods import limit_threads, make_method
     from agrnav.viz.bench_plots import plot_episode
     from agrnav.world.generators import make_world
 
+    if rerun is not None:
+        from agrnav.viz.rerun_log import check_target
+
+        check_target(rerun)
     out = _writable_dir(Path(out_dir))
     t0 = time.perf_counter()
     world = make_world(env, int(seed))
@@ -590,8 +597,12 @@ def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav"
     keys = ("outcome", "time_s", "path_length_m", "energy_j", "avg_power_w", "air_time_s", "ground_time_s",
             "takeoffs", "replans")
     summary = {k: result.metrics.get(k) for k in keys}
-    summary.update({"method": method, "env": env, "seed": int(seed), "figure": str(fig),
-                    "wall_s": round(time.perf_counter() - t0, 3)})
+    summary.update({"method": method, "env": env, "seed": int(seed), "figure": str(fig)})
+    if rerun is not None:
+        from agrnav.viz.rerun_log import log_episode
+
+        summary["rerun"] = str(log_episode(result.trace, world, rerun))
+    summary["wall_s"] = round(time.perf_counter() - t0, 3)
     (out / "demo.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
 

@@ -1,4 +1,4 @@
-"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update.
+"""Mapping: log-odds occupancy with ray casting, signed distance field, prediction update, snapshots.
 
 No torch here. The submodules are imported lazily by attribute so that `import agrnav.mapping`
 stays cheap (numba compiles on first use, from its on-disk cache afterwards).
@@ -17,6 +17,7 @@ _EXPORTS = {
     "PredictionLayer": ".prediction_update", "PredictionUpdateConfig": ".prediction_update",
     "query_update": ".prediction_update", "merge_update": ".prediction_update",
     "combined_occupancy": ".prediction_update", "combined_ground_class": ".prediction_update",
+    "ChangeLog": ".snapshots", "replay": ".snapshots",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -66,6 +66,7 @@ from agrnav.sim.episode_state import (
     EpisodeResult,
     EpisodeState,
     Following,
+    MapTrace,
     PerceptionSample,
     episode_metrics,
     episode_trace,
@@ -117,7 +118,8 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None)
         perc_every=ticks(cfg.perception_period_s, dt), replan_every=ticks(cfg.replan_period_s, dt),
         retry_every=ticks(cfg.plan_retry_s, dt), max_steps=int(math.ceil(cfg.timeout_s / dt)),
         stall_every=stall_every, stall_n=max(1, int(round(cfg.stall_time_s / (stall_every * dt)))),
-        lat_steps=int(math.ceil(cfg.perception_latency_s / dt - 1e-9)), prev_mode=int(Mode.GROUND))
+        lat_steps=int(math.ceil(cfg.perception_latency_s / dt - 1e-9)), prev_mode=int(Mode.GROUND),
+        maps_trace=MapTrace(grid) if record_trace else None)
     ep.history.append(ep.robot.position_m.copy())
     if getattr(method.predictor, "needs_world", False):  # the ground-truth oracles (agrnav.sim.oracle)
         method.predictor.bind_world(world)
@@ -311,6 +313,8 @@ def _replan(ep: EpisodeState) -> None:
         start = State(*ep.traj.state(ep.step))
     else:
         start = State(ep.robot.position_m, np.zeros(3), np.zeros(3))
+    if ep.maps_trace is not None:  # the map this call plans on (record_trace only)
+        ep.maps_trace.maps(ep.step * ep.dt, omap, pred, ep.maps.esdf, float(start.p_m[2]))
     out = _plan_on(ep, start, pmap)
     if out is None:
         return
@@ -330,6 +334,9 @@ def _replan(ep: EpisodeState) -> None:
         ep.fails = 0
         ep.n.replans += 1
         ep.trace["replan"].append(ep.step * ep.dt)
+        if ep.maps_trace is not None:
+            f = ep.traj
+            ep.maps_trace.plan(ep.step * ep.dt, f, ep.meter.mode(f.p[:, 2], np.hypot(f.v[:, 0], f.v[:, 1])), fallback)
         if fallback:
             ep.trace["fallback"].append(ep.step * ep.dt)
         return

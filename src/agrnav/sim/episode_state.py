@@ -2,8 +2,9 @@
 
 `EpisodeState` is everything the stage functions of agrnav.sim.episode read and advance; `Counters`
 what they count and meter; `episode_metrics` turns a finished state into the benchmark row and
-`episode_trace` into the arrays the figures draw. `PerceptionSample` is what a recorder is handed at
-every perception call (agrnav.sim.loop_data).
+`episode_trace` into the arrays the figures draw (`MapTrace`: the maps and plans the 3D viewer,
+agrnav.viz.rerun_log, shows). `PerceptionSample` is what a recorder is handed at every perception call
+(agrnav.sim.loop_data).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agrnav.mapping.snapshots import ChangeLog
 from agrnav.sim.episode_config import EpisodeConfig
 from agrnav.sim.planning_maps import PlanningMaps, PredictionState
 
@@ -60,6 +62,72 @@ class Following:
     def rest(self, step: int) -> np.ndarray:
         """Positions [N, 3] from this step to the end, the end point included."""
         return self.p[self.index(step):]
+
+
+class MapTrace:
+    """What `record_trace` keeps of the maps and plans, for the 3D view (agrnav.viz.rerun_log).
+
+    At every replan call (`maps`), the map as the planner is about to see it: the observed occupied
+    voxels and the prediction layer, as change logs (agrnav.mapping.snapshots; predicted voxels carry
+    their class, 255 = without semantics), and the ESDF's x-y slice at the layer of the planned start
+    (float16). At every accepted plan (`plan`), the trajectory sampled at the loop's steps with the
+    energy model's mode of each sample (agrnav.sim.energy: 0 ground, 1 hover, 2 fly). One more map
+    snapshot closes the episode (`close`). It only reads: the episode is the same with it or without.
+    """
+
+    def __init__(self, grid) -> None:
+        self.grid = grid
+        self.observed = ChangeLog(grid.shape)
+        self.predicted = ChangeLog(grid.shape)
+        self.esdf_t: list[float] = []
+        self.esdf_z: list[float] = []
+        self.esdf_xy: list[np.ndarray] = []
+        self.plan_t: list[float] = []
+        self.plan_p: list[np.ndarray] = []
+        self.plan_mode: list[np.ndarray] = []
+        self.plan_fallback: list[bool] = []
+
+    def _layers(self, t_s: float, omap, prediction) -> None:
+        self.observed.add(t_s, omap.occupied().view(np.uint8))
+        if prediction is not None:
+            layer = prediction.layer
+            cls = np.asarray(layer.classes)
+            self.predicted.add(t_s, np.where(layer.occupied, np.where(cls == 0, 255, cls), 0).astype(np.uint8))
+
+    def maps(self, t_s: float, omap, prediction, esdf, z_m: float) -> None:
+        """Snapshot the map layers and the ESDF slice at height `z_m` (clamped into the grid)."""
+        self._layers(t_s, omap, prediction)
+        g = self.grid
+        k = int(np.clip(np.floor((z_m - g.origin[2]) / g.voxel_m), 0, g.shape[2] - 1))
+        self.esdf_t.append(float(t_s))
+        self.esdf_z.append(float(g.origin[2] + (k + 0.5) * g.voxel_m))
+        self.esdf_xy.append(np.asarray(esdf.distance[:, :, k], dtype=np.float16))
+
+    def plan(self, t_s: float, following: Following, modes: np.ndarray, fallback: bool) -> None:
+        self.plan_t.append(float(t_s))
+        self.plan_p.append(np.asarray(following.p, dtype=np.float32))
+        self.plan_mode.append(np.asarray(modes, dtype=np.uint8))
+        self.plan_fallback.append(bool(fallback))
+
+    def close(self, t_s: float, omap, prediction) -> None:
+        """The layers as the episode ended (camera frames after the last replan included)."""
+        last = self.observed.last_t_s
+        if last is None or t_s > last:
+            self._layers(t_s, omap, prediction)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        n = [len(p) for p in self.plan_p]
+        xy = self.grid.shape[:2]
+        return {
+            **self.observed.arrays("obs_"), **self.predicted.arrays("pred_"),
+            "esdf_t_s": np.asarray(self.esdf_t, dtype=float), "esdf_z_m": np.asarray(self.esdf_z, dtype=float),
+            "esdf_xy": (np.stack(self.esdf_xy) if self.esdf_xy else np.zeros((0, *xy), dtype=np.float16)),
+            "plan_t_s": np.asarray(self.plan_t, dtype=float),
+            "plan_start": np.concatenate([[0], np.cumsum(n)]).astype(np.int64),
+            "plan_p_m": np.concatenate(self.plan_p) if n else np.zeros((0, 3), dtype=np.float32),
+            "plan_mode": np.concatenate(self.plan_mode) if n else np.zeros(0, dtype=np.uint8),
+            "plan_fallback": np.asarray(self.plan_fallback, dtype=bool),
+        }
 
 
 def ticks(period_s: float, dt_s: float) -> int:
@@ -134,6 +202,7 @@ class EpisodeState:
     wall: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
     history: list = field(default_factory=list)
     trace: dict = field(default_factory=lambda: {k: [] for k in ("t", "p", "mode", "replan", "fallback")})
+    maps_trace: MapTrace | None = None  # with record_trace: the maps and plans over time
 
     @property
     def dt(self) -> float:
@@ -200,6 +269,10 @@ def episode_metrics(ep: EpisodeState, seed: int) -> dict:
 
 def episode_trace(ep: EpisodeState) -> dict:
     grid, tr = ep.grid, ep.trace
+    extra = {}
+    if ep.maps_trace is not None:
+        ep.maps_trace.close(ep.step * ep.dt, ep.omap, ep.prediction)
+        extra = ep.maps_trace.arrays()
     return {
         "t_s": np.asarray(tr["t"], dtype=float), "p_m": np.asarray(tr["p"], dtype=float).reshape(-1, 3),
         "mode": np.asarray(tr["mode"], dtype=np.uint8), "replan_t_s": np.asarray(tr["replan"], dtype=float),
@@ -210,4 +283,6 @@ def episode_trace(ep: EpisodeState) -> dict:
         "grid_origin_m": grid.origin, "grid_voxel_m": np.array(grid.voxel_m),
         "start_m": np.asarray(ep.world.start_m, dtype=float), "goal_m": ep.goal,
         "world_seed": np.array(ep.world.seed), "outcome": np.array(ep.outcome),
+        "grid_shape": np.asarray(grid.shape, dtype=np.int64), "robot_radius_m": np.array(float(ep.cfg.robot.radius_m)),
+        **extra,
     }
