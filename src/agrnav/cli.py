@@ -52,6 +52,11 @@ def _csv_list(text: str) -> list[str]:
     return items
 
 
+def _trial_list(text: str) -> list[int]:
+    """'0,5' -> [0, 5] (whole numbers >= 0)."""
+    return [_nonnegative_int(t) for t in _csv_list(text)]
+
+
 def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2, default=str))
 
@@ -241,13 +246,21 @@ def _cmd_bench(args) -> int:
                                  workers=args.workers, out_dir=args.out, resume=args.resume,
                                  keep_errors=args.keep_errors, backend=args.backend, address=args.address,
                                  config_file=args.config, perception_dtype=args.perception_dtype,
-                                 checkpoints_dir=args.checkpoints,
+                                 checkpoints_dir=args.checkpoints, figure_trials=args.figure_trials,
                                  fields=field_flag_values(args), plugins=args.plugin)
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
     if summary.is_file():
         print(summary.read_text())
     print(f"results in {out}")
+    return 0
+
+
+def _cmd_figures(args) -> int:
+    from agrnav.bench.navigation import redraw_figures
+
+    paths = redraw_figures(args.run_dir, trials=args.trials)
+    _print_json({"figures": [str(p) for p in paths]})
     return 0
 
 
@@ -424,6 +437,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
                                          "networks (default: the shipped ones)")
     p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
                    help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
+    p.add_argument("--figure-trials", type=_trial_list, metavar="N,M",
+                   help="trials whose paths and heights are drawn in OUT/figures, their traces saved (default 0)")
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
     _add_plugin_flag(p)  # BenchConfig.plugins: loaded here and in every worker
     if config_flags:  # every episode and planner setting as a flag, generated from the dataclasses
@@ -434,6 +449,12 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
         add_field_flags(p, EpisodeConfig, "episode")
         add_field_flags(p, PlannerConfig, "planner")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("figures", help="draw a benchmark run's figures again from its saved traces, for chosen trials")
+    p.add_argument("run_dir", help="the run folder (results.jsonl, config.yaml, traces/)")
+    p.add_argument("--trials", type=_trial_list, metavar="N,M",
+                   help="trials to draw (default: the run's figure_trials); each needs a saved trace")
+    p.set_defaults(func=_cmd_figures)
 
     p = sub.add_parser("demo", help="one AGRNav episode in the square room: a figure and a short summary")
     p.add_argument("--out", default="out/demo")

@@ -5,32 +5,13 @@ import sys
 
 import numpy as np
 import pytest
-from standins import EchoPredictor, HopPlanner
 
 from agrnav.errors import AgrnavError, BadArgumentError
 from agrnav.mapping.snapshots import replay
-from agrnav.sim.episode import EpisodeConfig, run_episode
-from agrnav.sim.methods import Method
 from agrnav.viz.rerun_log import TIMELINE, TRACE_ENTITIES, WORLD_ENTITIES, log_episode
-from agrnav.world.primitives import Box, Cylinder, GroundPatch
-from agrnav.world.world import World
 
 needs_rerun = pytest.mark.skipif(importlib.util.find_spec("rerun") is None,
                                  reason="the optional extra 'viewer' (rerun-sdk) is not installed")
-
-
-def _world():
-    floor = GroundPatch((-10, -10), (10, 10), 9)
-    prims = (floor, Box((-4.0, -1.5, 0.0), (-3.4, 1.5, 1.0), 1), Box((2.0, -3.0, 0.0), (2.6, -1.0, 2.0), 13),
-             Cylinder((0.0, 2.5), 0.3, 0.0, 3.0, 18))
-    return World("crafted", 0, (-10, -10, 0), (10, 10, 5), prims, (-8.0, 0.0, 0.0), (8.0, 0.0, 0.0))
-
-
-@pytest.fixture(scope="module")
-def episode():
-    w = _world()
-    method = Method("hop", HopPlanner(2.0), predictor=EchoPredictor(cls=14), update_rule="query")
-    return w, run_episode(w, method, EpisodeConfig(timeout_s=20.0), record_trace=True)
 
 
 def _read(path) -> dict[str, list[tuple[float | None, dict]]]:

@@ -30,9 +30,10 @@ trial instead of giving one `error` row per trial.
 
 Outputs in `out_dir`: config.yaml (the resolved BenchConfig), provenance.json (agrnav.provenance: git
 revision, versions, machine, start and end of every run on the folder, resumptions appended),
-results.jsonl, results.csv, summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths of the first
-`trace_trials` trials, for the figures) and figures/*.png (agrnav.viz.bench_plots). An `out_dir`
-that already holds results is never overwritten: without `resume` the run goes to a new folder
+results.jsonl, results.csv, summary.md / summary.json (agrnav.bench.report), traces/*.npz (robot paths and maps
+of the first `trace_trials` trials and of the `figure_trials`) and figures/*.png (agrnav.viz.bench_plots: the
+paths and heights of the `figure_trials`, default trial 0; `redraw_figures` draws them again for other traced
+trials). An `out_dir` that already holds results is never overwritten: without `resume` the run goes to a new folder
 `<out_dir>-2`, `-3`, ... (the returned path says which).
 """
 
@@ -69,7 +70,7 @@ from agrnav.world.generators import BENCHMARK_SEED_LIMIT
 #: Benchmark worlds use seeds below this (CONTRACTS.md "Seeds"); training data lies above.
 #: Fields that may change between a run and its resumption without mixing incompatible rows.
 _RESUMABLE_FIELDS = ("trials", "workers", "out_dir", "resume", "keep_errors", "backend", "address",
-                     "trial_time_limit_s", "plots", "trace_trials")
+                     "trial_time_limit_s", "plots", "trace_trials", "figure_trials")
 #: Outcomes of the runner, not of an episode: a resumed run tries those trials again (unless keep_errors).
 RETRIED_OUTCOMES = ("error", "trial_timeout")
 _KEY = ("env", "method", "trial")
@@ -98,6 +99,8 @@ class BenchConfig:
         "help": "'process' (local process pool) or 'ray' (a Ray cluster, optional extra agrnav[dist])"})
     address: str | None = field(default=None, metadata={"help": "Ray cluster address (backend ray; None = local)"})
     trace_trials: int = field(default=1, metadata={"help": "save robot paths of the first N trials for figures"})
+    figure_trials: tuple[int, ...] = field(default=(0,), metadata={
+        "help": "trials whose paths and heights are drawn in figures/ (their traces are saved as well)"})
     plots: bool = field(default=True, metadata={"help": "draw the figures after the run"})
     confidence: float = field(default=0.95, metadata={"help": "confidence level of the summary's intervals"})
     checkpoints_dir: str | None = field(default=None, metadata={
@@ -146,6 +149,12 @@ def validate(cfg: BenchConfig) -> BenchConfig:
                                f"found {cfg.perception_dtype!r}")
     if cfg.trace_trials < 0:
         raise BadArgumentError(f"trace_trials: expected >= 0, found {cfg.trace_trials}")
+    ft = cfg.figure_trials
+    if isinstance(ft, (str, bytes)) or not isinstance(ft, (tuple, list)) or not all(
+            isinstance(t, int) and not isinstance(t, bool) and 0 <= t < cfg.trials for t in ft):
+        raise BadArgumentError(f"figure_trials: expected a list of trial numbers in 0..{cfg.trials - 1} "
+                               f"(trials {cfg.trials}), found {ft!r}")
+    cfg = dataclasses.replace(cfg, figure_trials=tuple(sorted(set(ft))))
     if cfg.planner is not None:
         from agrnav.planning.planner import limits_bad
 
@@ -169,7 +178,7 @@ def validate(cfg: BenchConfig) -> BenchConfig:
 def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
                            resume=False, keep_errors=False, backend=None, address=None, config_file=None,
                            perception_dtype=None, fields: dict[str, str] | None = None,
-                           plugins=None, checkpoints_dir=None) -> BenchConfig:
+                           plugins=None, checkpoints_dir=None, figure_trials=None) -> BenchConfig:
     """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
     by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
     fields start from the simulator's planner (`sim_planner_config`'s base) when the YAML names none."""
@@ -178,9 +187,9 @@ def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, work
     for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
                         ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address),
                         ("perception_dtype", perception_dtype), ("plugins", plugins),
-                        ("checkpoints_dir", checkpoints_dir)):
+                        ("checkpoints_dir", checkpoints_dir), ("figure_trials", figure_trials)):
         if value is not None:
-            changes[name] = tuple(value) if name in ("envs", "methods", "plugins") else value
+            changes[name] = tuple(value) if name in ("envs", "methods", "plugins", "figure_trials") else value
     if resume:
         changes["resume"] = True
     if keep_errors:
@@ -437,7 +446,8 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 def trial_specs(cfg: BenchConfig) -> list[TrialSpec]:
     """All trials of a config, trial-major so that a partial run covers every method evenly."""
     return [TrialSpec(env, method, i, cfg.seed + i, cfg.episode, cfg.checkpoints_dir,
-                      float(cfg.trial_time_limit_s), i < cfg.trace_trials, cfg.planner, cfg.perception_dtype)
+                      float(cfg.trial_time_limit_s), i < cfg.trace_trials or i in cfg.figure_trials, cfg.planner,
+                      cfg.perception_dtype)
             for i in range(cfg.trials) for env in cfg.envs for method in cfg.methods]
 
 
@@ -553,8 +563,7 @@ def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
             # it after every trial cost O(trials^2))
             write_csv(rows, out / "results.csv")
 
-    wanted = {(e, m) for e in cfg.envs for m in cfg.methods}
-    table_rows = [r for r in rows if (r["env"], r["method"]) in wanted and r["trial"] < cfg.trials]
+    table_rows = _table_rows(cfg, rows)
     from agrnav.bench.report import summarize, write_summary
 
     write_summary(table_rows, out, cfg.confidence, extra={
@@ -563,8 +572,56 @@ def _run_in(cfg: BenchConfig, out: Path, progress, trial_fn) -> Path:
     if cfg.plots and table_rows:
         from agrnav.viz.bench_plots import plot_benchmark
 
-        plot_benchmark(out, table_rows, summarize(table_rows, cfg.confidence))
+        plot_benchmark(out, table_rows, summarize(table_rows, cfg.confidence), trials=cfg.figure_trials)
     return out
+
+
+def _table_rows(cfg: BenchConfig, rows: list[dict]) -> list[dict]:
+    wanted = {(e, m) for e in cfg.envs for m in cfg.methods}
+    return [r for r in rows if (r["env"], r["method"]) in wanted and r["trial"] < cfg.trials]
+
+
+def traced_trials(run_dir: str | Path) -> dict[str, list[int]]:
+    """env -> the trials with at least one saved trace in run_dir/traces (sorted)."""
+    out: dict[str, set[int]] = {}
+    for f in (Path(run_dir) / "traces").glob("*__*__*.npz"):
+        env, _, trial = f.stem.split("__")
+        if trial.isdigit():
+            out.setdefault(env, set()).add(int(trial))
+    return {e: sorted(t) for e, t in sorted(out.items())}
+
+
+def redraw_figures(run_dir: str | Path, trials=None) -> list[Path]:
+    """Draw the figures of a benchmark run folder again from its rows and traces (`agrnav figures`):
+    the paths and heights of `trials` (default the run's `figure_trials`), every one of which must have
+    a saved trace, and the bars; returns the figure paths. The run's plug-ins are loaded first (their
+    worlds are drawn from `make_world` like the shipped ones)."""
+    from agrnav.bench.report import summarize
+    from agrnav.errors import BadInputFileError
+    from agrnav.plugins import load_plugins
+    from agrnav.viz.bench_plots import plot_benchmark
+
+    run = Path(run_dir)
+    for name in ("results.jsonl", "config.yaml"):
+        if not (run / name).is_file():
+            raise BadInputFileError(f"{run / name}: expected the {name} of a benchmark run folder, found no such "
+                                    f"file")
+    cfg = load_yaml(BenchConfig, run / "config.yaml")
+    load_plugins(cfg.plugins)
+    chosen = cfg.figure_trials if trials is None else tuple(trials)
+    bad = [t for t in chosen if isinstance(t, bool) or not isinstance(t, int) or t < 0]
+    if bad or not chosen:
+        raise BadArgumentError(f"trials: expected one or more trial numbers >= 0, found {list(chosen)!r}")
+    have = traced_trials(run)
+    saved = sorted({t for ts in have.values() for t in ts})
+    missing = [t for t in chosen if t not in saved]
+    if missing:
+        raise BadArgumentError(f"trials: expected trials with saved traces in {run / 'traces'} ({saved}), found "
+                               f"{missing} without one (agrnav bench --figure-trials N saves them)")
+    rows = _table_rows(cfg, _unique(read_rows(run / "results.jsonl")))
+    if not rows:
+        raise BadInputFileError(f"{run / 'results.jsonl'}: expected rows of the run's worlds and methods, found none")
+    return plot_benchmark(run, rows, summarize(rows, cfg.confidence), trials=sorted(set(chosen)))
 
 
 def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav", env: str = "square_room",
@@ -607,5 +664,5 @@ def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav"
     return summary
 
 
-__all__ = ["BenchConfig", "TrialSpec", "bench_config_from_args", "demo", "read_rows", "run_benchmark", "run_trial",
-           "trial_specs", "validate", "write_csv", "from_dict"]
+__all__ = ["BenchConfig", "TrialSpec", "bench_config_from_args", "demo", "read_rows", "redraw_figures",
+           "run_benchmark", "run_trial", "traced_trials", "trial_specs", "validate", "write_csv", "from_dict"]

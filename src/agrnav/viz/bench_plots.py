@@ -2,9 +2,13 @@
 
 - `plot_episode`: one episode, top-down (obstacles by height, the region the robot never observed
   shaded, the path coloured by mode: driving vs flying) above its height-over-time profile.
-- `plot_benchmark`: for each environment, the paths of every method on the same world (trial 0),
-  bars of success rate, energy and average power with their 95 % intervals (the paper's Table 1
-  values drawn as markers, labelled as the paper's), and the height-over-time of one trial per method.
+- `plot_benchmark`: for each environment and each chosen trial (`trials`, default trial 0;
+  `BenchConfig.figure_trials`), the paths of every method on that trial's world and their heights over
+  time; bars of success rate, energy and average power with their 95 % intervals (the paper's Table 1
+  values drawn as markers, labelled as the paper's).
+- `paths_figure`: the path panels of one world. Each panel is sized from the world's bounds (any world,
+  a plug-in's included: its x-y box fills the panel at equal scale), side by side for a world taller than
+  wide, stacked for a wide one.
 
 matplotlib is imported inside the functions with the Agg backend, so importing this module (and
 everything below viz) never needs a display or matplotlib at all.
@@ -116,10 +120,54 @@ def _load_traces(out_dir: Path) -> dict[tuple[str, str, int], dict]:
     return traces
 
 
-def plot_benchmark(out_dir, rows: list[dict], summary: dict) -> list[Path]:
+#: Scale of a path panel's map (inches per metre), the range its longer side is kept in, and the shortest
+#: a side may be (inches): the 20 m room is 5 in wide, the 30 m corridor 7.5 in tall.
+PANEL_IN_PER_M = 0.25
+PANEL_LONG_IN = (4.0, 9.0)
+PANEL_SHORT_MIN_IN = 1.6
+
+
+def panel_size_in(world) -> tuple[float, float]:
+    """(width, height) in inches of the map of one path panel: the world's x-y extent at one scale
+    (PANEL_IN_PER_M, the longer side kept within PANEL_LONG_IN); a side shorter than PANEL_SHORT_MIN_IN
+    is kept at that, and the view shows the whole box with a margin there."""
+    ext = np.asarray(world.bounds_max_m[:2], dtype=float) - np.asarray(world.bounds_min_m[:2], dtype=float)
+    long_in = float(np.clip(PANEL_IN_PER_M * ext.max(), *PANEL_LONG_IN))
+    w, h = long_in * ext / float(ext.max())
+    return max(float(w), PANEL_SHORT_MIN_IN), max(float(h), PANEL_SHORT_MIN_IN)
+
+
+def paths_figure(world, traces: dict[str, dict], title: str = ""):
+    """The matplotlib Figure of the paths of every method (`traces`: method -> trace) on `world`."""
+    plt = _plt()
+    n = max(1, len(traces))
+    w, h = panel_size_in(world)
+    stacked = w > 1.5 * h  # a wide world: one panel under the other
+    rows, cols = (n, 1) if stacked else (1, n)
+    # room for a panel's title and tick labels around its map, and for the figure's title
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * (w + 1.0), rows * (h + 0.9) + 0.5), squeeze=False)
+    for ax, (m, tr) in zip(axes.reshape(-1), traces.items()):
+        _draw_world(ax, world, tr)
+        _draw_path(ax, tr)
+        ax.set_title(f"{m}: {tr['outcome']}", fontsize=10)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure_name(kind: str, env: str, trial: int) -> str:
+    """`<kind>_<env>.png` for trial 0 (the names of earlier runs), `<kind>_<env>_trial<N>.png` otherwise."""
+    return f"{kind}_{env}.png" if trial == 0 else f"{kind}_{env}_trial{trial}.png"
+
+
+def plot_benchmark(out_dir, rows: list[dict], summary: dict, trials=(0,)) -> list[Path]:
     """All benchmark figures into out_dir/figures; returns their paths. `summary` is the benchmark's
     (agrnav.bench.report.summarize of the same rows): its entries, in its order, with the paper's
-    values under "paper"; passed in so that drawing needs nothing from the benchmark package."""
+    values under "paper"; passed in so that drawing needs nothing from the benchmark package.
+
+    `trials`: the trials whose paths and heights are drawn, for every environment that has their
+    traces (out_dir/traces/<env>__<method>__<trial>.npz); a trial without a trace is left out."""
     from agrnav.world.generators import make_world
 
     plt = _plt()
@@ -135,42 +183,33 @@ def plot_benchmark(out_dir, rows: list[dict], summary: dict) -> list[Path]:
     methods += sorted({r["method"] for r in rows} - set(methods))
 
     for env in envs:
-        trial = min((k[2] for k in traces if k[0] == env), default=None)
-        if trial is None:
-            continue
-        ts = {m: traces[(env, m, trial)] for m in methods if (env, m, trial) in traces}
-        seed = int(next(iter(ts.values()))["world_seed"])
-        world = make_world(env, seed)
-        # top-down paths of every method on the same world
-        n = len(ts)
-        # panel height from the world's own aspect ratio (a 3 x 30 m corridor is tall and narrow)
-        ext = np.asarray(world.bounds_max_m[:2], dtype=float) - np.asarray(world.bounds_min_m[:2], dtype=float)
-        height = float(np.clip(3.8 * ext[1] / ext[0], 3.5, 10.0)) + 0.8
-        fig, axes = plt.subplots(1, n, figsize=(4.2 * n, height), squeeze=False)
-        for ax, (m, tr) in zip(axes[0], ts.items()):
-            _draw_world(ax, world, tr)
-            _draw_path(ax, tr)
-            ax.set_title(f"{m}: {tr['outcome']}", fontsize=10)
-        fig.suptitle(f"{env}, world seed {seed}: driving (green) and flying (orange); grey = never observed")
-        fig.tight_layout()
-        p = figs / f"paths_{env}.png"
-        fig.savefig(p, dpi=100)
-        plt.close(fig)
-        paths.append(p)
-        # height over time
-        fig, ax = plt.subplots(figsize=(7, 3))
-        for m, tr in ts.items():
-            z = np.asarray(tr["p_m"]).reshape(-1, 3)[:, 2]
-            ax.plot(tr["t_s"], z, label=m, color=METHOD_COLOURS.get(m))
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("height (m)")
-        ax.set_title(f"height over time, {env}, world seed {seed}")
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        p = figs / f"height_{env}.png"
-        fig.savefig(p, dpi=100)
-        plt.close(fig)
-        paths.append(p)
+        for trial in sorted(set(int(t) for t in trials)):
+            ts = {m: traces[(env, m, trial)] for m in methods if (env, m, trial) in traces}
+            if not ts:
+                continue
+            seed = int(next(iter(ts.values()))["world_seed"])
+            world = make_world(env, seed)
+            # top-down paths of every method on the same world
+            fig = paths_figure(world, ts, f"{env}, trial {trial}, world seed {seed}: driving (green) and flying "
+                                          f"(orange); grey = never observed")
+            p = figs / figure_name("paths", env, trial)
+            fig.savefig(p, dpi=100)
+            plt.close(fig)
+            paths.append(p)
+            # height over time
+            fig, ax = plt.subplots(figsize=(7, 3))
+            for m, tr in ts.items():
+                z = np.asarray(tr["p_m"]).reshape(-1, 3)[:, 2]
+                ax.plot(tr["t_s"], z, label=m, color=METHOD_COLOURS.get(m))
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("height (m)")
+            ax.set_title(f"height over time, {env}, trial {trial}, world seed {seed}")
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            p = figs / figure_name("height", env, trial)
+            fig.savefig(p, dpi=100)
+            plt.close(fig)
+            paths.append(p)
 
     by = {(e["env"], e["method"]): e for e in summary["rows"]}
     panels = [("success_pct", "success (%)", "success_pct"), ("energy_j", "energy (kJ)", None),

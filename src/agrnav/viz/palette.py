@@ -59,7 +59,7 @@ def mode_rgb(modes) -> np.ndarray:
 
 def distance_rgba(d_m, max_m: float, alpha: int = 170) -> np.ndarray:
     """uint8 [..., 4] colours of signed distances: inside an obstacle (d <= 0) dark red, then red to
-    yellow to blue as d grows to `max_m` (the ESDF's cap), where the colour fades out."""
+    yellow to blue as d grows to `max_m` (the ESDF's cap), fading to 15 % of `alpha` there."""
     d = np.asarray(d_m, dtype=np.float32)
     s = np.clip(d / np.float32(max_m), 0.0, 1.0)
     anchors = np.array([0.0, 0.35, 0.7, 1.0])
@@ -67,7 +67,7 @@ def distance_rgba(d_m, max_m: float, alpha: int = 170) -> np.ndarray:
     out = np.empty((*d.shape, 4), dtype=np.uint8)
     for ch in range(3):
         out[..., ch] = np.interp(s, anchors, rgb[:, ch]).astype(np.uint8)
-    out[..., 3] = (alpha * (1.0 - 0.6 * s)).astype(np.uint8)
+    out[..., 3] = (alpha * (1.0 - 0.85 * s)).astype(np.uint8)
     inside = d <= 0
     out[inside] = (110, 0, 0, alpha)
     return out
