@@ -59,7 +59,10 @@ def test_the_recording_holds_every_entity_over_sim_time(tmp_path, episode):
     assert obs[-1][1]["Boxes3D:centers"] == int(final.sum()) > 0
     pred = got["map/predicted"]
     assert pred[-1][1]["Boxes3D:centers"] == int(np.count_nonzero([g.copy() for _, g in replay(tr, "pred_")][-1]))
-    assert len(got["map/esdf"]) == len(tr["esdf_t_s"])
+    esdf = got["map/esdf"]
+    assert len(esdf) == len(tr["esdf_t_s"])
+    last = tr["esdf_xy"][-1].astype(np.float32)
+    assert esdf[-1][1]["Boxes3D:centers"] == int(np.sum(last < np.abs(tr["esdf_xy"]).max() - 1e-3)) > 0
     # one trajectory per accepted plan; the hop planner's plan drives, then flies: at least two strips
     plans = got["plan/trajectory"]
     assert len(plans) == result.metrics["replans"]
@@ -93,3 +96,21 @@ def test_without_rerun_the_error_names_the_extra(monkeypatch, tmp_path, episode)
     with pytest.raises(AgrnavError, match=r'viewer.*pip install -c constraints.txt -e "\.\[viewer\]"'):
         rerun_log.log_episode(episode[1].trace, episode[0], tmp_path / "ep.rrd")
     assert not (tmp_path / "ep.rrd").exists()
+
+
+def _rerun_cli():
+    import shutil
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "rerun"
+    return str(exe) if exe.is_file() else shutil.which("rerun")
+
+
+@needs_rerun
+@pytest.mark.skipif(_rerun_cli() is None, reason="the rerun command of rerun-sdk is not on this machine")
+def test_rerun_itself_verifies_the_recording(tmp_path, episode):
+    import subprocess
+
+    path = log_episode(episode[1].trace, episode[0], tmp_path / "ep.rrd")
+    done = subprocess.run([_rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "1 file verified without error" in done.stdout + done.stderr, done.stderr

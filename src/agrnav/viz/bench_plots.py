@@ -150,8 +150,10 @@ def paths_figure(world, traces: dict[str, dict], title: str = ""):
         _draw_world(ax, world, tr)
         _draw_path(ax, tr)
         ax.set_title(f"{m}: {tr['outcome']}", fontsize=10)
-    if title:
-        fig.suptitle(title, fontsize=10)
+    if title:  # wrapped to the figure's width (a narrow world gives a narrow figure)
+        import textwrap
+
+        fig.suptitle(textwrap.fill(title, max(30, int(fig.get_size_inches()[0] / 0.085))), fontsize=10)
     fig.tight_layout()
     return fig
 

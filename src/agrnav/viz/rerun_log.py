@@ -17,8 +17,8 @@ One time line, `sim_time` (the episode's simulated seconds). Entity paths (world
 - `map/observed` (Boxes3D; every replan and the end): the observed occupied voxels of the map.
 - `map/predicted` (Boxes3D; every replan and the end): the prediction layer, coloured by class (methods
   with a network only).
-- `map/esdf` (GridMap; every replan): the ESDF's x-y slice at the planned start's layer, dark red inside
-  obstacles, red to yellow to blue up to its cap.
+- `map/esdf` (Boxes3D, flat tiles; every replan): the ESDF's x-y slice at the planned start's layer where
+  it is below its cap, dark red inside obstacles, red to yellow to blue towards the cap.
 - `plan/trajectory` (LineStrips3D; every accepted plan): the trajectory, one strip per run of one mode,
   driving green, airborne orange (agrnav.viz.palette).
 - `robot/position` (Points3D; every step): the body sphere (its centre, radius = the body radius),
@@ -211,13 +211,14 @@ def log_trace(rec, trace: dict, path_every_s: float = 0.25) -> dict[str, int]:
         slices = np.asarray(trace["esdf_xy"], dtype=np.float32)
         cap = float(np.max(np.abs(slices))) if slices.size else 1.0
         for ts, z, d in zip(np.asarray(trace["esdf_t_s"]), np.asarray(trace["esdf_z_m"]), slices):
-            # GridMap rows run along +y from the lower-left corner (the ROS occupancy-grid order): [Y, X]
-            img = np.ascontiguousarray(distance_rgba(d, max(cap, voxel)).transpose(1, 0, 2))
+            # flat tiles where the distance is below its cap (farther cells are not drawn): one per map column
+            ij = np.argwhere(d < cap - 1e-3)
+            centers = np.column_stack([origin[:2] + (ij + 0.5) * voxel, np.full(len(ij), float(z))])
+            half = np.tile([0.5 * voxel, 0.5 * voxel, 0.005], (len(ij), 1))
             rec.set_time(TIMELINE, duration=float(ts))
-            rec.log("map/esdf", rr.GridMap(
-                data=img.tobytes(), format=rr.components.ImageFormat(width=img.shape[1], height=img.shape[0],
-                                                                     color_model="RGBA", channel_datatype="U8"),
-                cell_size=voxel, translation=[origin[0], origin[1], float(z)]))
+            rec.log("map/esdf", rr.Boxes3D(centers=centers, half_sizes=half,
+                                           colors=distance_rgba(d[tuple(ij.T)], max(cap, voxel)),
+                                           fill_mode=rr.components.FillMode.Solid))
         counts["map/esdf"] = len(slices)
     # the plans
     if _has(trace, "plan_t_s", "plan_start", "plan_p_m", "plan_mode"):
