@@ -285,7 +285,7 @@ def _replan(ep: EpisodeState) -> None:
     else:
         start = State(ep.robot.position_m, np.zeros(3), np.zeros(3))
     if ep.maps_trace is not None:  # the map this call plans on (record_trace only)
-        ep.maps_trace.maps(ep.step * ep.dt, omap, pred, ep.maps.esdf, float(start.p_m[2]))
+        ep.maps_trace.maps(ep.step * ep.dt, ep.omap, pred, ep.maps.esdf, float(start.p_m[2]))
     out = _plan_on(ep, start, pmap)
     if out is None:
         return
