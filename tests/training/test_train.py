@@ -330,3 +330,24 @@ def test_resume_over_a_damaged_last_folder_is_an_error_naming_the_file(tiny_data
     with pytest.raises(BadInputFileError, match=str(target)):
         train(tiny_cfg(tiny_data, out, "resume=true", "epochs=2", "max_steps_per_epoch=1"))
     assert target.read_bytes() == before  # nothing of the previous run was touched
+
+
+def test_init_from_starts_at_the_checkpoint_and_refuses_another_model(tiny_data, tmp_path):
+    from agrnav.errors import CheckpointMismatchError
+    from agrnav.perception.checkpoint import load_checkpoint
+
+    first = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=1"))
+    start, _ = load_checkpoint(first / "last")
+    # a learning rate so small that one epoch cannot move the weights visibly: they are the init's
+    tuned = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1", "lr=1e-12", "seed=7",
+                           f"init_from={first / 'last'}"))
+    after, _ = load_checkpoint(tuned / "last")
+    fresh = train(tiny_cfg(tiny_data, tmp_path / "c", "epochs=1", "lr=1e-12", "seed=7"))
+    other, _ = load_checkpoint(fresh / "last")
+    # the parameters (batch-norm running statistics move whatever the learning rate)
+    p_start, p_after, p_other = (dict(m.named_parameters()) for m in (start, after, other))
+    for k, v in p_start.items():
+        assert torch.allclose(p_after[k], v, atol=1e-6), k
+    assert any(not torch.allclose(p_other[k], v, atol=1e-6) for k, v in p_start.items())
+    with pytest.raises(CheckpointMismatchError, match="model_name"):
+        train(tiny_cfg(tiny_data, tmp_path / "d", "epochs=1", "model=opnet", f"init_from={first / 'last'}"))

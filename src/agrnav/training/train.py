@@ -132,6 +132,9 @@ class TrainConfig:
                                          "TensorBoard scalars to out_dir/tensorboard/ (rank 0; the tb extra)"})
     resume: bool = field(default=False, metadata={"help": "continue from out_dir/last (optimizer and scheduler "
                                                           "state included)"})
+    init_from: str | None = field(default=None, metadata={
+        "help": "start from the weights of this checkpoint folder (the same model and model_kwargs; fine-tuning, "
+                "e.g. a DAgger round on new loop data); the optimizer starts fresh; null = random initialisation"})
 
     def __post_init__(self) -> None:
         def need(cond: bool, name: str, expected: str) -> None:
@@ -397,6 +400,20 @@ def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler,
     return out
 
 
+def _init_weights(model: torch.nn.Module, cfg: TrainConfig, model_kwargs: dict) -> None:
+    """Load `cfg.init_from`'s weights into `model` (strict; the checkpoint must be of the same model and kwargs)."""
+    from agrnav.errors import CheckpointMismatchError
+    from agrnav.perception.checkpoint import load_checkpoint
+
+    init, icfg = load_checkpoint(cfg.init_from, "cpu", expect_model=cfg.model)
+    same = yaml.safe_dump(dict(icfg.model_kwargs), sort_keys=True) == yaml.safe_dump(
+        {k: list(v) if isinstance(v, tuple) else v for k, v in model_kwargs.items()}, sort_keys=True)
+    if not same:
+        raise CheckpointMismatchError(f"TrainConfig.init_from {cfg.init_from}: expected model_kwargs {model_kwargs}, "
+                                      f"found {icfg.model_kwargs}")
+    model.load_state_dict(init.state_dict(), strict=True)
+
+
 def _check_resume_config(cfg: TrainConfig, saved_path: Path) -> None:
     saved = to_dict(load_yaml(TrainConfig, saved_path))
     now = to_dict(cfg)
@@ -478,6 +495,8 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
 
     torch.manual_seed(cfg.seed)
     model, model_kwargs = build_train_model(cfg)
+    if cfg.init_from is not None and not cfg.resume:  # a resumed run has its own weights in last/
+        _init_weights(model, cfg, model_kwargs)
     num_classes = model_num_classes(model, cfg)
     occupancy = num_classes == 2
     if num_classes not in (2, 20):
