@@ -137,3 +137,19 @@ def test_a_head_for_another_window_or_a_network_without_one_is_refused(tmp_path)
         pred.predict_fine(*(np.zeros(SHAPE, bool),) * 2, *(np.zeros((32, 32, 16), bool),) * 2)
     with pytest.raises(CheckpointMismatchError, match="coarse_z 4"):
         pred.attach_fine_head(_trained_looking_head(coarse_z=4))
+
+
+def test_bf16_runs_the_head_channels_last_with_the_fp32_answer(tmp_path):
+    d = _coarse_checkpoint(tmp_path)
+    head = _trained_looking_head()
+    save_checkpoint(d / FINE_HEAD_DIR, head, FINE_HEAD_NAME, {"coarse_z": SHAPE[2], "hidden": 8},
+                    grid_shape=tuple(2 * n for n in SHAPE), voxel_m=0.1, builder=build_fine_head)
+    p32, p16 = Predictor.from_checkpoint(d), Predictor.from_checkpoint(d, dtype="bf16")
+    assert p16.fine_head.channels_last and not p32.fine_head.channels_last
+    rng = np.random.default_rng(3)
+    occ = rng.random(SHAPE) < 0.1
+    free = ~occ & (rng.random(SHAPE) < 0.5)
+    focc = occ.repeat(2, 0).repeat(2, 1).repeat(2, 2) & (rng.random((32, 32, 16)) < 0.5)
+    ffree = free.repeat(2, 0).repeat(2, 1).repeat(2, 2)
+    a, b = p32.predict_fine(occ, free, focc, ffree)[2], p16.predict_fine(occ, free, focc, ffree)[2]
+    assert np.abs(a - b).max() < 0.05 and ((a >= 0.5) == (b >= 0.5)).mean() > 0.99

@@ -84,6 +84,14 @@ class FineOccupancyHead(nn.Module):
         self.out = nn.Conv2d(cfg.hidden, zf, 1)
         nn.init.zeros_(self.out.weight)
         nn.init.zeros_(self.out.bias)
+        self.channels_last = False
+
+    def set_channels_last(self, on: bool = True) -> FineOccupancyHead:
+        """Run the 2D convolutions on channels-last tensors (bf16 on a CPU with AMX / AVX-512-BF16: the first
+        convolution 2.6 -> 1.2 ms at 128 x 128, benchmarks/bench_predictor.py); same results, other strides."""
+        self.to(memory_format=torch.channels_last if on else torch.contiguous_format)
+        self.channels_last = on
+        return self
 
     def forward(self, coarse_logits: torch.Tensor, fine_x: torch.Tensor) -> torch.Tensor:
         """Fine occupancy logits [B, kX, kY, kZ] from the coarse class logits [B, C, X, Y, Z] and the fine input."""
@@ -104,13 +112,21 @@ class FineOccupancyHead(nn.Module):
         if tuple(fine_x.shape) != want:
             raise BadArgumentError(f"fine head input: expected shape {want} (the coarse window x {k}), found "
                                    f"{tuple(fine_x.shape)}")
-        base = upsample_blocks(coarse_occ.float().clamp(-60, 60), k).to(fine_x.dtype)
+        # everything in the 2D layout [B, Z, X, Y] (height as channels): the small coarse grid is permuted, not
+        # the fine one, and the fine input's permute is the one copy that builds the features
+        coarse_zxy = coarse_occ.float().clamp(-60, 60).permute(0, 3, 1, 2)  # [B, Z, X, Y]
+        base = coarse_zxy.repeat_interleave(k, 1).repeat_interleave(k, 2).repeat_interleave(k, 3)  # [B, kZ, kX, kY]
         b, c, nx, ny, nz = fine_x.shape
-        feats = torch.cat([torch.tanh(base / 4).unsqueeze(1), fine_x], 1)  # [B, 1+c, kX, kY, kZ]
-        feats = feats.permute(0, 1, 4, 2, 3).reshape(b, (1 + c) * nz, nx, ny)  # channel-major columns
+        fmt = torch.channels_last if self.channels_last else torch.contiguous_format
+        feats = torch.empty((b, (1 + c) * nz, nx, ny), dtype=fine_x.dtype, device=fine_x.device, memory_format=fmt)
+        feats[:, :nz] = torch.tanh(base / 4)
+        feats[:, nz:] = fine_x.permute(0, 1, 4, 2, 3).reshape(b, c * nz, nx, ny)  # channel-major columns
         h = F.relu(self.conv2(F.relu(self.conv1(feats))))
-        delta = self.out(h).permute(0, 2, 3, 1)  # [B, kZ, kX, kY] -> [B, kX, kY, kZ]
-        return base + delta
+        delta = self.out(h)
+        # the residual in the input's dtype (bf16 at bf16 inference; float32 under training's autocast, where the
+        # convolutions alone run in bf16) and the delta's layout (no mixed-format add)
+        base = base.to(fine_x.dtype).contiguous(memory_format=fmt)
+        return (base + delta).permute(0, 2, 3, 1)  # [B, kZ, kX, kY] -> [B, kX, kY, kZ]
 
 
 def build_fine_head(name: str, **kwargs) -> FineOccupancyHead:

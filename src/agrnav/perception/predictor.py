@@ -69,8 +69,10 @@ def inference_layout(model: nn.Module, device: str | torch.device, dtype: torch.
     run channels-last (their 8-channel bf16 convolutions are ~3x faster so with AMX / AVX-512-BF16);
     otherwise unchanged. Same results either way."""
     if dtype == torch.bfloat16 and torch.device(device).type == "cpu":
+        from agrnav.perception.fine_head import FineOccupancyHead
+
         for mod in model.modules():
-            if isinstance(mod, SegmentationHead3d):
+            if isinstance(mod, (SegmentationHead3d, FineOccupancyHead)):
                 mod.set_channels_last(True)
     return model
 
@@ -129,7 +131,7 @@ class Predictor:
         if hc.coarse_z != self.grid_shape[2] or (hc.in_channels != 2):
             raise CheckpointMismatchError(f"{where}: expected a fine head for a {self.grid_shape} window with 2 fine "
                                           f"input channels, found coarse_z {hc.coarse_z}, in_channels {hc.in_channels}")
-        self.fine_head = head.to(self.device, self.dtype).eval()
+        self.fine_head = inference_layout(head.to(self.device, self.dtype).eval(), self.device, self.dtype)
         self.fine_factor = int(hc.factor)
 
     @property
@@ -223,7 +225,7 @@ class Predictor:
         raw = self._raw_logits(occupancy, free)
         # rows of C logits: no copy from a channels-last head (already [X,Y,Z,C] in memory), one otherwise
         rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
-        p_occ, classes, bad = _proba_rows(rows)
+        p_occ, classes, bad, _ = _proba_rows(rows)
         if bad:
             raise self._not_finite(int(bad))
         p_occ = p_occ.reshape(self.grid_shape)
@@ -250,13 +252,16 @@ class Predictor:
         x = self._as_input(occupancy, free)
         fx = torch.from_numpy(np.stack([fo, ff]).astype(np.float32)).unsqueeze(0).to(self.device, self.dtype)
         with torch.inference_mode():
-            raw = self.model(x)
-            fine = self.fine_head(raw, fx)[0].float()
-        raw = raw[0]
+            raw = self.model(x)[0]
         rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
-        p_occ, classes, bad = _proba_rows(rows)
-        if bad or not bool(torch.isfinite(fine).all()):
-            raise self._not_finite(int(bad) + int((~torch.isfinite(fine)).sum()))
+        p_occ, classes, bad, occ_logit = _proba_rows(rows)
+        if bad:
+            raise self._not_finite(int(bad))
+        with torch.inference_mode():  # the head from the occupancy logit of the same pass (no second reduction)
+            logit = torch.from_numpy(occ_logit.reshape(1, *self.grid_shape))
+            fine = self.fine_head.forward_occupancy(logit, fx)[0].float()
+        if not bool(torch.isfinite(fine).all()):
+            raise self._not_finite(int((~torch.isfinite(fine)).sum()))
         p_occ = p_occ.reshape(self.grid_shape)
         classes = classes.reshape(self.grid_shape) if self.semantic else np.full(
             self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
@@ -288,13 +293,15 @@ def _argmax_classes(logits: torch.Tensor) -> tuple[np.ndarray, int]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _proba_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+def _proba_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
     """For float32 rows [N, C] of logits: 1 - softmax(row)[0] (the probability of not empty, float32 [N]),
-    the argmax over columns 1..C-1 (uint8 [N], first maximum), and the count of non-finite entries. One
+    the argmax over columns 1..C-1 (uint8 [N], first maximum), the count of non-finite entries, and the
+    occupancy log-odds logsumexp(row[1:]) - row[0] (float32 [N]; what the fine head reads). One
     pass instead of torch's softmax and a second argmax (37 -> 28 ms per call of the 2-channel SCONet at 64 x 64 x 16,
     bf16, 1 thread, `benchmarks/bench_predictor.py`)."""
     n, c_n = a.shape
     p = np.empty(n, dtype=np.float32)
+    lo = np.empty(n, dtype=np.float32)
     idx = np.ones(n, dtype=np.uint8)
     bad = 0
     for i in range(n):
@@ -304,18 +311,20 @@ def _proba_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
             bad += (v - v) != 0.0
             if v > m:
                 m = v
-        total = 0.0
+        e0 = math.exp(a[i, 0] - m)
+        rest = 0.0  # the occupied classes' sum, relative to the row's maximum (summed apart: exact when e0 dominates)
         best = a[i, 1] if c_n > 1 else a[i, 0]
         k = 1
-        for c in range(c_n):
+        for c in range(1, c_n):
             v = a[i, c]
-            total += math.exp(v - m)
-            if c >= 1 and v > best:
+            rest += math.exp(v - m)
+            if v > best:
                 best = v
                 k = c
-        p[i] = 1.0 - math.exp(a[i, 0] - m) / total
+        p[i] = 1.0 - e0 / (e0 + rest)
+        lo[i] = (math.log(rest) if rest > 0.0 else -math.inf) - (a[i, 0] - m)
         idx[i] = k
-    return p, idx, bad
+    return p, idx, bad, lo
 
 
 @numba.njit(cache=True, nogil=True)
