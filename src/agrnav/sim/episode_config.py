@@ -68,8 +68,9 @@ class EpisodeConfig:
                 "this (networks with probabilities; the oracles are exact); null = the class argmax (the paper)"})
     prediction_resolution: Literal["window", "map"] = field(default="window", metadata={
         "help": "'window': each predicted window voxel fills its block of map voxels (the paper); 'map': a "
-                "predictor that takes the window's pose (the oracles) answers at the map's resolution, the "
-                "ceiling of a prediction that does not fatten obstacles; networks keep their blocks"})
+                "predictor that takes the window's pose (the oracles) answers at the map's resolution, and so does "
+                "a network with a fine head (<checkpoint>/fine/, agrnav ssc train-fine); other networks keep "
+                "their blocks"})
     prediction_expiry_s: float | None = field(default=None, metadata={
         "help": "a predicted voxel that no later network call renews within this time is dropped (counted in "
                 "camera frames); null = predictions stay until replaced or observed, s"})
