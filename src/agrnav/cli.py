@@ -331,15 +331,8 @@ def _cmd_list(args) -> int:
     return 0
 
 
-def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
-    """The `agrnav` parser; `config_flags=False` leaves out the ~100 generated `agrnav bench` setting
-    flags (building them imports the planner), for a command line that is not `bench`."""
-    parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
-                                     "places: scene completion, map update, planning, benchmark.")
-    parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    # data
+def _add_data_commands(sub) -> None:
+    """`agrnav data synth | loop`."""
     data = sub.add_parser("data", help="datasets").add_subparsers(dest="data_command", metavar="SUBCOMMAND")
     p = data.add_parser("synth", help="generate a synthetic scene-completion dataset in SemanticKITTI format")
     p.add_argument("--out", required=True, help="output root (sequences/NN/voxels/ and index.json go here)")
@@ -374,7 +367,10 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_data_loop)
 
-    # ssc
+
+
+def _add_ssc_commands(sub) -> None:
+    """`agrnav ssc evaluate | train | train-fine | speed | export`."""
     ssc = sub.add_parser("ssc", help="semantic scene completion: train, evaluate, speed, export")
     ssc_sub = ssc.add_subparsers(dest="ssc_command", metavar="SUBCOMMAND")
     p = ssc_sub.add_parser("evaluate", help="scene-completion metrics of prediction files or of a checkpoint")
@@ -432,7 +428,10 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--opset", type=_positive_int, default=17)
     p.set_defaults(func=_cmd_ssc_export)
 
-    # predict
+
+
+def _add_predict_command(sub) -> None:
+    """`agrnav predict`."""
     p = sub.add_parser("predict", help="one real point cloud (.npy, .bin, .ply, .pcd) through a checkpoint: "
                                        "SemanticKITTI files, an npz and a PNG")
     p.add_argument("--points", required=True, help="point cloud file in the sensor frame (x forward, y left, z up)")
@@ -446,7 +445,10 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/predict", help="output folder (default out/predict)")
     p.set_defaults(func=_cmd_predict)
 
-    # replay
+
+
+def _add_replay_command(sub) -> None:
+    """`agrnav replay`."""
     p = sub.add_parser("replay", help="a recorded ROS 1 / ROS 2 bag or MCAP file (depth + odometry) through the "
                                       "mapping, the method's network and its planner, frame by frame (no ROS)")
     p.add_argument("bag", help="a ROS 1 .bag file, a ROS 2 bag folder (sqlite3 or mcap) or a ROS 2 .mcap file")
@@ -490,7 +492,10 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_replay)
 
-    # plan
+
+
+def _add_plan_command(sub) -> None:
+    """`agrnav plan`."""
     p = sub.add_parser("plan", help="map a world from a few camera frames, plan start -> goal, write PNG + JSON")
     p.add_argument("--world", default="square_room", help="registered world (agrnav list)")
     p.add_argument("--seed", type=int, default=0)
@@ -501,7 +506,10 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
     p.set_defaults(func=_cmd_plan)
 
-    # bench
+
+
+def _add_run_commands(sub, config_flags: bool = True) -> None:
+    """`agrnav bench`, `figures`, `demo`, `list`; `config_flags` as in `build_parser`."""
     p = sub.add_parser("bench", help="the navigation benchmark (the paper's Table 1)")
     p.add_argument("--envs", type=_csv_list, help="comma-separated worlds (default square_room,corridor)")
     p.add_argument("--methods", type=_csv_list,
@@ -552,6 +560,22 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="registered worlds, methods and models")
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_list)
+
+
+
+def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
+    """The `agrnav` parser; `config_flags=False` leaves out the ~100 generated `agrnav bench` setting
+    flags (building them imports the planner), for a command line that is not `bench`."""
+    parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
+                                     "places: scene completion, map update, planning, benchmark.")
+    parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_data_commands(sub)
+    _add_ssc_commands(sub)
+    _add_predict_command(sub)
+    _add_replay_command(sub)
+    _add_plan_command(sub)
+    _add_run_commands(sub, config_flags)
     return parser
 
 
