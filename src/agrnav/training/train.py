@@ -457,23 +457,16 @@ def train(cfg: TrainConfig) -> Path:
     return out
 
 
-def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
-    from tqdm import tqdm
-
-    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusions
-
-    if cfg.num_threads is not None:
-        torch.set_num_threads(cfg.num_threads)
-    if cfg.tensorboard:  # a missing package stops the run before anything is written
-        tb_log.require_tensorboard()
+def _open_run(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
+    """Check the output folder (new, or a run to resume with the same config) and, on rank 0, write the
+    resolved config and the provenance; returns the folder."""
     out = Path(cfg.out_dir)
-    last_dir, best_dir = out / "last", out / "best"
-    state_path = last_dir / "trainer_state.pt"
+    state_path = out / "last" / "trainer_state.pt"
     if cfg.resume:
         if not state_path.is_file():
             raise BadArgumentError(f"{state_path}: resume expected the trainer state of a previous run, found none")
         _check_resume_config(cfg, out / "config.yaml")
-    elif (out / "train_log.jsonl").exists() or last_dir.exists():
+    elif (out / "train_log.jsonl").exists() or (out / "last").exists():
         raise BadArgumentError(f"{out}: expected a new output folder (or resume=true), found a previous run there")
     ddp.barrier(ctx)  # nobody writes before every rank has checked the folder
     if ctx.is_main:
@@ -482,32 +475,89 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         out.mkdir(parents=True, exist_ok=True)
         save_yaml(cfg, out / "config.yaml")
         write_provenance(out, extra={"kind": "train", "world_size": ctx.world_size})
-    writer = tb_log.open_writer(out) if cfg.tensorboard and ctx.is_main else None
+    return out
 
-    train_ds, valid_ds = _datasets(cfg)
+
+def _run_counts(cfg: TrainConfig, ctx: ddp.DistContext, out: Path, train_ds) -> np.ndarray:
+    """The class counts behind the weights: those of the run being resumed, else counted now (and saved)."""
     counts_path = out / "class_counts.json"
     if cfg.resume and counts_path.is_file():
-        counts = np.asarray(json.loads(counts_path.read_text())["counts"], dtype=np.float64)
-    else:
-        counts = _class_counts(cfg, train_ds)
-        if ctx.is_main:
-            counts_path.write_text(json.dumps({"source": cfg.class_weights, "counts": counts.tolist()}) + "\n")
+        return np.asarray(json.loads(counts_path.read_text())["counts"], dtype=np.float64)
+    counts = _class_counts(cfg, train_ds)
+    if ctx.is_main:
+        counts_path.write_text(json.dumps({"source": cfg.class_weights, "counts": counts.tolist()}) + "\n")
+    return counts
 
+
+def _train_model(cfg: TrainConfig, ctx: ddp.DistContext, counts: np.ndarray):
+    """(model, model_kwargs, num_classes, class weight tensor): built (or initialised from `init_from`), checked
+    and moved to the device."""
     torch.manual_seed(cfg.seed)
     model, model_kwargs = build_train_model(cfg)
     if cfg.init_from is not None and not cfg.resume:  # a resumed run has its own weights in last/
         _init_weights(model, cfg, model_kwargs)
     num_classes = model_num_classes(model, cfg)
-    occupancy = num_classes == 2
     if num_classes not in (2, 20):
         raise BadConfigError(f"TrainConfig.model: expected a model with 20 (semantic) or 2 (occupancy) classes, "
                              f"found {num_classes} for {cfg.model!r}")
-    weights_np = class_weights(occupancy_counts(counts) if occupancy else counts)
+    weights_np = class_weights(occupancy_counts(counts) if num_classes == 2 else counts)
     weight = torch.as_tensor(weights_np, dtype=torch.float32, device=ctx.device)
     model.to(ctx.device)
     if ctx.device.type == "cpu":
         accelerate_conv3d_for_cpu(model)
+    return model, model_kwargs, num_classes, weight
 
+
+def _train_epoch(net, loader, n_steps: int, optimizer, weight, occupancy: bool, cfg: TrainConfig,
+                 ctx: ddp.DistContext, out_of_budget, desc: str) -> tuple[torch.Tensor, int, bool]:
+    """Up to `n_steps` optimiser steps over `loader`: (summed loss, steps taken, whether the time budget ended
+    the epoch; `out_of_budget()` is asked after every step and agreed on by all ranks)."""
+    from tqdm import tqdm
+
+    net.train()
+    loss_sum = torch.zeros((), dtype=torch.float64, device=ctx.device)
+    steps, stopped = 0, False
+    bar = tqdm(total=n_steps, desc=desc, unit="step", leave=False, disable=not (cfg.progress and ctx.is_main))
+    for batch in loader:
+        if steps >= n_steps:
+            break
+        x = batch[0].to(ctx.device, non_blocking=True)
+        y = batch[1].to(ctx.device, non_blocking=True)
+        unobserved = batch[2].to(ctx.device, non_blocking=True) if len(batch) > 2 else None
+        if occupancy:
+            y = to_occupancy_target(y)
+        with torch.autocast(ctx.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16"):
+            logits = net(x)
+        # the loss in fp32 whatever the forward ran in (.float() is a no-op on fp32 logits)
+        loss = ssc_cross_entropy(logits.float(), y, weight, unobserved, cfg.unobserved_weight)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        loss_sum += loss.detach().double()
+        steps += 1
+        bar.update(1)
+        bar.set_postfix(loss=f"{loss.item():.4f}")
+        if ddp.broadcast_flag(out_of_budget(), ctx):
+            stopped = True
+            break
+    bar.close()
+    return loss_sum, steps, stopped
+
+
+def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
+    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusions
+
+    if cfg.num_threads is not None:
+        torch.set_num_threads(cfg.num_threads)
+    if cfg.tensorboard:  # a missing package stops the run before anything is written
+        tb_log.require_tensorboard()
+    out = _open_run(cfg, ctx)
+    last_dir, best_dir = out / "last", out / "best"
+    state_path = last_dir / "trainer_state.pt"
+    writer = tb_log.open_writer(out) if cfg.tensorboard and ctx.is_main else None
+
+    train_ds, valid_ds = _datasets(cfg)
+    model, model_kwargs, num_classes, weight = _train_model(cfg, ctx, _run_counts(cfg, ctx, out, train_ds))
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=cfg.lr_decay)
     start_epoch, global_step, elapsed_before = 0, 0, 0.0
@@ -530,6 +580,9 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     def elapsed() -> float:
         return elapsed_before + time.monotonic() - t0
 
+    def out_of_budget() -> bool:
+        return cfg.max_time_s is not None and elapsed() >= cfg.max_time_s
+
     out_of_time = cfg.max_time_s is not None and elapsed_before >= cfg.max_time_s
     for epoch in range(start_epoch, cfg.epochs):
         if out_of_time:
@@ -543,36 +596,9 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
                                              num_workers=cfg.num_workers, drop_last=False,
                                              pin_memory=ctx.device.type == "cuda")
         n_steps = len(loader) if cfg.max_steps_per_epoch is None else min(len(loader), cfg.max_steps_per_epoch)
-        net.train()
-        loss_sum = torch.zeros((), dtype=torch.float64, device=ctx.device)
-        steps = 0
-        bar = tqdm(total=n_steps, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="step", leave=False,
-                   disable=not (cfg.progress and ctx.is_main))
-        for batch in loader:
-            if steps >= n_steps:
-                break
-            x = batch[0].to(ctx.device, non_blocking=True)
-            y = batch[1].to(ctx.device, non_blocking=True)
-            unobserved = batch[2].to(ctx.device, non_blocking=True) if len(batch) > 2 else None
-            if occupancy:
-                y = to_occupancy_target(y)
-            with torch.autocast(ctx.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16"):
-                logits = net(x)
-            # the loss in fp32 whatever the forward ran in (.float() is a no-op on fp32 logits)
-            loss = ssc_cross_entropy(logits.float(), y, weight, unobserved, cfg.unobserved_weight)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            loss_sum += loss.detach().double()
-            steps += 1
-            global_step += 1
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss.item():.4f}")
-            budget_hit = cfg.max_time_s is not None and elapsed() >= cfg.max_time_s
-            if ddp.broadcast_flag(budget_hit, ctx):
-                out_of_time = True
-                break
-        bar.close()
+        loss_sum, steps, out_of_time = _train_epoch(net, loader, n_steps, optimizer, weight, num_classes == 2, cfg,
+                                                    ctx, out_of_budget, f"epoch {epoch + 1}/{cfg.epochs}")
+        global_step += steps
         lr_used = optimizer.param_groups[0]["lr"]
         scheduler.step()
 
