@@ -58,6 +58,19 @@ _OLD_LAYOUTS = {
 }
 
 
+#: Digests of seeds 0..3 of the benchmark's worlds (the foresight generators): a change of what they draw is
+#: deliberate, never a side effect of a refactor (re-pin with the reason in the commit).
+_BENCHMARK_LAYOUTS = {
+    "square_room": ["dae96a7c379c6d5b", "943d5b5e3afd0185", "31d0cb48ac84a6c7", "b12903d426cb5d1e"],
+    "corridor": ["4480f0938a0b56af", "c01da8ebd17dbf91", "3e793d2b10646d49", "425a3e628c25efae"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(_BENCHMARK_LAYOUTS))
+def test_benchmark_worlds_keep_their_layouts(name):
+    assert [_layout_digest(make_world(name, s)) for s in range(4)] == _BENCHMARK_LAYOUTS[name]
+
+
 @pytest.mark.parametrize("name", sorted(_OLD_LAYOUTS))
 def test_wall_worlds_reproduce_the_old_layouts(name):
     worlds = [make_world(name, s) for s in range(4)]

@@ -182,60 +182,76 @@ class RoomParams:
 ROOM = RoomParams()
 
 
-@register_world("square_room")
-def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
-    """20 x 20 x 5 m: a low partition with openings off the straight line, occluder pairs, cars, and a field
-    of the parent's pillars grown into low walls, some tall; a ground way always. See the module docstring."""
-    half, t = prm.half_size_m, prm.wall_thickness_m
-    inner = half - t
-    prims: list = mixed_floor(rng, (-half, -half), (half, half), prm.floor_tiles)
-    walls = perimeter((-half, -half), (half, half), t, prm.height_m)
-    prims += walls
-    start = (prm.start_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
-    goal = (prm.goal_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
-    ends = (start[:2], goal[:2])
-    fp = _Footprints((-half, -half), (half, half), start[:2], goal[:2], prm.closed_gap_max_m, prm.open_gap_min_m,
-                     prm.ground_clearance_m)
-    fp.add([_footprint(w) for w in walls])
-    yaw = heading(start, goal)
+class _Room:
+    """One `square_room` draw in progress: the random stream, the parameters, what is placed so far and the
+    placement rule (inside the room, clear of start and goal, and the gap rules of `_Footprints`)."""
 
-    def low() -> float:
-        return _uniform(rng, prm.low_height_m)
+    def __init__(self, rng: np.random.Generator, prm: RoomParams) -> None:
+        self.rng, self.prm = rng, prm
+        half, t = prm.half_size_m, prm.wall_thickness_m
+        self.half, self.inner = half, half - t
+        self.prims: list = mixed_floor(rng, (-half, -half), (half, half), prm.floor_tiles)
+        walls = perimeter((-half, -half), (half, half), t, prm.height_m)
+        self.prims += walls
+        self.start = (prm.start_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
+        self.goal = (prm.goal_x_m, _uniform(rng, prm.end_y_range_m), 0.0)
+        self.ends = (self.start[:2], self.goal[:2])
+        self.fp = _Footprints((-half, -half), (half, half), self.start[:2], self.goal[:2], prm.closed_gap_max_m,
+                              prm.open_gap_min_m, prm.ground_clearance_m)
+        self.fp.add([_footprint(w) for w in walls])
+        self.yaw = heading(self.start, self.goal)
+        self.pillars: list[Box] = []
 
-    def place(boxes, margin_m: float = 1e-6) -> bool:
+    def low(self) -> float:
+        return _uniform(self.rng, self.prm.low_height_m)
+
+    def count(self, bounds: tuple[int, int]) -> int:
+        return int(self.rng.integers(bounds[0], bounds[1] + 1))
+
+    def line_y(self, x: float) -> float:
+        """y of the straight start-goal line at x."""
+        return self.start[1] + (x - self.start[0]) * math.tan(self.yaw)
+
+    def place(self, boxes, margin_m: float = 1e-6) -> bool:
         rects = [_footprint(b) for b in boxes]
-        lo, hi = -inner + margin_m - 1e-6, inner - margin_m + 1e-6
+        lo, hi = -self.inner + margin_m - 1e-6, self.inner - margin_m + 1e-6
         if not all(lo <= r[0] and r[2] <= hi and lo <= r[1] and r[3] <= hi and
-                   _far_from(r, ends, prm.end_clear_radius_m) for r in rects):
+                   _far_from(r, self.ends, self.prm.end_clear_radius_m) for r in rects):
             return False
-        if fp.try_add(rects):
-            prims.extend(boxes)
+        if self.fp.try_add(rects):
+            self.prims.extend(boxes)
             return True
         return False
 
-    pillars: list[Box] = []
-    # Occluder pairs: a pillar ahead of the start and another right behind it on the same sight line.
-    for k in range(int(rng.integers(prm.occluder_pairs[0], prm.occluder_pairs[1] + 1))):
+
+def _room_occluder_pairs(r: _Room) -> None:
+    """A pillar ahead of the start and another right behind it on the same sight line."""
+    prm, rng, start = r.prm, r.rng, r.start
+    for k in range(r.count(prm.occluder_pairs)):
         for _ in range(prm.tries):
-            ang = yaw + _uniform(rng, (-prm.occluder_bearing_rad, prm.occluder_bearing_rad))
+            ang = r.yaw + _uniform(rng, (-prm.occluder_bearing_rad, prm.occluder_bearing_rad))
             d = _uniform(rng, prm.occluder_distance_m)
             wf, wb = _uniform(rng, (1.0, prm.pillar_width_m[1])), _uniform(rng, (prm.pillar_width_m[0], 1.0))
             db = d + wf / 2 + _uniform(rng, prm.occluder_back_gap_m) + wb / 2
-            hf = _uniform(rng, FORESIGHT_TALL_HEIGHT_M) if k % 3 == 0 else low()
+            hf = _uniform(rng, FORESIGHT_TALL_HEIGHT_M) if k % 3 == 0 else r.low()
             front = square_pillar(start[0] + d * math.cos(ang), start[1] + d * math.sin(ang), wf, hf)
-            back_p = square_pillar(start[0] + db * math.cos(ang), start[1] + db * math.sin(ang), wb, low())
+            back_p = square_pillar(start[0] + db * math.cos(ang), start[1] + db * math.sin(ang), wb, r.low())
             # a sight line at an angle brings the squares' corners closer than the gap along it
             pair_gap = _rect_gaps(np.array([_footprint(front)]), _footprint(back_p))[0]
-            if pair_gap >= prm.open_gap_min_m and place([front, back_p]):
-                pillars += [front, back_p]
+            if pair_gap >= prm.open_gap_min_m and r.place([front, back_p]):
+                r.pillars += [front, back_p]
                 break
-    # Partitions: a low wall from side wall to side wall with a few openings, none on the straight line.
-    for _ in range(int(rng.integers(prm.partitions[0], prm.partitions[1] + 1))):
+
+
+def _room_partitions(r: _Room) -> None:
+    """A low wall from side wall to side wall with a few openings, none on the straight line."""
+    prm, rng, inner = r.prm, r.rng, r.inner
+    for _ in range(r.count(prm.partitions)):
         for _ in range(prm.tries):
             xp = _uniform(rng, prm.partition_x_m)
-            line_y = start[1] + (xp - start[0]) * math.tan(yaw)
+            line_y = r.line_y(xp)
             holes = []
-            for _ in range(int(rng.integers(prm.openings[0], prm.openings[1] + 1))):
+            for _ in range(r.count(prm.openings)):
                 off = _uniform(rng, prm.opening_offset_m) * (1 if rng.random() < 0.5 else -1)
                 wo = _uniform(rng, prm.opening_width_m)
                 holes.append((line_y + off - wo / 2, line_y + off + wo / 2))
@@ -245,51 +261,62 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
             # every piece of wall at least 0.2 m long (this also drops holes that overlap or leave the room)
             if any(b - a < 0.2 for a, b in segs):
                 continue
-            h = low()
+            h = r.low()
             ft = prm.low_wall_thickness_m
             wall = [Box((xp - ft / 2, a, 0), (xp + ft / 2, b, h), CLS_BUILDING) for a, b in segs]
-            if place(wall, margin_m=0.0):
+            if r.place(wall, margin_m=0.0):
                 break
-    # Screened cups: a U of low fence open towards the start, a pillar standing in its mouth. From
-    # outside the screen hides the middle of the back wall, so the cup looks like a way through; the
-    # robot sees it is closed only once beside the screen, inside the cup.
-    for _ in range(int(rng.integers(prm.cups[0], prm.cups[1] + 1))):
+
+
+def _room_cups(r: _Room) -> None:
+    """Screened cups: a U of low fence open towards the start, a pillar standing in its mouth. From outside the
+    screen hides the middle of the back wall, so the cup looks like a way through; the robot sees it is closed
+    only once beside the screen, inside the cup."""
+    prm, rng = r.prm, r.rng
+    for _ in range(r.count(prm.cups)):
         for _ in range(prm.tries):
             ws = _uniform(rng, prm.pillar_width_m)
             side, back = _uniform(rng, prm.cup_side_gap_m), _uniform(rng, prm.cup_back_gap_m)
             x0 = _uniform(rng, prm.cup_x_m)
-            line_y = start[1] + (x0 - start[0]) * math.tan(yaw)
-            yc = line_y + _uniform(rng, (-prm.cup_y_offset_m, prm.cup_y_offset_m))
-            w_in, d_in, ft, h = ws + 2 * side, ws + back, prm.low_wall_thickness_m, low()
+            yc = r.line_y(x0) + _uniform(rng, (-prm.cup_y_offset_m, prm.cup_y_offset_m))
+            w_in, d_in, ft, h = ws + 2 * side, ws + back, prm.low_wall_thickness_m, r.low()
             y0, y1 = yc - w_in / 2, yc + w_in / 2
-            screen = square_pillar(x0 + ws / 2, yc, ws, low())
+            screen = square_pillar(x0 + ws / 2, yc, ws, r.low())
             cup = [Box((x0, y0 - ft, 0), (x0 + d_in + ft, y0, h), CLS_FENCE),
                    Box((x0, y1, 0), (x0 + d_in + ft, y1 + ft, h), CLS_FENCE),
                    Box((x0 + d_in, y0, 0), (x0 + d_in + ft, y1, h), CLS_FENCE)]
-            if place([*cup, screen]):
-                pillars.append(screen)
+            if r.place([*cup, screen]):
+                r.pillars.append(screen)
                 break
-    # Low vehicles, along x or y.
-    for _ in range(int(rng.integers(prm.vehicles[0], prm.vehicles[1] + 1))):
+
+
+def _room_vehicles(r: _Room) -> None:
+    """Low vehicles, along x or y."""
+    prm, rng, inner = r.prm, r.rng, r.inner
+    for _ in range(r.count(prm.vehicles)):
         for _ in range(prm.tries):
             lx, ly = _uniform(rng, prm.vehicle_size_m[0]), _uniform(rng, prm.vehicle_size_m[1])
             if rng.random() < 0.5:
                 lx, ly = ly, lx
             x, y = _uniform(rng, (-inner, inner)), _uniform(rng, (-inner, inner))
             cls = CLS_CAR if rng.random() < 0.6 else CLS_OTHER_VEHICLE
-            if place([Box((x - lx / 2, y - ly / 2, 0), (x + lx / 2, y + ly / 2, low()), cls)]):
+            if r.place([Box((x - lx / 2, y - ly / 2, 0), (x + lx / 2, y + ly / 2, r.low()), cls)]):
                 break
-    # The field: each pillar either starts a new low wall where it stands, or extends a wall at its end,
-    # straight on or turning by 90 degrees, which grows walls with corners and pockets of every shape.
+
+
+def _room_field(r: _Room) -> None:
+    """The field: each pillar either starts a new low wall where it stands, or extends a wall at its end,
+    straight on or turning by 90 degrees, which grows walls with corners and pockets of every shape."""
+    prm, rng, inner = r.prm, r.rng, r.inner
     chains: list[list] = []   # per wall: its pillars, the direction it grows in (unit x-y)
-    n_target = int(rng.integers(prm.pillars[0], prm.pillars[1] + 1))
+    n_target = r.count(prm.pillars)
     # One budget of tries for the whole field (a wall whose end is boxed in must not stop the others);
     # a full room ends the field with fewer pillars than the target.
     for _ in range(prm.tries * n_target):
-        if len(pillars) >= n_target:
+        if len(r.pillars) >= n_target:
             break
         w = _uniform(rng, prm.pillar_width_m)
-        h = _uniform(rng, FORESIGHT_TALL_HEIGHT_M) if rng.random() < prm.tall_share else low()
+        h = _uniform(rng, FORESIGHT_TALL_HEIGHT_M) if rng.random() < prm.tall_share else r.low()
         chain = None
         if chains and rng.random() < prm.join_share:
             chain = chains[int(rng.integers(len(chains)))]
@@ -304,16 +331,26 @@ def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
             x, y = _uniform(rng, (-inner, inner)), _uniform(rng, (-inner, inner))
             ux, uy = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)][int(rng.integers(4))]
         p = square_pillar(x, y, w, h)
-        if place([p]):
-            pillars.append(p)
+        if r.place([p]):
+            r.pillars.append(p)
             if chain is None:
                 chains.append([[p], (ux, uy)])
             else:
                 chain[0].append(p)
                 chain[1] = (ux, uy)
-    return {"bounds_min_m": (-half, -half, 0.0), "bounds_max_m": (half, half, prm.height_m),
-            "primitives": tuple(prims), "start_m": start, "goal_m": goal, "start_yaw_rad": yaw,
-            "hidden_indices": hidden_from(prims, start)}
+
+
+@register_world("square_room")
+def _square_room(rng: np.random.Generator, prm: RoomParams = ROOM) -> dict:
+    """20 x 20 x 5 m: a low partition with openings off the straight line, occluder pairs, cars, and a field
+    of the parent's pillars grown into low walls, some tall; a ground way always. See the module docstring.
+    The parts are drawn in this order from one random stream (the order is part of the layout)."""
+    r = _Room(rng, prm)
+    for part in (_room_occluder_pairs, _room_partitions, _room_cups, _room_vehicles, _room_field):
+        part(r)
+    return {"bounds_min_m": (-r.half, -r.half, 0.0), "bounds_max_m": (r.half, r.half, prm.height_m),
+            "primitives": tuple(r.prims), "start_m": r.start, "goal_m": r.goal, "start_yaw_rad": r.yaw,
+            "hidden_indices": hidden_from(r.prims, r.start)}
 
 
 # ----- corridor (foresight) ------------------------------------------------------------------
