@@ -295,7 +295,7 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from agrnav.bench.navigation import redraw_figures
+    from agrnav.bench.figures import redraw_figures
 
     paths = redraw_figures(args.run_dir, trials=args.trials)
     _print_json({"figures": [str(p) for p in paths]})
@@ -303,7 +303,7 @@ def _cmd_figures(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from agrnav.bench.navigation import demo
+    from agrnav.bench.figures import demo
 
     _load_plugins(args)
     summary = demo(args.out, seed=args.seed, env=args.env, method=args.method, rerun=args.rerun)

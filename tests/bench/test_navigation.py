@@ -193,7 +193,7 @@ def test_perception_dtype_reaches_the_network_and_the_row():
 
 
 def test_demo_writes_a_figure_and_a_summary(tmp_path):
-    from agrnav.bench.navigation import demo
+    from agrnav.bench.figures import demo
     from agrnav.sim.episode import EpisodeConfig
 
     s = demo(tmp_path / "demo", seed=0, method="zhang", episode=EpisodeConfig(timeout_s=3.0))

@@ -6,13 +6,12 @@ import json
 import numpy as np
 import pytest
 
+from agrnav.bench.figures import redraw_figures, traced_trials
 from agrnav.bench.navigation import (
     BenchConfig,
     bench_config_from_args,
-    redraw_figures,
     run_benchmark,
     run_trial,
-    traced_trials,
 )
 from agrnav.cli import main
 from agrnav.errors import BadArgumentError, BadInputFileError
