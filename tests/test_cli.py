@@ -14,7 +14,6 @@ def test_help_and_version_run_as_module():
 @pytest.mark.parametrize("argv,word", [
     (["data", "synth", "--out", "x", "--frames", "0"], "frames"),
     (["data", "synth", "--out", "x", "--voxel-m", "-1"], "voxel-m"),
-    (["bench", "--trials", "0"], "trials"),
     (["bench", "--trials", "abc"], "trials"),
 ])
 def test_bad_arguments_are_named(argv, word, capsys):
@@ -22,6 +21,17 @@ def test_bad_arguments_are_named(argv, word, capsys):
         build_parser().parse_args(argv)
     assert e.value.code == 2
     assert word in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag,value", [("--trials", "0"), ("--workers", "0"), ("--figure-trials", "9"),
+                                        ("--confidence", "nan")])
+def test_bench_values_the_config_refuses_are_named_before_anything_runs(flag, value, capsys, tmp_path):
+    """The generated bench flags are checked by BenchConfig's own validation (one rule): exit 2, the field named,
+    no run folder made."""
+    out = tmp_path / "run"
+    assert main(["bench", flag, value, "--trials" if flag != "--trials" else "--seed", "3" if flag != "--trials"
+                 else "0", "--out", str(out)]) == 2
+    assert flag.lstrip("-").replace("-", "_") in capsys.readouterr().err and not out.exists()
 
 
 def test_an_unknown_plan_method_is_named_with_the_registered_ones(capsys, tmp_path):

@@ -192,3 +192,19 @@ def test_a_reader_that_leaves_early_gets_no_traceback():
     proc = subprocess.run([sys.executable, "-m", "agrnav", "list"], stdout=w, stderr=subprocess.PIPE, timeout=120)
     os.close(w)
     assert proc.returncode == 1 and b"Traceback" not in proc.stderr and b"BrokenPipe" not in proc.stderr
+
+
+def test_train_field_flags_and_overrides_are_one_path(tmp_path, monkeypatch):
+    """`--train.FIELD V` flags are generated from TrainConfig and parsed like `--override FIELD=V` (a flag wins)."""
+    from agrnav import cli
+
+    got = {}
+    monkeypatch.setattr("agrnav.training.train.train", lambda cfg: got.setdefault("cfg", cfg) and tmp_path)
+    rc = cli.main(["ssc", "train", "--config", "tiny", "--override", "epochs=3", "valid_sequences=[08]",
+                   "--train.epochs", "5", "--train.train-sequences", "00,r2_00", "--train.lr", "1e-4"])
+    cfg = got["cfg"]
+    assert rc == 0 and cfg.epochs == 5 and cfg.lr == 1e-4
+    assert cfg.train_sequences == ("00", "r2_00") and cfg.valid_sequences == ("08",)  # strings stay strings
+    assert "--train.max-time-s" in cli.build_parser(config_flags=True)._subparsers._group_actions[0].choices[
+        "ssc"]._subparsers._group_actions[0].choices["train"].format_help()
+    assert cli.main(["ssc", "train", "--config", "tiny", "--train.epochs", "many"]) == 2

@@ -7,6 +7,7 @@ that `agrnav --help` answers at once.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -154,7 +155,10 @@ def _write_json(where: str | None, obj) -> None:
 def _cmd_ssc_train(args) -> int:
     from agrnav.training.train import load_train_config, train
 
-    cfg = load_train_config(args.config, overrides=args.override or [], resume=args.resume)
+    # the generated --train.FIELD flags and --override KEY=VALUE are one path (agrnav.config.parse_field_text);
+    # the flags come after the overrides, so a flag wins
+    flags = [f"{k.split('.', 1)[1]}={v}" for k, v in field_flag_values(args).items() if k.startswith("train.")]
+    cfg = load_train_config(args.config, overrides=[*(args.override or []), *flags], resume=args.resume)
     out = train(cfg)
     if int(os.environ.get("RANK", "0")) == 0:  # under torchrun, one line, not one per rank
         print(f"training finished; checkpoints in {out}")
@@ -280,12 +284,9 @@ def _cmd_plan(args) -> int:
 def _cmd_bench(args) -> int:
     from agrnav.bench.navigation import bench_config_from_args, run_benchmark
 
-    cfg = bench_config_from_args(envs=args.envs, methods=args.methods, trials=args.trials, seed=args.seed,
-                                 workers=args.workers, out_dir=args.out, resume=args.resume,
-                                 keep_errors=args.keep_errors, backend=args.backend, address=args.address,
-                                 config_file=args.config, perception_dtype=args.perception_dtype,
-                                 checkpoints_dir=args.checkpoints, figure_trials=args.figure_trials,
-                                 fields=field_flag_values(args), plugins=args.plugin)
+    values = {f.name: getattr(args, f.name) for f in _bench_flag_fields()}
+    cfg = bench_config_from_args(config_file=args.config, fields=field_flag_values(args), plugins=args.plugin,
+                                 **values)
     out = run_benchmark(cfg, progress=True)
     summary = Path(out) / "summary.md"
     if summary.is_file():
@@ -369,7 +370,7 @@ def _add_data_commands(sub) -> None:
 
 
 
-def _add_ssc_commands(sub) -> None:
+def _add_ssc_commands(sub, config_flags: bool = True) -> None:
     """`agrnav ssc evaluate | train | train-fine | speed | export`."""
     ssc = sub.add_parser("ssc", help="semantic scene completion: train, evaluate, speed, export")
     ssc_sub = ssc.add_subparsers(dest="ssc_command", metavar="SUBCOMMAND")
@@ -393,6 +394,11 @@ def _add_ssc_commands(sub) -> None:
     p.add_argument("--config", required=True, help="YAML file, or a preset name: semantic_kitti, synthetic, tiny")
     p.add_argument("--override", nargs="*", metavar="KEY=VALUE", help="override config fields, e.g. epochs=2")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in out_dir")
+    if config_flags:  # every TrainConfig field as --train.FIELD (building them imports torch: only for this command)
+        from agrnav.config import add_field_flags
+        from agrnav.training.train import TrainConfig
+
+        add_field_flags(p, TrainConfig, "train")
     p.set_defaults(func=_cmd_ssc_train)
 
     p = ssc_sub.add_parser("train-fine", help="train the fine occupancy head (predictions at the map's 0.1 m) on a "
@@ -508,27 +514,52 @@ def _add_plan_command(sub) -> None:
 
 
 
+#: BenchConfig fields whose flag keeps the shorter name it always had (the long one works too).
+_BENCH_FLAG_ALIASES = {"out_dir": "--out", "checkpoints_dir": "--checkpoints"}
+#: BenchConfig fields that are not top-level flags: nested settings (their own --episode.* / --planner.* flags)
+#: and the plug-ins (--plugin, shared with the other commands).
+_BENCH_NOT_FLAGS = ("episode", "planner", "plugins")
+
+
+def _bench_flag_fields() -> list:
+    from agrnav.bench.bench_config import BenchConfig
+
+    return [f for f in dataclasses.fields(BenchConfig) if f.name not in _BENCH_NOT_FLAGS]
+
+
+def _add_bench_flags(p: argparse.ArgumentParser) -> None:
+    """One flag per top-level BenchConfig field, generated from the dataclass (its help text and default; lists
+    comma-separated, booleans as switches), so that the command line and the YAML config cannot drift apart."""
+    import typing
+
+    from agrnav.bench.bench_config import BenchConfig
+
+    hints = typing.get_type_hints(BenchConfig)
+    for f in _bench_flag_fields():
+        tp, names = hints[f.name], [f"--{f.name.replace('_', '-')}"]
+        if f.name in _BENCH_FLAG_ALIASES:
+            names.insert(0, _BENCH_FLAG_ALIASES[f.name])
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        kw: dict = {"dest": f.name, "default": None, "help": f"{f.metadata.get('help', '')} (default {default!r})"}
+        args = typing.get_args(tp)
+        if tp is bool:
+            kw["action"] = "store_true" if default is False else argparse.BooleanOptionalAction
+        elif typing.get_origin(tp) is typing.Literal:  # checked by BenchConfig's validate, the one rule
+            kw["metavar"] = "|".join(args)
+        elif typing.get_origin(tp) is tuple:
+            kw.update(type=_trial_list if args[0] is int else _csv_list, metavar="A,B")
+        elif tp is int:
+            kw["type"] = int
+        elif tp is float:
+            kw["type"] = float
+        p.add_argument(*names, **kw)
+
+
 def _add_run_commands(sub, config_flags: bool = True) -> None:
     """`agrnav bench`, `figures`, `demo`, `list`; `config_flags` as in `build_parser`."""
     p = sub.add_parser("bench", help="the navigation benchmark (the paper's Table 1)")
-    p.add_argument("--envs", type=_csv_list, help="comma-separated worlds (default square_room,corridor)")
-    p.add_argument("--methods", type=_csv_list,
-                   help="comma-separated methods (default fan,zhang,agrnav_nopred,opnet,agrnav)")
-    p.add_argument("--trials", type=_positive_int, help="trials per world and method (--trials 100 = paper)")
-    p.add_argument("--seed", type=int, help="benchmark seed; one seed reproduces the table")
-    p.add_argument("--workers", type=_positive_int, help="parallel worker processes")
-    p.add_argument("--out", help="output folder (default runs/bench)")
-    p.add_argument("--resume", action="store_true", help="skip trials already in OUT/results.jsonl")
-    p.add_argument("--keep-errors", action="store_true",
-                   help="with --resume, keep error / trial_timeout rows (default: run those trials again)")
-    p.add_argument("--backend", choices=["process", "ray"], help="process pool (default) or a Ray cluster")
-    p.add_argument("--address", help="Ray cluster address (with --backend ray)")
-    p.add_argument("--checkpoints", help="folder holding <model>/ checkpoints (sconet/, opnet/, ...) for the methods' "
-                                         "networks (default: the shipped ones)")
-    p.add_argument("--perception-dtype", metavar="auto|fp32|bf16|fp16",  # checked by the BenchConfig
-                   help="network precision (default auto: bf16 on a CPU with native bf16, else fp32)")
-    p.add_argument("--figure-trials", type=_trial_list, metavar="N,M",
-                   help="trials whose paths and heights are drawn in OUT/figures, their traces saved (default 0)")
+    if config_flags:
+        _add_bench_flags(p)
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
     _add_plugin_flag(p)  # BenchConfig.plugins: loaded here and in every worker
     if config_flags:  # every episode and planner setting as a flag, generated from the dataclasses
@@ -564,14 +595,15 @@ def _add_run_commands(sub, config_flags: bool = True) -> None:
 
 
 def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
-    """The `agrnav` parser; `config_flags=False` leaves out the ~100 generated `agrnav bench` setting
-    flags (building them imports the planner), for a command line that is not `bench`."""
+    """The `agrnav` parser; `config_flags=False` leaves out the generated setting flags of `agrnav bench`
+    (~100; building them imports the planner) and `agrnav ssc train` (building them imports torch), for a
+    command line that is neither."""
     parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
                                      "places: scene completion, map update, planning, benchmark.")
     parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_data_commands(sub)
-    _add_ssc_commands(sub)
+    _add_ssc_commands(sub, config_flags)
     _add_predict_command(sub)
     _add_replay_command(sub)
     _add_plan_command(sub)
@@ -581,7 +613,7 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(config_flags=bool(argv) and argv[0] == "bench")
+    parser = build_parser(config_flags=argv[:1] == ["bench"] or argv[:2] == ["ssc", "train"])
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         # `agrnav`, `agrnav data`, `agrnav ssc`: show the help of the level reached.

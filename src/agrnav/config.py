@@ -238,21 +238,45 @@ def field_flag_values(args) -> dict[str, str]:
     return {k.split(":", 1)[1]: v for k, v in vars(args).items() if k.startswith("config_field:") and v is not None}
 
 
+def parse_field_text(text: str, tp: Any, where: str) -> Any:
+    """The value a command line gives field type `tp` as `text` (a flag's value or `--override key=text`): YAML,
+    except that string fields keep the text as written (a sequence named '08' stays '08', not the integer 8),
+    a list of strings may be written `a,b` or `[a, b]`, and a float written `1e-6` (a string to YAML 1.1) is a
+    float. The result is then typed and checked like the same key in a YAML file (`_convert`)."""
+    import yaml
+
+    args = typing.get_args(tp)
+    stripped = text.strip()
+    is_null = stripped in ("null", "~", "None", "")
+    if tp is str or (str in args and type(None) in args):
+        return None if is_null and type(None) in args else text
+    if any(typing.get_origin(a) is tuple and typing.get_args(a)[:1] == (str,) for a in (tp, *args)):
+        if is_null and type(None) in args:
+            return None
+        inner = stripped[1:-1] if stripped.startswith("[") and stripped.endswith("]") else stripped
+        return [v.strip().strip("'\"") for v in inner.split(",") if v.strip()]
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise BadConfigError(f"{where}: expected a YAML value, found {text!r} ({e})") from None
+    if isinstance(value, str) and (float in args or tp is float):
+        try:  # YAML 1.1 reads "1e-6" (no dot) as a string
+            return float(value)
+        except ValueError:
+            pass
+    return value
+
+
 def apply_fields(cfg: T, values: dict[str, str], prefix: str) -> T:
     """`cfg` with the dotted fields under `prefix` set from their YAML texts (typed and checked as in a
     YAML file; an unknown name or a wrong type raises BadConfigError naming the flag)."""
-    import yaml
-
     leaves = {name: tp for name, tp, _d, _h in leaf_fields(type(cfg), prefix + ".")}
     for dotted, text in values.items():
         if not dotted.startswith(prefix + "."):
             continue
         if dotted not in leaves:
             raise BadConfigError(f"{flag_name(dotted)}: expected one of {sorted(map(flag_name, leaves))}")
-        try:
-            raw = yaml.safe_load(text)
-        except yaml.YAMLError as e:
-            raise BadConfigError(f"{flag_name(dotted)}: expected a YAML value, found {text!r} ({e})") from None
+        raw = parse_field_text(text, leaves[dotted], flag_name(dotted))
         value = _convert(raw, leaves[dotted], flag_name(dotted))
         cfg = _set_path(cfg, dotted[len(prefix) + 1:].split("."), value, flag_name(dotted))
     return cfg

@@ -90,6 +90,8 @@ def validate(cfg: BenchConfig) -> BenchConfig:
     if cfg.perception_dtype not in PERCEPTION_DTYPES:
         raise BadArgumentError(f"perception_dtype: expected one of {list(PERCEPTION_DTYPES)}, "
                                f"found {cfg.perception_dtype!r}")
+    if isinstance(cfg.confidence, bool) or not isinstance(cfg.confidence, (int, float)) or not 0 < cfg.confidence < 1:
+        raise BadArgumentError(f"confidence: expected a level between 0 and 1 (e.g. 0.95), found {cfg.confidence!r}")
     if cfg.trace_trials < 0:
         raise BadArgumentError(f"trace_trials: expected >= 0, found {cfg.trace_trials}")
     ft = cfg.figure_trials
@@ -118,25 +120,22 @@ def validate(cfg: BenchConfig) -> BenchConfig:
     return cfg
 
 
-def bench_config_from_args(envs=None, methods=None, trials=None, seed=None, workers=None, out_dir=None,
-                           resume=False, keep_errors=False, backend=None, address=None, config_file=None,
-                           perception_dtype=None, fields: dict[str, str] | None = None,
-                           plugins=None, checkpoints_dir=None, figure_trials=None) -> BenchConfig:
-    """BenchConfig from a YAML file (optional) overridden by the given, non-None command-line values and
-    by `fields`, {"episode.dt_s": "0.05", "planner.search.max_nodes": "50000", ...} (YAML texts); planner
-    fields start from the simulator's planner (`sim_planner_config`'s base) when the YAML names none."""
+def bench_config_from_args(config_file=None, fields: dict[str, str] | None = None, **values) -> BenchConfig:
+    """BenchConfig from a YAML file (optional) overridden by the given, non-None top-level field values (the
+    command line's `--trials 100`, `--envs a,b`, ...: BenchConfig field names; lists become tuples, and the
+    switches `resume` / `keep_errors` count only when True) and by `fields`, {"episode.dt_s": "0.05",
+    "planner.search.max_nodes": "50000", ...} (YAML texts); planner fields start from the simulator's planner
+    (`sim_planner_config`'s base) when the YAML names none."""
+    names = {f.name for f in dataclasses.fields(BenchConfig)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise BadArgumentError(f"bench_config_from_args: expected BenchConfig field names, found {unknown}")
     cfg = load_yaml(BenchConfig, config_file) if config_file else BenchConfig()
     changes: dict[str, Any] = {}
-    for name, value in (("envs", envs), ("methods", methods), ("trials", trials), ("seed", seed),
-                        ("workers", workers), ("out_dir", out_dir), ("backend", backend), ("address", address),
-                        ("perception_dtype", perception_dtype), ("plugins", plugins),
-                        ("checkpoints_dir", checkpoints_dir), ("figure_trials", figure_trials)):
-        if value is not None:
-            changes[name] = tuple(value) if name in ("envs", "methods", "plugins", "figure_trials") else value
-    if resume:
-        changes["resume"] = True
-    if keep_errors:
-        changes["keep_errors"] = True
+    for name, value in values.items():
+        if value is None or (name in ("resume", "keep_errors") and value is False):
+            continue
+        changes[name] = tuple(value) if isinstance(value, list) else value
     if changes:
         cfg = dataclasses.replace(cfg, **changes)
     if fields:

@@ -44,7 +44,7 @@ import numpy as np
 import torch
 import yaml
 
-from agrnav.config import from_dict, load_yaml, preset_names, register_preset, save_yaml, to_dict
+from agrnav.config import from_dict, load_yaml, parse_field_text, preset_names, register_preset, save_yaml, to_dict
 from agrnav.errors import BadArgumentError, BadConfigError, BadInputFileError
 from agrnav.training import ddp, tb_log
 from agrnav.training.losses import (
@@ -180,37 +180,12 @@ def _register_presets() -> None:
 _register_presets()
 
 
-def _field_types() -> dict[str, Any]:
-    return typing.get_type_hints(TrainConfig)
-
-
 def _parse_override(key: str, text: str) -> Any:
-    """The value of `key=text`: YAML, except that string fields keep the text as written
-    (so sequence '08' stays '08' instead of becoming the integer 8)."""
-    hints = _field_types()
+    """The value of `--override key=text`, by the command line's one rule (`agrnav.config.parse_field_text`)."""
+    hints = typing.get_type_hints(TrainConfig)
     if key not in hints:
         raise BadConfigError(f"--override {key}={text}: unknown key {key!r}; expected one of {sorted(hints)}")
-    tp = hints[key]
-    args = typing.get_args(tp)
-    stripped = text.strip()
-    is_null = stripped in ("null", "~", "None", "")
-    if tp is str or (str in args and type(None) in args):
-        return None if is_null and type(None) in args else text
-    if any(typing.get_origin(a) is tuple and typing.get_args(a)[:1] == (str,) for a in args):
-        if is_null:
-            return None
-        inner = stripped[1:-1] if stripped.startswith("[") and stripped.endswith("]") else stripped
-        return [s.strip().strip("'\"") for s in inner.split(",") if s.strip()]
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise BadConfigError(f"--override {key}={text}: not a valid YAML value ({e})") from None
-    if isinstance(value, str) and (float in args or tp is float):
-        try:  # YAML 1.1 reads "1e-6" (no dot) as a string
-            return float(value)
-        except ValueError:
-            pass
-    return value
+    return parse_field_text(text, hints[key], f"--override {key}={text}")
 
 
 def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...] = (),
