@@ -32,3 +32,10 @@ def expect(condition: bool, what: str, expected: object, found: object,
     """Raise `error` naming `what`, the expected and the found value, unless `condition` holds."""
     if not condition:
         raise error(f"{what}: expected {expected}, found {found}")
+
+
+def install_hint(extra: str) -> str:
+    """The install line of an optional extra, as the README gives it (torch pinned by constraints.txt): the one
+    wording every "optional package missing" error uses."""
+    return f'pip install -c constraints.txt -e ".[{extra}]"'
+

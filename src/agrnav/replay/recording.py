@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agrnav.errors import AgrnavError, BadArgumentError, BadInputFileError
+from agrnav.errors import AgrnavError, BadArgumentError, BadInputFileError, install_hint
 
 IMAGE = "sensor_msgs/msg/Image"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
@@ -40,7 +40,7 @@ POSE_TYPES = (ODOMETRY, POSE_STAMPED, POSE_COV_STAMPED)
 #: Depth encodings: name -> (numpy kind and size, metres per unit).
 DEPTH_ENCODINGS = {"16UC1": ("u2", 1e-3), "32FC1": ("f4", 1.0), "64FC1": ("f8", 1.0)}
 #: The install line of the optional dependencies.
-INSTALL_HINT = 'pip install -c constraints.txt -e ".[replay]"'
+INSTALL_HINT = install_hint("replay")
 
 
 def _rosbags():

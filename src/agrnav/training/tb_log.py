@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from agrnav.datasets.labels import CLASS_NAMES
-from agrnav.errors import BadConfigError
+from agrnav.errors import BadConfigError, install_hint
 
 #: The optional dependency group that installs the tensorboard package.
 EXTRA = "tb"
@@ -33,8 +33,7 @@ def require_tensorboard() -> None:
         from torch.utils.tensorboard import SummaryWriter  # noqa: F401
     except ImportError as e:
         raise BadConfigError(f"TrainConfig.tensorboard: expected the tensorboard package (install the {EXTRA!r} "
-                             f"extra: pip install -c constraints.txt -e \".[{EXTRA}]\"), found it missing "
-                             f"({e})") from None
+                             f"extra: {install_hint(EXTRA)}), found it missing ({e})") from None
 
 
 def open_writer(out_dir: str | Path):

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agrnav.errors import AgrnavError, BadArgumentError
+from agrnav.errors import AgrnavError, BadArgumentError, install_hint
 from agrnav.viz.palette import AIR_RGB, GROUND_RGB, class_rgb, distance_rgba, mode_rgb
 
 #: The optional extra that brings rerun-sdk.
@@ -62,7 +62,7 @@ def require_rerun():
         import rerun as rr
     except ImportError as e:
         raise AgrnavError(f"the 3D view (--rerun): expected the rerun-sdk package (install the {EXTRA!r} extra: "
-                          f"pip install -c constraints.txt -e \".[{EXTRA}]\"), found it missing ({e})") from None
+                          f"{install_hint(EXTRA)}), found it missing ({e})") from None
     return rr
 
 
