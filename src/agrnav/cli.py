@@ -251,7 +251,8 @@ def _cmd_replay(args) -> int:
         max_frames=args.max_frames, plan_every_s=args.plan_every_s, perceive_every_s=args.perceive_every_s,
         pose_tolerance_s=args.pose_tolerance_s, camera_offset_m=tuple(args.camera_offset) if args.camera_offset
         else None, camera_pitch_rad=args.camera_pitch, pixel_stride=args.pixel_stride,
-        map_bounds_m=tuple(args.map_bounds) if args.map_bounds else None, clock=args.clock, overwrite=args.overwrite)
+        map_bounds_m=tuple(args.map_bounds) if args.map_bounds else None, clock=args.clock, overwrite=args.overwrite,
+        rerun=args.rerun)
     from tqdm import tqdm
 
     bar = None
@@ -495,6 +496,9 @@ def _add_replay_command(sub) -> None:
     p.add_argument("--clock", default="header", choices=["header", "log"],
                    help="time of a message: its header stamp (default) or the recording's log time")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier replay in --out")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="also write the replay's 3D recording (robot, observed and "
+                   "predicted voxels, plans over time) to this file; open it with `rerun FILE.rrd` (optional extra "
+                   "viewer)")
     _add_plugin_flag(p)
     p.set_defaults(func=_cmd_replay)
 

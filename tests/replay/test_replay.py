@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +28,7 @@ from agrnav.sim.robot import RobotConfig  # noqa: E402
 from agrnav.world.camera import DepthCamera  # noqa: E402
 
 GOAL = (6.0, 0.0, 0.0)
+_TESTS = Path(__file__).resolve().parents[1]
 BOUNDS = (-10.0, -10.0, 10.0, 10.0)  # the world's box: the replayed map is then the simulator's grid
 
 
@@ -278,3 +280,37 @@ def test_a_ros2_bag_without_message_definitions_is_read_with_the_standard_ones(r
     m, base = np.load(tmp_path / "o" / "map.npz"), np.load(replays["ros1"][0] / "map.npz")
     assert summary["frames"]["fused"] == 10
     assert np.array_equal(m["log_odds"], base["log_odds"])  # the observed map does not depend on the network
+
+
+def test_rerun_recording_of_a_replay_holds_the_robot_maps_and_plans(rec, tmp_path):
+    """`--rerun FILE.rrd`: one robot position per fused frame, the maps and an event at every plan call, a
+    trajectory per plan that has one; the last observed voxels are the final map's (read back from the file)."""
+    pytest.importorskip("rerun")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rerun_reader", str(_TESTS / "viz" / "test_rerun_log.py"))
+    reader = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(reader)
+
+    d = tmp_path / "out"
+    summary = replay(_settings(rec["bags"]["ros1"], d, rerun=str(tmp_path / "replay.rrd")))
+    got = reader._read(tmp_path / "replay.rrd")
+    rows = [json.loads(line) for line in (d / "plans.jsonl").read_text().splitlines()]
+    fused = summary["frames"]["fused"]
+    assert len(got["robot/position"]) == fused == 10
+    assert len(got["map/observed"]) == len(got["map/predicted"]) == len(got["events"]) == len(rows) >= 1
+    assert len(got["plan/trajectory"]) == sum(r["trajectory"] != [] for r in rows) >= 1
+    np.testing.assert_allclose([t for t, _ in got["map/observed"]], [r["t_s"] for r in rows], atol=1e-6)
+    final = np.load(d / "map.npz")
+    # the maps are logged at the plan calls, the last of which comes before the last frames: no more voxels than
+    # the final map holds
+    assert 0 < got["map/observed"][-1][1]["Boxes3D:centers"] <= int(final["occupied"].sum())
+    assert got["world/goal"][0][0] is None  # static
+
+
+def test_rerun_target_is_checked_before_the_recording_is_read(rec, tmp_path):
+    from agrnav.errors import BadArgumentError
+
+    with pytest.raises(BadArgumentError):
+        replay(_settings(rec["bags"]["ros1"], tmp_path / "out", rerun=str(tmp_path / "replay.txt")))
+    assert not (tmp_path / "out").exists()

@@ -87,6 +87,7 @@ class ReplaySettings:
     map_bounds_m: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax; None: from the poses
     clock: str = "header"
     overwrite: bool = False
+    rerun: str | None = None           # also write a Rerun recording (.rrd) of the replay (the viewer extra)
 
 
 def _finite(v, what: str, positive: bool = False) -> float:
@@ -217,6 +218,10 @@ def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
 
     s = settings
     _check(s)
+    if s.rerun is not None:  # a bad target or a missing extra is said before the recording is read
+        from agrnav.viz.rerun_log import check_target
+
+        check_target(s.rerun)
     t_wall0 = time.perf_counter()
     base = EpisodeConfig()
     mount = CameraMount(s.camera_offset_m if s.camera_offset_m is not None else (0.0, 0.0, base.camera_height_m),
@@ -292,6 +297,11 @@ class _Run:
         self.maps = PlanningMaps(grid, cfg)
         self.maps_obs = None
         self.mcap = ReplayMcap(out / "replay.mcap")
+        self.rerun = None
+        if s.rerun is not None:
+            from agrnav.viz.rerun_log import RecordingSink
+
+            self.rerun = RecordingSink(s.rerun, grid, self.goal, cfg.robot.radius_m)
         self.rays_model: DepthRays | None = None
         self.pixels = PixelCounts()
         self.calls: list[dict] = []
@@ -344,6 +354,8 @@ class _Run:
                     t_last = t_ns
                     self.mcap.pose(t_ns, pose.position_m, pose.quaternion_xyzw)
                     t_rel = (t_ns - t_first) * 1e-9
+                    if self.rerun is not None:
+                        self.rerun.pose(t_rel, pose.position_m)
                     if self.prediction is not None and (next_perc is None or t_ns >= next_perc):
                         self._perceive(index, t_ns, t_rel, pose, surface)
                         next_perc = _next_due(t_first, t_ns, perc_ns)
@@ -364,6 +376,8 @@ class _Run:
                 self.wall["write"] += time.perf_counter() - t0
             finally:
                 self.mcap.close()
+                if self.rerun is not None:
+                    self.rerun.close()
         return self._finish(counts, pose_rules, t_first, t_last)
 
     # ----- perception --------------------------------------------------------------------------------
@@ -436,6 +450,12 @@ class _Run:
         t1 = time.perf_counter()
         self.mcap.voxels(t_ns, *self._voxel_centres())
         self.mcap.plan(t_ns, samples, status, message, fallback, duration, pose.position_m, self.goal)
+        if self.rerun is not None:
+            pred = self.prediction
+            self.rerun.maps(t_rel, self.omap.occupied(), pred.predicted if pred is not None
+                            else np.zeros(self.grid.shape, bool),
+                            pred.layer.classes if pred is not None else np.zeros(self.grid.shape, np.uint8))
+            self.rerun.plan(t_rel, samples, [r[4] for r in row_traj], status, fallback)
         self.wall["write"] += time.perf_counter() - t1
         return {"plan": self.n_plans - 1, "frame": index, "t_s": t_rel, "stamp_ns": t_ns, "pose": _pose_dict(pose),
                 "velocity_mps": [float(v) for v in pose.velocity_mps], "goal_m": [float(v) for v in self.goal],

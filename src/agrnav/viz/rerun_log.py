@@ -268,6 +268,72 @@ def log_trace(rec, trace: dict, path_every_s: float = 0.25) -> dict[str, int]:
     return counts
 
 
+class RecordingSink:
+    """A Rerun recording written while a recording is replayed (`agrnav replay --rerun FILE.rrd`): the entities of
+    an episode's recording that a replay has, on the same `sim_time` line (seconds since the first fused frame):
+    `robot/position` at every fused frame and `robot/path` every `path_every_s`; at every plan call `map/observed`,
+    `map/predicted` (by class), `plan/trajectory` (by mode) and an `events` line with the plan's status; the goal as
+    `world/goal`. There is no `world/obstacles`: a recording has no ground truth."""
+
+    def __init__(self, path, grid, goal_m, robot_radius_m: float = 0.3, path_every_s: float = 0.25) -> None:
+        self.rr = require_rerun()
+        self.path = check_target(path)
+        self.rec = new_recording(self.path)
+        self.grid, self.radius, self.path_every_s = grid, float(robot_radius_m), float(path_every_s)
+        self.origin = np.asarray(grid.origin_m, dtype=float)
+        self.rec.log("world/goal", self.rr.Points3D([np.asarray(goal_m, dtype=float)], radii=0.25,
+                                                    colors=[(230, 200, 0)], labels=["goal"]), static=True)
+        self._path: list[np.ndarray] = []
+        self._last_path_t: float | None = None
+        self.counts = dict.fromkeys(("robot/position", "robot/path", "map/observed", "map/predicted",
+                                     "plan/trajectory", "events"), 0)
+
+    def pose(self, t_s: float, position_m) -> None:
+        rr, p = self.rr, np.asarray(position_m, dtype=float).reshape(3)
+        self.rec.set_time(TIMELINE, duration=float(t_s))
+        self.rec.log("robot/position", rr.Points3D([p + np.array([0.0, 0.0, self.radius])], radii=self.radius,
+                                                   colors=[(40, 40, 40)]))
+        self.counts["robot/position"] += 1
+        self._path.append(p)
+        if len(self._path) > 1 and (self._last_path_t is None or t_s - self._last_path_t >= self.path_every_s):
+            self.rec.log("robot/path", rr.LineStrips3D([np.array(self._path)], colors=[(60, 60, 60)], radii=0.05))
+            self.counts["robot/path"] += 1
+            self._last_path_t = float(t_s)
+
+    def maps(self, t_s: float, occupied, predicted, predicted_classes) -> None:
+        """The observed occupied voxels and the predicted ones (bool / uint8 grids of the map)."""
+        rr, shape, voxel = self.rr, self.grid.shape, self.grid.voxel_m
+        self.rec.set_time(TIMELINE, duration=float(t_s))
+        flat = np.flatnonzero(np.asarray(occupied, dtype=bool).reshape(-1))
+        self.rec.log("map/observed", _voxel_boxes(rr, flat, shape, self.origin, voxel,
+                                                  _rgba(np.full((len(flat), 3), 95, dtype=np.uint8), 230)))
+        flat = np.flatnonzero(np.asarray(predicted, dtype=bool).reshape(-1))
+        cls = np.asarray(predicted_classes).reshape(-1)[flat]
+        self.rec.log("map/predicted", _voxel_boxes(rr, flat, shape, self.origin, voxel, _rgba(class_rgb(cls), 170)))
+        self.counts["map/observed"] += 1
+        self.counts["map/predicted"] += 1
+
+    def plan(self, t_s: float, samples_m, on_ground, status: str, fallback: bool) -> None:
+        """A plan call: the trajectory (positions [N, 3], on-ground flags [N]; empty when it failed), its status."""
+        rr = self.rr
+        self.rec.set_time(TIMELINE, duration=float(t_s))
+        pts = np.asarray(samples_m, dtype=float).reshape(-1, 3)
+        if len(pts) > 1:
+            strips, colours = _mode_strips(pts, (~np.asarray(on_ground, dtype=bool)).astype(np.uint8))
+            self.rec.log("plan/trajectory", rr.LineStrips3D(strips, colors=colours, radii=0.04))
+            self.counts["plan/trajectory"] += 1
+        note = " (fallback: planned on the observed map alone)" if fallback else ""
+        self.rec.log("events", rr.TextLog(f"t = {t_s:.2f} s: plan {status}{note}",
+                                          level="INFO" if status == "OK" else "WARN"))
+        self.counts["events"] += 1
+
+    def close(self) -> None:
+        try:
+            self.rec.flush()
+        finally:
+            self.rec.disconnect()
+
+
 def log_episode(trace: dict, world, path, path_every_s: float = 0.25) -> Path:
     """Write the recording of one episode (`world` and its `trace`) to `path` (.rrd); returns the path.
     The entities are in the module docstring."""
