@@ -167,3 +167,50 @@ def test_segmentation_head_eval_folds_batch_norm_exactly():
         y = h + sum(br.bn2(br.conv2(F.relu(br.bn1(br.conv1(h))))) for br in head.branches)
         reference = head.conv_out(F.relu(y))
         torch.testing.assert_close(head(x), reference, rtol=1e-5, atol=1e-5)
+
+
+def test_the_head_folds_batch_norm_once_and_again_after_a_change():
+    """Eval-mode folding equals conv + BN; the folded weights are reused while nothing changes, recomputed after an
+    optimiser step, a load_state_dict or a dtype change (never stale)."""
+    import torch
+
+    from agrnav.perception.blocks import SegmentationHead3d
+
+    torch.manual_seed(0)
+    head = SegmentationHead3d(5)
+    x = torch.randn(1, 1, 8, 8, 4)
+    head.train()
+    for _ in range(3):  # give the running statistics values other than 0 / 1
+        head(torch.randn(2, 1, 8, 8, 4))
+    head.eval()
+
+    def reference(h, v):
+        y = torch.relu(h.conv_in(v))
+        z = y
+        for br in h.branches:
+            z = z + br.bn2(br.conv2(torch.relu(br.bn1(br.conv1(y)))))
+        return h.conv_out(torch.relu(z))
+
+    with torch.no_grad():
+        torch.testing.assert_close(head(x), reference(head, x), rtol=1e-5, atol=1e-5)
+        first = head.branches[0]._folded()
+        head(x)
+        assert head.branches[0]._folded() is first  # cached
+        with torch.inference_mode():
+            head(x)
+        assert head.branches[0]._folded() is first
+        head.branches[0].conv1.weight.add_(0.1)  # in place, as an optimiser step
+        torch.testing.assert_close(head(x), reference(head, x), rtol=1e-5, atol=1e-5)
+        assert head.branches[0]._folded() is not first
+        other = SegmentationHead3d(5)
+        head.load_state_dict(other.state_dict())
+        torch.testing.assert_close(head(x), reference(head, x), rtol=1e-5, atol=1e-5)
+        head.double()
+        torch.testing.assert_close(head(x.double()), reference(head, x.double()), rtol=1e-9, atol=1e-9)
+    # folded inside inference mode, used outside it with gradients on the input
+    head.float()
+    with torch.inference_mode():
+        head(x)
+    xg = x.clone().requires_grad_(True)
+    head(xg).sum().backward()
+    assert xg.grad is not None and torch.isfinite(xg.grad).all()

@@ -104,22 +104,34 @@ class _DilatedBranch(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.training:
             return self.bn2(self.conv2(F.relu(self.bn1(self.conv1(x)))))
-        # eval: batch norm is an affine map with frozen statistics; folding it into the conv weights
-        # gives the same result without two passes over the 3D volume (the head is ~90 % of the cost)
+        # eval: batch norm is an affine map with frozen statistics; folded into the conv weights it gives the
+        # same result without two passes over the 3D volume (the head is ~90 % of the cost). Folded once and
+        # kept while the weights, statistics, device and dtype stay what they were (`_folded`).
         d = self.conv1.dilation
-        w1, b1 = _fold_bn(self.conv1, self.bn1)
-        w2, b2 = _fold_bn(self.conv2, self.bn2)
+        (w1, b1), (w2, b2) = self._folded()
         h = F.relu(F.conv3d(x, w1, b1, padding=self.conv1.padding, dilation=d))
         return F.conv3d(h, w2, b2, padding=self.conv2.padding, dilation=d)
 
+    def _tensors(self) -> tuple[torch.Tensor, ...]:
+        return tuple(t for m in (self.conv1, self.bn1, self.conv2, self.bn2)
+                     for t in (*m.parameters(recurse=False), *m.buffers(recurse=False)) if t.is_floating_point())
 
-def _fold_bn(conv: nn.Conv3d, bn: nn.BatchNorm3d) -> tuple[torch.Tensor, torch.Tensor]:
-    """Weights and bias of conv followed by eval-mode BN: BN(conv(x)) == conv3d(x, w, b)."""
-    scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)  # [C_out]
-    bias = bn.bias - bn.running_mean * scale
-    if conv.bias is not None:
-        bias = bias + conv.bias * scale
-    return conv.weight * scale.view(-1, 1, 1, 1, 1), bias
+    def _folded(self):
+        """((w1, b1), (w2, b2)) of the two conv + eval-BN pairs (`torch.nn.utils.fusion.fuse_conv_bn_weights`),
+        computed again only when one of the tensors changed (in place: optimiser steps, load_state_dict; or
+        replaced: .to(device / dtype)), told by their storage and version counters."""
+        from torch.nn.utils.fusion import fuse_conv_bn_weights
+
+        key = tuple((t.data_ptr(), t._version, t.dtype, t.device) for t in self._tensors())
+        cached = getattr(self, "_fold_cache", None)
+        if cached is None or cached[0] != key:
+            # normal (not inference-mode) tensors, so that a later eval forward outside inference mode may use them
+            with torch.inference_mode(False), torch.no_grad():
+                pairs = tuple(tuple(v.detach() for v in fuse_conv_bn_weights(
+                    c.weight, c.bias, b.running_mean, b.running_var, b.eps, b.weight, b.bias))
+                    for c, b in ((self.conv1, self.bn1), (self.conv2, self.bn2)))
+            self._fold_cache = (key, pairs)
+        return self._fold_cache[1]
 
 
 class SegmentationHead3d(nn.Module):
