@@ -61,6 +61,9 @@ def test_the_untrained_head_scores_as_the_block_rule_and_training_moves_it(fine_
     assert [r["step"] for r in rows] == [15, 30, 45]
     with pytest.raises(BadArgumentError, match="new or empty folder"):
         train_fine(cfg, log=lambda s: None)
+    with pytest.raises(BadArgumentError, match="trainer state"):
+        train_fine(FineTrainConfig(**{**cfg.__dict__, "out_dir": str(tmp_path / "none")}), resume=True,
+                   log=lambda s: None)
 
 
 def test_data_without_fine_windows_or_a_one_channel_base_is_refused(fine_data, tmp_path):

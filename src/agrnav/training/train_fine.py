@@ -20,7 +20,8 @@ head's IoU.
 
 Output folder: `best/` and `last/` (fine-head checkpoints: model.safetensors + config.yaml, its
 `extra` naming the base checkpoint and the metrics), `last/trainer_state.pt` (optimizer, step,
-elapsed time, best so far) for `resume`, `train_log.jsonl` (one row per validation). A network uses
+elapsed time, best so far) for `resume` (which continues from the last validation; its batches are drawn from a
+stream seeded with seed + step, not the uninterrupted run's), `train_log.jsonl` (one row per validation). A network uses
 its head when the head is copied into its checkpoint folder as `fine/`.
 """
 
@@ -165,6 +166,8 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
         torch.set_num_threads(cfg.num_threads)
     out = Path(cfg.out_dir)
     state_path = out / "last" / "trainer_state.pt"
+    if resume and not state_path.is_file():  # said before anything is read or written
+        raise BadArgumentError(f"{state_path}: resume expected the trainer state of a previous run, found none")
     if out.exists() and any(out.iterdir()) and not resume:
         raise BadArgumentError(f"train_fine.out_dir: expected a new or empty folder, found {out} (resume continues it)")
     out.mkdir(parents=True, exist_ok=True)
@@ -179,7 +182,7 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
     head = FineOccupancyHead(hcfg)
     opt = torch.optim.Adam(head.parameters(), lr=cfg.lr)
     step, elapsed0, best = 0, 0.0, None
-    if resume and state_path.is_file():
+    if resume:
         st = torch.load(state_path, map_location="cpu", weights_only=True)
         head.load_state_dict(st["head"])
         opt.load_state_dict(st["optimizer"])
