@@ -207,8 +207,19 @@ def test_the_head_folds_batch_norm_once_and_again_after_a_change():
         torch.testing.assert_close(head(x), reference(head, x), rtol=1e-5, atol=1e-5)
         head.double()
         torch.testing.assert_close(head(x.double()), reference(head, x.double()), rtol=1e-9, atol=1e-9)
+    # weights moved inside inference mode have no version counter: folded at every call, still right
+    with torch.inference_mode():
+        head.float()
+        torch.testing.assert_close(head(x), reference(head, x), rtol=1e-5, atol=1e-5)
+    # the cached fold is exactly the per-call fold (bit for bit: the rows measured before it stay reproducible)
+    head = SegmentationHead3d(5).eval()
+    with torch.no_grad():
+        br = head.branches[1]
+        (w1, b1), (w2, b2) = br._folded()
+        from agrnav.perception.blocks import _fold_bn
+
+        assert torch.equal(w1, _fold_bn(br.conv1, br.bn1)[0]) and torch.equal(b2, _fold_bn(br.conv2, br.bn2)[1])
     # folded inside inference mode, used outside it with gradients on the input
-    head.float()
     with torch.inference_mode():
         head(x)
     xg = x.clone().requires_grad_(True)

@@ -117,21 +117,35 @@ class _DilatedBranch(nn.Module):
                      for t in (*m.parameters(recurse=False), *m.buffers(recurse=False)) if t.is_floating_point())
 
     def _folded(self):
-        """((w1, b1), (w2, b2)) of the two conv + eval-BN pairs (`torch.nn.utils.fusion.fuse_conv_bn_weights`),
-        computed again only when one of the tensors changed (in place: optimiser steps, load_state_dict; or
-        replaced: .to(device / dtype)), told by their storage and version counters."""
-        from torch.nn.utils.fusion import fuse_conv_bn_weights
-
-        key = tuple((t.data_ptr(), t._version, t.dtype, t.device) for t in self._tensors())
+        """((w1, b1), (w2, b2)) of the two conv + eval-BN pairs (`_fold_bn`), computed again only when one of the
+        tensors changed (in place: optimiser steps, load_state_dict; or replaced: .to(device / dtype)), told by
+        their storage and version counters; weights made inside inference mode have no version counter and are
+        folded at every call."""
+        tensors = self._tensors()
+        if any(t.is_inference() for t in tensors):  # made inside inference mode: no version counter, no cache
+            return tuple(_fold_bn(c, b) for c, b in ((self.conv1, self.bn1), (self.conv2, self.bn2)))
+        key = tuple((t.data_ptr(), t._version, t.dtype, t.device) for t in tensors)
         cached = getattr(self, "_fold_cache", None)
         if cached is None or cached[0] != key:
             # normal (not inference-mode) tensors, so that a later eval forward outside inference mode may use them
             with torch.inference_mode(False), torch.no_grad():
-                pairs = tuple(tuple(v.detach() for v in fuse_conv_bn_weights(
-                    c.weight, c.bias, b.running_mean, b.running_var, b.eps, b.weight, b.bias))
-                    for c, b in ((self.conv1, self.bn1), (self.conv2, self.bn2)))
+                pairs = tuple(tuple(v.detach() for v in _fold_bn(c, b))
+                              for c, b in ((self.conv1, self.bn1), (self.conv2, self.bn2)))
             self._fold_cache = (key, pairs)
         return self._fold_cache[1]
+
+
+def _fold_bn(conv: nn.Conv3d, bn: nn.BatchNorm3d) -> tuple[torch.Tensor, torch.Tensor]:
+    """Weights and bias of conv followed by eval-mode BN: BN(conv(x)) == conv3d(x, w, b).
+
+    Written out rather than torch's `fuse_conv_bn_weights`, which takes rsqrt where this divides by sqrt: its
+    outputs differ by ~1e-7, which changed 50 of 200 closed-loop trials of a 100-trial run (the fine-head run,
+    `benchmarks/results/bench100_fine.*`); these two lines keep every row measured before bit for bit."""
+    scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)  # [C_out]
+    bias = bn.bias - bn.running_mean * scale
+    if conv.bias is not None:
+        bias = bias + conv.bias * scale
+    return conv.weight * scale.view(-1, 1, 1, 1, 1), bias
 
 
 class SegmentationHead3d(nn.Module):
