@@ -7,7 +7,7 @@ methods:
 trials: 100
 seed: 0
 workers: 2
-out_dir: /work/runs/bench100_r2fine08
+out_dir: /work/runs/bench100_r2fine08b
 resume: false
 keep_errors: false
 trial_time_limit_s: 300.0
