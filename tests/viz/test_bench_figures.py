@@ -100,6 +100,20 @@ def test_chosen_trials_are_traced_drawn_and_redrawn(tmp_path, capsys):
         redraw_figures(out, trials=[3])
     with pytest.raises(BadInputFileError, match="results.jsonl"):
         redraw_figures(tmp_path / "nothing_here")
+    # a folder that a live benchmark is writing is refused, a stale lock taken over
+    import subprocess
+    import sys
+
+    writer = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(writer.pid))
+        with pytest.raises(BadArgumentError, match="no other run writing"):
+            redraw_figures(out, trials=[5])
+    finally:
+        writer.kill()
+        writer.wait()
+    (out / ".lock").write_text("999999999")
+    assert redraw_figures(out, trials=[5]) and not (out / ".lock").exists()
 
 
 def test_figure_trials_from_the_command_line_are_checked():

@@ -28,7 +28,8 @@ def redraw_figures(run_dir: str | Path, trials=None) -> list[Path]:
     """Draw the figures of a benchmark run folder again from its rows and traces (`agrnav figures`):
     the paths and heights of `trials` (default the run's `figure_trials`), every one of which must have
     a saved trace, and the bars; returns the figure paths. The run's plug-ins are loaded first (their
-    worlds are drawn from `make_world` like the shipped ones)."""
+    worlds are drawn from `make_world` like the shipped ones). A folder a benchmark is still writing (its lock held
+    by a live process) is refused."""
     from agrnav.bench.report import summarize
     from agrnav.errors import BadInputFileError
     from agrnav.plugins import load_plugins
@@ -51,10 +52,14 @@ def redraw_figures(run_dir: str | Path, trials=None) -> list[Path]:
     if missing:
         raise BadArgumentError(f"trials: expected trials with saved traces in {run / 'traces'} ({saved}), found "
                                f"{missing} without one (agrnav bench --figure-trials N saves them)")
-    rows = _table_rows(cfg, _unique(read_rows(run / "results.jsonl")))
-    if not rows:
-        raise BadInputFileError(f"{run / 'results.jsonl'}: expected rows of the run's worlds and methods, found none")
-    return plot_benchmark(run, rows, summarize(rows, cfg.confidence), trials=sorted(set(chosen)))
+    from agrnav.folder_lock import FolderLock
+
+    with FolderLock(run / ".lock"):  # not while a benchmark is still writing the folder
+        rows = _table_rows(cfg, _unique(read_rows(run / "results.jsonl")))
+        if not rows:
+            raise BadInputFileError(f"{run / 'results.jsonl'}: expected rows of the run's worlds and methods, "
+                                    f"found none")
+        return plot_benchmark(run, rows, summarize(rows, cfg.confidence), trials=sorted(set(chosen)))
 
 
 def demo(out_dir: str | Path = "out/demo", seed: int = 0, method: str = "agrnav", env: str = "square_room",
