@@ -222,19 +222,26 @@ class Predictor:
         occupancy-only ones). Thresholding p_occupied at t gives a confidence rule (the simulator's
         `prediction_min_confidence`); `p >= 0.5` differs from `predict`'s argmax only where no single
         non-empty class beats empty although all of them together do."""
-        raw = self._raw_logits(occupancy, free)
+        p_occ, classes, _ = self._proba(self._raw_logits(occupancy, free))
+        return p_occ, classes
+
+    def predict_occupancy_logit(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> np.ndarray:
+        """float32 [X,Y,Z]: log p(not empty) - log p(empty) of one window, from the same pass as `predict_proba`
+        (what the fine head reads of the network; its training caches exactly this)."""
+        return self._proba(self._raw_logits(occupancy, free))[2]
+
+    def _proba(self, raw: torch.Tensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p_occupied, classes, occupancy logit), each [X,Y,Z], of raw logits [C,X,Y,Z] (one numba pass)."""
         # rows of C logits: no copy from a channels-last head (already [X,Y,Z,C] in memory), one otherwise
         rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
-        p_occ, classes, bad, _ = _proba_rows(rows)
+        p_occ, classes, bad, occ_logit = _proba_rows(rows)
         if bad:
             raise self._not_finite(int(bad))
-        p_occ = p_occ.reshape(self.grid_shape)
         if self.semantic:
             classes = classes.reshape(self.grid_shape)
         else:
             classes = np.full(self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
-        return p_occ.astype(np.float32, copy=False), classes
-
+        return p_occ.reshape(self.grid_shape), classes, occ_logit.reshape(self.grid_shape)
 
     def predict_fine(self, occupancy: np.ndarray, free: np.ndarray | None, fine_occupancy: np.ndarray,
                      fine_free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -248,27 +255,16 @@ class Predictor:
                                    f"with a fine/ folder, or attach_fine_head)")
         fshape = self.fine_shape
         fo, ff = (self._checked(g, n, fshape) for g, n in ((fine_occupancy, "fine_occupancy"),
-                                                                 (fine_free, "fine_free")))
-        x = self._as_input(occupancy, free)
+                                                           (fine_free, "fine_free")))
         fx = torch.from_numpy(np.stack([fo, ff]).astype(np.float32)).unsqueeze(0).to(self.device, self.dtype)
-        with torch.inference_mode():
-            raw = self.model(x)[0]
-        rows = raw.permute(1, 2, 3, 0).float().contiguous().numpy().reshape(-1, raw.shape[0])
-        p_occ, classes, bad, occ_logit = _proba_rows(rows)
-        if bad:
-            raise self._not_finite(int(bad))
+        p_occ, classes, occ_logit = self._proba(self._raw_logits(occupancy, free))
         with torch.inference_mode():  # the head from the occupancy logit of the same pass (no second reduction)
-            logit = torch.from_numpy(occ_logit.reshape(1, *self.grid_shape))
-            fine = self.fine_head.forward_occupancy(logit, fx)[0].float()
+            fine = self.fine_head.forward_occupancy(torch.from_numpy(occ_logit[None]), fx)[0].float()
         if not bool(torch.isfinite(fine).all()):
             raise self._not_finite(int((~torch.isfinite(fine)).sum()))
-        p_occ = p_occ.reshape(self.grid_shape)
-        classes = classes.reshape(self.grid_shape) if self.semantic else np.full(
-            self.grid_shape, OCCUPIED_NO_SEMANTICS, dtype=np.uint8)
         k = self.fine_factor
         p_fine = torch.sigmoid(fine).numpy().astype(np.float32, copy=False)
-        cls_fine = classes.repeat(k, 0).repeat(k, 1).repeat(k, 2)
-        return p_occ.astype(np.float32, copy=False), classes, p_fine, cls_fine
+        return p_occ, classes, p_fine, classes.repeat(k, 0).repeat(k, 1).repeat(k, 2)
 
 
 def _argmax_classes(logits: torch.Tensor) -> tuple[np.ndarray, int]:

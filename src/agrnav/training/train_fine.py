@@ -44,7 +44,7 @@ from agrnav.perception.fine_head import (
     FineHeadConfig,
     FineOccupancyHead,
     build_fine_head,
-    coarse_occupancy_logit,
+    upsample_blocks,
 )
 from agrnav.training.fine_config import FineTrainConfig
 
@@ -82,15 +82,17 @@ class FineFrames:
                 torch.from_numpy(m.astype(bool)))
 
 
-def load_fine_frames(data_root, sequences, predictor, floor_layers: int, max_frames: int | None = None) -> FineFrames:
-    """Read the frames of `sequences` that have a fine window, run the frozen network on each (once)."""
+def load_fine_frames(data_root, sequences, predictor, floor_layers: int, max_frames: int | None = None,
+                     factor: int = FineHeadConfig.factor) -> FineFrames:
+    """Read the frames of `sequences` that have a fine window (`factor` fine voxels per window voxel along each
+    axis), run the frozen network on each (once; its occupancy logit as the Predictor gives it in the loop)."""
     from agrnav.datasets.semantic_kitti import list_frames, read_frame, sequence_name
 
     if predictor.in_channels != 2:
         raise BadArgumentError(f"base: expected a 2-channel network (occupied, observed free), found in_channels "
                                f"{predictor.in_channels}")
-    shape, k = predictor.grid_shape, 2
-    fshape = tuple(n * k for n in shape)
+    shape = predictor.grid_shape
+    fshape = tuple(n * factor for n in shape)
     rows: dict[str, list] = {n: [] for n in ("coarse", "fine_occ", "fine_free", "target", "scored")}
     for seq in sequences:
         sdir = Path(data_root) / "sequences" / sequence_name(seq)
@@ -105,12 +107,10 @@ def load_fine_frames(data_root, sequences, predictor, floor_layers: int, max_fra
             f = read_frame(fdir, fid, shape=fshape, require_labels=True)
             if c.free is None or f.free is None or f.occluded is None:
                 raise BadInputFileError(f"{fdir}/{fid}: expected .free and .occluded files beside .bin")
-            x = predictor._as_input(c.input, c.free)
-            with torch.inference_mode():
-                occ_logit = coarse_occupancy_logit(predictor.model(x).float())[0]
             scored = f.occluded.astype(bool) & ~f.invalid.astype(bool)
             scored[:, :, :floor_layers] = False
-            rows["coarse"].append(occ_logit.clamp(-60, 60).numpy().astype(np.float16))
+            rows["coarse"].append(np.clip(predictor.predict_occupancy_logit(c.input, c.free), -60, 60)
+                                  .astype(np.float16))
             for name, g in (("fine_occ", f.input), ("fine_free", f.free), ("target", f.label > 0), ("scored", scored)):
                 rows[name].append(np.packbits(np.asarray(g, dtype=bool).ravel()))
     if not rows["coarse"]:
@@ -152,7 +152,7 @@ def evaluate_head(head: FineOccupancyHead, frames: FineFrames, batch_size: int =
         with torch.inference_mode(), torch.autocast("cpu", torch.bfloat16, enabled=amp):
             logit = head.forward_occupancy(c, x).float()
         head_c += scores(logit >= 0, t, m)
-        block = c.repeat_interleave(k, 1).repeat_interleave(k, 2).repeat_interleave(k, 3) >= 0
+        block = upsample_blocks(c, k) >= 0
         block_c += scores(block, t, m)
     return {"head": prf(head_c), "block": prf(block_c)}
 
@@ -175,10 +175,10 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
     torch.manual_seed(cfg.seed)
     base = Predictor.from_checkpoint(cfg.base, dtype="auto", fine=False)
     t_load = time.perf_counter()
-    train = load_fine_frames(cfg.data_root, cfg.train_sequences, base, cfg.floor_layers)
-    valid = load_fine_frames(cfg.data_root, cfg.valid_sequences, base, cfg.floor_layers)
+    hcfg = FineHeadConfig(coarse_z=base.grid_shape[2], in_channels=2, hidden=cfg.hidden)
+    train = load_fine_frames(cfg.data_root, cfg.train_sequences, base, cfg.floor_layers, factor=hcfg.factor)
+    valid = load_fine_frames(cfg.data_root, cfg.valid_sequences, base, cfg.floor_layers, factor=hcfg.factor)
     log(f"frames: train {len(train)}, valid {len(valid)} ({time.perf_counter() - t_load:.0f} s with the base network)")
-    hcfg = FineHeadConfig(coarse_z=base.grid_shape[2], factor=2, in_channels=2, hidden=cfg.hidden)
     head = FineOccupancyHead(hcfg)
     opt = torch.optim.Adam(head.parameters(), lr=cfg.lr)
     step, elapsed0, best = 0, 0.0, None
@@ -194,11 +194,11 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
         return elapsed0 + time.perf_counter() - t0
 
     extra = {"base": str(cfg.base), "base_model": base.model_name, "train_frames": len(train),
-             "valid_frames": len(valid), "fine_voxel_m": base.voxel_m / 2}
+             "valid_frames": len(valid), "fine_voxel_m": base.voxel_m / hcfg.factor}
 
     def save(folder: Path, metrics: dict) -> None:
         save_checkpoint(folder, head, FINE_HEAD_NAME, to_dict(hcfg), {**extra, "metrics": metrics, "step": step},
-                        grid_shape=train.fine_shape, voxel_m=base.voxel_m / 2, builder=build_fine_head)
+                        grid_shape=train.fine_shape, voxel_m=base.voxel_m / hcfg.factor, builder=build_fine_head)
 
     losses: list[float] = []
     while True:
