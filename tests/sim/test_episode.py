@@ -104,7 +104,7 @@ def test_incremental_planning_maps_equal_a_global_recompute():
         occ = occ.copy()
         occ[lo[0]:lo[0] + 8, lo[1]:lo[1] + 8, lo[2]:lo[2] + 5] ^= rng.random((8, 8, 5)) < 0.2
         maps.refresh(occ)
-        assert np.array_equal(maps.inflated, inflate(occ, 0.1, 0.4))
+        assert np.array_equal(maps.inflated, inflate(occ, 0.1, 0.4, cfg.body_rise_m, cfg.map_walls))
         assert np.allclose(maps.esdf.distance, signed_distance(occ, 0.1, 1.0), atol=1e-6)
         # the gather test against the raw grid agrees with the dilated map at random points
         pts = rng.uniform([0, 0, 0], [4.0, 3.6, 1.2], size=(200, 3))

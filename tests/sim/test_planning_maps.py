@@ -11,10 +11,13 @@ from agrnav.sim.episode_config import EpisodeConfig
 from agrnav.sim.planning_maps import PlanningMaps
 
 
+@pytest.mark.parametrize("clearance", ["capsule", "ball"])
 @pytest.mark.parametrize("margin_m", [0.0, 0.2, 0.3])
-def test_predicted_voxels_get_their_own_margin(margin_m):
+def test_predicted_voxels_get_their_own_margin(margin_m, clearance):
     grid = GridSpec((0.0, 0.0, 0.0), 0.1, (40, 36, 12))
-    cfg = EpisodeConfig(inflation_m=0.4, prediction_inflation_m=margin_m, local_box_half_m=1.5)
+    cfg = EpisodeConfig(inflation_m=0.4, prediction_inflation_m=margin_m, local_box_half_m=1.5,
+                        body_clearance=clearance)
+    rise, walls = cfg.body_rise_m, cfg.map_walls
     maps = PlanningMaps(grid, cfg)
     rng = np.random.default_rng(11)
     observed = np.zeros(grid.shape, bool)
@@ -30,7 +33,7 @@ def test_predicted_voxels_get_their_own_margin(margin_m):
         maps.refresh(combined, None if k % 2 == 0 else (2.0, 1.8, 0.0), observed)
         if k % 2 == 1:
             maps.refresh(combined, None, observed)  # settle changes outside the local box
-        want = inflate(observed, 0.1, 0.4) | inflate(combined, 0.1, margin_m)
+        want = inflate(observed, 0.1, 0.4, rise, walls) | inflate(combined, 0.1, margin_m, rise)
         np.testing.assert_array_equal(maps.inflated, want)
         for p in rng.uniform([0, 0, 0], [4.0, 3.6, 1.2], size=(40, 3)):
             ijk = tuple(grid.world_to_index(p[None])[0])

@@ -411,10 +411,12 @@ class OccupancyMap:
     def inflation_radius_m(self) -> float:
         return self.grid.voxel_m if self.cfg.inflation_m is None else float(self.cfg.inflation_m)
 
-    def inflated(self, radius_m: float | None = None) -> np.ndarray:
-        """`blocked()` grown by a ball of radius_m (centre-to-centre; default cfg.inflation_m or one voxel)."""
+    def inflated(self, radius_m: float | None = None, rise_m: float = 0.0, walls: bool = False) -> np.ndarray:
+        """`blocked()` grown by the inflation rule (agrnav.mapping.inflation): a ball of radius_m
+        (centre-to-centre; default cfg.inflation_m or one voxel), lifted by the body's `rise_m`, with
+        the map's sides and top as obstacles when `walls`."""
         r = self.inflation_radius_m() if radius_m is None else radius_m
         if isinstance(r, bool) or not isinstance(r, (int, float, np.floating, np.integer)) \
                 or not math.isfinite(r) or r < 0:
             raise BadArgumentError(f"radius_m: expected a finite number >= 0, found {radius_m!r}")
-        return inflate(self.blocked(), self.grid.voxel_m, float(r))
+        return inflate(self.blocked(), self.grid.voxel_m, float(r), rise_m, walls)

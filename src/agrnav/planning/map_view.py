@@ -78,8 +78,11 @@ class PlanningMap:
     @classmethod
     def from_occupancy(cls, grid: GridSpec, occupied, inflation_m: float, ground_class=None, known=None,
                        unknown_is_occupied: bool = False,
-                       max_distance_m: float = DEFAULT_MAX_DISTANCE_M) -> PlanningMap:
-        """Inflate `occupied` by `inflation_m`, build its ESDF (of the raw, uninflated grid) and wrap both.
+                       max_distance_m: float = DEFAULT_MAX_DISTANCE_M, rise_m: float = 0.0,
+                       walls: bool = False) -> PlanningMap:
+        """Inflate `occupied` by `inflation_m` (the rule of agrnav.mapping.inflation: lifted by the body's
+        `rise_m`, the grid's sides and top as obstacles when `walls`; the simulator passes its body,
+        EpisodeConfig.body_rise_m and map_walls), build its ESDF (of the raw, uninflated grid) and wrap both.
 
         `known` (bool [X,Y,Z]) with `unknown_is_occupied=True` marks unknown voxels occupied before
         inflation (docs/bad_inputs.md row 16); the default keeps the parents' unknown-is-free policy.
@@ -91,7 +94,7 @@ class PlanningMap:
             if known is None:
                 raise BadArgumentError("known: expected a bool [X,Y,Z] mask when unknown_is_occupied=True, found None")
             occ = occ | ~grid.with_shape_check(np.asarray(known), "known").astype(bool)
-        inflated = inflate(occ, grid.voxel_m, float(inflation_m))
+        inflated = inflate(occ, grid.voxel_m, float(inflation_m), rise_m, walls)
         # The ESDF is of the raw grid: the optimiser's clearance d0 plays the role of the inflation.
         esdf = EsdfMap(grid, occ, max_distance_m)
         return cls(grid, inflated, esdf, ground_class)

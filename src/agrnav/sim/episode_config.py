@@ -59,6 +59,10 @@ class EpisodeConfig:
     window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
     inflation_m: float = field(default=0.4, metadata={
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
+    body_clearance: str = field(default="capsule", metadata={
+        "help": "what the inflation covers: 'capsule' = the whole body sphere (robot.radius_m above its lowest "
+                "point) with the map's sides and top as obstacles; 'ball' = a ball around the lowest point, no "
+                "walls (the rule before overhangs and ceilings were handled; reproduces older rows)"})
     prediction_inflation_m: float | None = field(default=0.3, metadata={
         "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m (default: the "
                 "body radius; docs/decisions.md); null = inflation_m, predictions are obstacles like "
@@ -113,6 +117,9 @@ class EpisodeConfig:
                 and 0 <= self.prediction_inflation_m <= self.inflation_m):
             raise BadArgumentError(f"EpisodeConfig.prediction_inflation_m: expected null or a number in "
                                    f"[0, inflation_m = {self.inflation_m}], found {self.prediction_inflation_m!r}")
+        if self.body_clearance not in ("capsule", "ball"):
+            raise BadArgumentError(f"EpisodeConfig.body_clearance: expected 'capsule' or 'ball', found "
+                                   f"{self.body_clearance!r}")
         if self.prediction_resolution not in ("window", "map"):
             raise BadArgumentError(f"EpisodeConfig.prediction_resolution: expected 'window' or 'map', found "
                                    f"{self.prediction_resolution!r}")
@@ -146,6 +153,18 @@ class EpisodeConfig:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_voxel_m: expected a whole multiple of map_voxel_m "
                                    f"({self.map_voxel_m}), found {self.window_voxel_m}")
+
+
+    @property
+    def body_rise_m(self) -> float:
+        """How far the body reaches above its reference point for the inflation (agrnav.mapping.inflation):
+        the sphere's centre, `robot.radius_m`, with the capsule; 0 with the ball."""
+        return float(self.robot.radius_m) if self.body_clearance == "capsule" else 0.0
+
+    @property
+    def map_walls(self) -> bool:
+        """Whether the map's sides and top are obstacles for the planner (with the capsule)."""
+        return self.body_clearance == "capsule"
 
 
 #: Memory one map voxel costs an episode: the log-odds map, the prediction layer, the planning maps

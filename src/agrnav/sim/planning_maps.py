@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from agrnav.errors import BadArgumentError
-from agrnav.mapping.inflation import ball_offsets, inflate, inflated_from_distance
+from agrnav.mapping.inflation import body_offsets, inflate, inflated_from_distance, wall_band
 from agrnav.sim.episode_config import EpisodeConfig
 
 
@@ -54,16 +54,21 @@ class PlanningMaps:
         self.inflation_m = cfg.inflation_m
         self.local_box_half_m = cfg.local_box_half_m
         self.occupied = np.zeros(grid.shape, dtype=bool)
-        self.inflated = np.zeros(grid.shape, dtype=bool)
         self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
-        self.offsets = ball_offsets(cfg.inflation_m, grid.voxel_m)
+        # The body's extent above its reference point and the map's sides and top as obstacles
+        # (agrnav.mapping.inflation): the capsule of the body sphere, one rule for every margin.
+        self.rise_m = cfg.body_rise_m
+        self.offsets = body_offsets(cfg.inflation_m, grid.voxel_m, self.rise_m)
+        self.walls = (wall_band(grid.shape, grid.voxel_m, cfg.inflation_m, self.rise_m) if cfg.map_walls
+                      else np.zeros(grid.shape, dtype=bool))
+        self.inflated = self.walls.copy()
         # Predicted voxels may carry a smaller margin than observed ones; then the observed ones are
         # kept apart (None: one margin for all, the inflation read off the ESDF alone).
         pm = cfg.inflation_m if cfg.prediction_inflation_m is None else min(cfg.prediction_inflation_m,
                                                                              cfg.inflation_m)
         self.prediction_margin_m = pm
         self.observed = np.zeros(grid.shape, dtype=bool) if pm < cfg.inflation_m else None
-        self.pred_offsets = ball_offsets(pm, grid.voxel_m)
+        self.pred_offsets = body_offsets(pm, grid.voxel_m, self.rise_m)
         if not cfg.inflation_m + grid.voxel_m < cfg.esdf_max_distance_m:
             raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
                                    f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
@@ -99,29 +104,34 @@ class PlanningMaps:
         lo, hi = b_lo + ext[:, 0], b_lo + ext[:, 1] + 1
         self.occupied[box] = occupied[box]
         out_lo, out_hi = self.esdf.update_box(self.occupied, lo, hi)
+        # Whole columns: with the body's rise a change at height z reaches the voxels below it.
+        out_lo, out_hi = (*out_lo[:2], 0), (*out_hi[:2], int(shape[2]))
         region = tuple(slice(a, b) for a, b in zip(out_lo, out_hi))
         # Inflation read off the ESDF: its value is (centre-to-centre distance to the nearest
         # occupied voxel) - voxel / 2, so "within inflation_m of an occupied centre" is a threshold,
         # the same ball as `offsets`; valid because inflation_m < the ESDF cap (checked in __init__).
         if self.observed is None:
             self.inflated[region] = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m,
-                                                           self.inflation_m)
+                                                           self.inflation_m, self.rise_m)
         else:  # the smaller margin from the ESDF of everything, the full one dilated from the observed part
-            near = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m, self.prediction_margin_m)
+            near = inflated_from_distance(self.esdf.distance[region], self.grid.voxel_m, self.prediction_margin_m,
+                                          self.rise_m)
             pad = int(math.ceil(self.inflation_m / self.grid.voxel_m)) + 1
             p_lo = np.maximum(np.asarray(out_lo) - pad, 0)
             p_hi = np.minimum(np.asarray(out_hi) + pad, shape)
             grown = inflate(self.observed[tuple(slice(a, b) for a, b in zip(p_lo, p_hi))], self.grid.voxel_m,
-                            self.inflation_m)
+                            self.inflation_m, self.rise_m)
             crop = tuple(slice(a - b, c - b) for a, c, b in zip(out_lo, out_hi, p_lo))
             self.inflated[region] = near | grown[crop]
+        self.inflated[region] |= self.walls[region]
         return time.perf_counter() - t0
 
     def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None,
                 observed: np.ndarray | None = None) -> bool:
-        """Whether any point [N, 3] lies within the inflation radius of an occupied voxel.
+        """Whether any point [N, 3] is blocked by the rule of `refresh` (an occupied voxel or the map's
+        sides or top within the body's inflation).
 
-        With `occupied` given, tests against that grid directly (a ball of voxels around each point,
+        With `occupied` given, tests against that grid directly (the body's offsets around each point,
         no dilation of the map); otherwise against the inflation of the last refresh. With a smaller
         prediction margin, `observed` (the observed part of `occupied`) gets the full radius and the
         rest the prediction margin, as in `refresh`.
@@ -133,6 +143,9 @@ class PlanningMaps:
         if occupied is None:
             inside = self.grid.contains_index(ijk)
             return bool(self.inflated[tuple(ijk[inside].T)].any())
+        inside = self.grid.contains_index(ijk)
+        if self.walls[tuple(ijk[inside].T)].any():
+            return True
         full = occupied if (self.observed is None or observed is None) else observed
         cand = (ijk[:, None, :] + self.offsets[None, :, :]).reshape(-1, 3)
         cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]

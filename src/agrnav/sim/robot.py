@@ -23,13 +23,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError
+from agrnav.world.layout import ROBOT_RADIUS_M
 
 
 @dataclass(frozen=True)
 class RobotConfig:
     """Body and tracking parameters of the air-ground vehicle."""
 
-    radius_m: float = field(default=0.3, metadata={"help": "radius of the body sphere used for collisions, m"})
+    radius_m: float = field(default=ROBOT_RADIUS_M, metadata={
+        "help": "radius of the body sphere used for collisions; the planner's inflation covers it "
+                "(EpisodeConfig.body_clearance), m"})
     max_speed_mps: float = field(default=2.5, metadata={"help": "speed limit of the vehicle (paper), m/s"})
     lag_time_constant_s: float = field(default=0.0, metadata={
         "help": "first-order tracking lag time constant; 0 = perfect tracking, s"})

@@ -38,6 +38,13 @@ one take-off; the start is (-8, 0, 0). Registered worlds:
 * `square_room_wall`, `corridor_wall`: the layouts these names had before (kept for comparison and
   reproduction, draw for draw): the room with a full-width 1 m wall, pillars, round pillars, cars
   and occluder pairs; the corridor with rows of obstacles that leave a passage or span the whole width.
+* `overhang`, `indoor` (`agrnav.world.body_worlds`): worlds that test the body rather than the floor plan.
+  `overhang`: the 20 x 20 x 5 m room with a low fence (0.8-1.1 m) across it at x in [-2.5, 2.5] m, 2-3
+  trees next to it whose crowns (0.8-1.4 m radius, base 1.0-1.8 m, top 2.8-3.6 m) reach over it, 5-9 more
+  such trees, 3-5 tables (top at 0.68-0.76 m on four legs), 2-3 gates (a beam at 1.1-1.6 m on two posts),
+  low and tall pillars. `indoor`: 16 x 16 m under a ceiling drawn in [2.6, 3.0] m, the same fence, shelves
+  up to the ceiling, cabinets 1.7-2.0 m (too tall to fly over under that ceiling), crates 0.8-1.2 m,
+  tables, and 2-4 ducts hanging from the ceiling down to 1.7-2.1 m, two of them across the fence.
 * `street`: a 40 x 40 x 10 m outdoor-like scene (buildings, trees, bushes, cars, poles, fences on
   road / sidewalk / terrain) for synthetic SCONet training data in SemanticKITTI's classes.
 
@@ -52,13 +59,16 @@ planner is measured by `benchmarks/bench_worlds.py`, not assumed here.
 Every generator is deterministic for its seed. A layout that fails a check (start or goal without
 clearance, start and goal disconnected for a robot that may fly over low obstacles but not over
 tall ones, no obstacle hidden from the start in a benchmark world) is redrawn from the same
-Generator, at most MAX_RESAMPLES times; the number of redraws is recorded on `World.resample_count`
+Generator, at most MAX_RESAMPLES times (an obstacle counts as a wall for the connectivity check when it
+can be neither driven under, `passable_under`, nor flown over under the world's top, `flyable_over`);
+the number of redraws is recorded on `World.resample_count`
 (docs/bad_inputs.md row 25).
 """
 
 from __future__ import annotations
 
-from agrnav.world import foresight_worlds, street, wall_worlds  # noqa: F401 - importing them registers their worlds
+from agrnav.world import body_worlds, foresight_worlds, street, wall_worlds  # noqa: F401 - importing them registers their worlds
+from agrnav.world.body_worlds import _indoor, _overhang  # noqa: F401 - for tests
 from agrnav.world.foresight_worlds import (  # noqa: F401 - the private ones for tests and digests
     CORRIDOR,
     ROOM,
@@ -71,10 +81,13 @@ from agrnav.world.layout import (  # noqa: F401 - the private ones for tests
     _NEEDS_HIDDEN,
     _REGISTRY,
     BENCHMARK_SEED_LIMIT,
+    DRIVE_UNDER_CLEARANCE_M,
+    FLY_OVER_HEADROOM_M,
     GROUND_WAY_CLEARANCE_M,
     LAYOUT_OPTIONAL,
     LAYOUT_REQUIRED,
     MAX_RESAMPLES,
+    PLANNER_MARGIN_M,
     ROBOT_RADIUS_M,
     START_CAMERA_HEIGHT_M,
     START_GOAL_CLEARANCE_M,
@@ -86,11 +99,13 @@ from agrnav.world.layout import (  # noqa: F401 - the private ones for tests
     connected_around_tall,
     connected_on_ground,
     feasible,
+    flyable_over,
     footprint_mask,
     heading,
     hidden_from,
     make_world,
     mixed_floor,
+    passable_under,
     perimeter,
     register_world,
     square_pillar,
@@ -99,9 +114,10 @@ from agrnav.world.layout import (  # noqa: F401 - the private ones for tests
 from agrnav.world.street import _street  # noqa: F401 - for tests
 from agrnav.world.wall_worlds import _corridor_wall, _square_room_wall  # noqa: F401 - for tests and digests
 
-__all__ = ["BENCHMARK_SEED_LIMIT", "CORRIDOR", "GROUND_WAY_CLEARANCE_M", "LAYOUT_OPTIONAL", "LAYOUT_REQUIRED",
-           "MAX_RESAMPLES", "ROBOT_RADIUS_M", "ROOM", "START_CAMERA_HEIGHT_M", "START_GOAL_CLEARANCE_M",
+__all__ = ["BENCHMARK_SEED_LIMIT", "CORRIDOR", "DRIVE_UNDER_CLEARANCE_M", "FLY_OVER_HEADROOM_M",
+           "GROUND_WAY_CLEARANCE_M", "LAYOUT_OPTIONAL", "LAYOUT_REQUIRED", "MAX_RESAMPLES", "PLANNER_MARGIN_M",
+           "ROBOT_RADIUS_M", "ROOM", "START_CAMERA_HEIGHT_M", "START_GOAL_CLEARANCE_M",
            "TALL_OBSTACLE_M", "TEST_SEED_BASE", "TRAIN_SEED_BASE", "VALID_SEED_BASE", "CorridorParams", "Placer",
-           "RoomParams", "connected_around_tall", "connected_on_ground", "feasible", "footprint_mask", "heading",
-           "hidden_from", "make_world", "mixed_floor", "perimeter", "register_world", "square_pillar",
-           "world_names"]
+           "RoomParams", "connected_around_tall", "connected_on_ground", "feasible", "flyable_over",
+           "footprint_mask", "heading", "hidden_from", "make_world", "mixed_floor", "passable_under", "perimeter",
+           "register_world", "square_pillar", "world_names"]

@@ -41,8 +41,19 @@ MAX_RESAMPLES = 100
 START_GOAL_CLEARANCE_M = 0.6
 #: Obstacles at least this tall cannot be flown over in the connectivity check (m).
 TALL_OBSTACLE_M = 2.5
-#: Robot radius used to inflate tall obstacles in the connectivity check (m).
+#: Robot radius used to inflate tall obstacles in the connectivity check (m); the simulator's body
+#: sphere (agrnav.sim.robot.RobotConfig.radius_m) takes its default from here.
 ROBOT_RADIUS_M = 0.3
+#: The planner's margin beyond the body: one 0.1 m map voxel (its inflation is ROBOT_RADIUS_M + this).
+PLANNER_MARGIN_M = 0.1
+#: An obstacle whose base is at least this high can be driven under: the body (a sphere whose lowest
+#: point is on the floor) reaches 2 r, the planner keeps its margin above that, and one voxel more
+#: absorbs the map's rounding of the base (agrnav.mapping.inflation, the capsule).
+DRIVE_UNDER_CLEARANCE_M = 2 * ROBOT_RADIUS_M + 2 * PLANNER_MARGIN_M
+#: An obstacle can be flown over only when at least this much room is left between its top and the
+#: ceiling: the inflation below the robot's lowest point (r + margin), the body (2 r) with its
+#: margin above, and one voxel of rounding.
+FLY_OVER_HEADROOM_M = 3 * ROBOT_RADIUS_M + 3 * PLANNER_MARGIN_M
 #: Clearance of the ground way the foresight worlds keep between start and goal (m): passages at least
 #: 1.2 m wide, what the robot (0.3 m radius) and the planner's 0.4 m inflation drive through.
 GROUND_WAY_CLEARANCE_M = 0.6
@@ -125,16 +136,36 @@ def feasible(world: World, require_hidden: bool = False) -> bool:
     return connected_around_tall(world)
 
 
+def _base_top(p) -> tuple[float, float]:
+    return (p.min_m[2], p.max_m[2]) if isinstance(p, Box) else (p.z_min_m, p.z_max_m)
+
+
+def passable_under(p) -> bool:
+    """Can the robot drive under obstacle `p` (its base at least DRIVE_UNDER_CLEARANCE_M above the floor)?"""
+    return _base_top(p)[0] >= DRIVE_UNDER_CLEARANCE_M
+
+
+def flyable_over(p, ceiling_m: float) -> bool:
+    """Can the robot fly over obstacle `p` under a ceiling at `ceiling_m`: lower than TALL_OBSTACLE_M, and
+    at least FLY_OVER_HEADROOM_M left between its top and the ceiling?"""
+    top = _base_top(p)[1]
+    return top < TALL_OBSTACLE_M and top + FLY_OVER_HEADROOM_M <= ceiling_m
+
+
 def connected_around_tall(world: World, cell_m: float = 0.1) -> bool:
-    """Are start and goal in one 4-connected component of the free plane, where tall obstacles
-    (>= TALL_OBSTACLE_M, inflated by ROBOT_RADIUS_M) block and low ones do not (they can be flown over)?"""
-    return _connected(world, TALL_OBSTACLE_M, ROBOT_RADIUS_M, cell_m)
+    """Are start and goal in one 4-connected component of the free plane, where the obstacles that can be
+    neither driven under (`passable_under`) nor flown over under the world's top (`flyable_over`) block,
+    inflated by ROBOT_RADIUS_M? A raised crown is no wall; a low box under a low ceiling may be one."""
+    ceiling = float(world.bounds_max_m[2])
+    walls = [p for p in world.obstacles if not passable_under(p) and not flyable_over(p, ceiling)]
+    return _connected(world, walls, ROBOT_RADIUS_M, cell_m)
 
 
 def connected_on_ground(world: World, clearance_m: float = GROUND_WAY_CLEARANCE_M, cell_m: float = 0.1) -> bool:
     """Is there a pure ground way from start to goal: are they in one 4-connected component of the cells
-    at least `clearance_m` from every obstacle, low or tall (the default: passages >= 1.2 m wide)?"""
-    return _connected(world, 0.0, clearance_m, cell_m)
+    at least `clearance_m` from every obstacle that cannot be driven under, low or tall (the default:
+    passages >= 1.2 m wide)?"""
+    return _connected(world, [p for p in world.obstacles if not passable_under(p)], clearance_m, cell_m)
 
 
 def footprint_mask(world: World, prims, inflate_m: float, cell_m: float = 0.1, strict: bool = False) -> np.ndarray:
@@ -168,11 +199,10 @@ def footprint_mask(world: World, prims, inflate_m: float, cell_m: float = 0.1, s
     return out
 
 
-def _connected(world: World, min_height_m: float, r: float, cell_m: float) -> bool:
-    """Start and goal in one 4-connected component of the plane where the obstacles at least
-    `min_height_m` tall, inflated by `r`, block."""
-    tall = [p for p in world.obstacles if (p.max_m[2] if isinstance(p, Box) else p.z_max_m) >= min_height_m]
-    blocked = footprint_mask(world, tall, r, cell_m, strict=True)
+def _connected(world: World, blocking, r: float, cell_m: float) -> bool:
+    """Start and goal in one 4-connected component of the plane where the obstacles `blocking`, inflated
+    by `r`, block."""
+    blocked = footprint_mask(world, blocking, r, cell_m, strict=True)
     lo = np.asarray(world.bounds_min_m[:2])
     n = np.asarray(blocked.shape)
     labels, _ = ndimage.label(~blocked)
