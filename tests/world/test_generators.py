@@ -461,3 +461,62 @@ def test_the_building_blocks_of_a_world_are_public():
     placer.add(0.0, 0.0, 0.5)
     assert not placer.fits(0.9, 0.0, 0.3, 0.2) and placer.fits(1.1, 0.0, 0.3, 0.2)
     assert {"Placer", "mixed_floor", "perimeter", "square_pillar", "heading", "footprint_mask"} <= set(gen.__all__)
+
+
+# ----- the body's checks: driving under, flying over under a ceiling, and the body worlds ------
+def test_passable_under_and_flyable_over_by_hand():
+    from agrnav.world.generators import DRIVE_UNDER_CLEARANCE_M, FLY_OVER_HEADROOM_M, flyable_over, passable_under
+    from agrnav.world.primitives import Box, Cylinder
+
+    assert DRIVE_UNDER_CLEARANCE_M == pytest.approx(0.8) and FLY_OVER_HEADROOM_M == pytest.approx(1.2)
+    crown = Cylinder((0.0, 0.0), 1.0, 1.2, 3.0, 15)
+    bush = Cylinder((0.0, 0.0), 1.0, 0.5, 1.0, 15)
+    cabinet = Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.9), 13)
+    assert passable_under(crown) and not passable_under(bush) and not passable_under(cabinet)
+    assert flyable_over(cabinet, 5.0) and not flyable_over(cabinet, 2.8) and flyable_over(cabinet, 3.1)
+    assert flyable_over(bush, 2.2) and not flyable_over(bush, 2.19)
+    assert not flyable_over(Box((0.0, 0.0, 0.0), (1.0, 1.0, 2.5), 13), 10.0)  # TALL_OBSTACLE_M
+
+
+def _room_with(prims, top_m):
+    from agrnav.world.world import World
+
+    return World("t", 0, (-5.0, -5.0, 0.0), (5.0, 5.0, top_m), tuple(prims), (-4.0, 0.0, 0.0), (4.0, 0.0, 0.0))
+
+
+def test_feasibility_uses_base_heights_and_the_ceiling():
+    from agrnav.world.generators import connected_around_tall, connected_on_ground
+    from agrnav.world.primitives import Box
+
+    across = lambda z0, z1: Box((-0.2, -5.0, z0), (0.2, 5.0, z1), 13)  # noqa: E731 - a wall across the room
+    assert not connected_around_tall(_room_with([across(0.0, 3.0)], 5.0))      # tall: a wall
+    assert connected_around_tall(_room_with([across(1.0, 3.0)], 5.0))          # raised: drive under
+    assert connected_on_ground(_room_with([across(1.0, 3.0)], 5.0))
+    assert not connected_on_ground(_room_with([across(0.5, 3.0)], 5.0))        # too low to drive under
+    assert connected_around_tall(_room_with([across(0.0, 1.9)], 5.0))          # fly over under 5 m
+    assert not connected_around_tall(_room_with([across(0.0, 1.9)], 2.8))      # not under 2.8 m
+
+
+@pytest.mark.parametrize("name", ["overhang", "indoor"])
+def test_body_worlds_are_deterministic_feasible_and_hold_what_they_test(name):
+    from agrnav.world.generators import FLY_OVER_HEADROOM_M, feasible, flyable_over, make_world, passable_under
+    from agrnav.world.primitives import Box
+
+    for seed in range(5):
+        w = make_world(name, seed)
+        assert w == make_world(name, seed)
+        assert feasible(w) and w.resample_count < 5
+        overhead = [p for p in w.obstacles if passable_under(p)]
+        assert overhead, "something to drive under"
+        fence = [p for p in w.obstacles if isinstance(p, Box) and p.max_m[1] - p.min_m[1] > 10.0
+                 and p.max_m[2] <= 1.1 + 1e-9]
+        assert len(fence) == 1 and flyable_over(fence[0], w.bounds_max_m[2])
+        fx = fence[0].min_m[0]
+        # something hangs over the fence (a crown or a duct): the flight over it must respect the body
+        assert any((p.min_m[0] if isinstance(p, Box) else p.center_xy_m[0] - p.radius_m) <= fx + 0.2 and
+                   (p.max_m[0] if isinstance(p, Box) else p.center_xy_m[0] + p.radius_m) >= fx for p in overhead)
+        if name == "indoor":
+            assert 2.6 <= w.bounds_max_m[2] <= 3.0
+            assert any(isinstance(p, Box) and p.min_m[2] == 0.0 and not flyable_over(p, w.bounds_max_m[2])
+                       and p.max_m[2] + FLY_OVER_HEADROOM_M > w.bounds_max_m[2] and p.max_m[2] < 2.5
+                       for p in w.obstacles), "a cabinet too tall to fly over under the ceiling"
