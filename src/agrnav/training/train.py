@@ -27,26 +27,25 @@ Output folder (`cfg.out_dir`):
 Multi-process: `torchrun --nproc_per_node N --no-python agrnav ssc train --config FILE` (or
 `ddp.launch_local`). The batch size is per process; gradients are averaged by DDP, the
 validation confusion matrix and the training loss are summed over ranks, rank 0 writes.
+
+This module is the loop; the settings and presets live in `train_config`, the run folder (the model built
+from the settings, checkpoints, trainer state, resume checks, the log) in `train_state`, the CPU speed-up
+of the 3D convolutions in `conv3d_cpu`. Their public names are importable from here too.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
-import typing
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
 
 import numpy as np
 import torch
-import yaml
 
-from agrnav.config import from_dict, load_yaml, parse_field_text, preset_names, register_preset, save_yaml, to_dict
-from agrnav.errors import BadArgumentError, BadConfigError, BadInputFileError
+from agrnav.errors import BadArgumentError, BadConfigError
 from agrnav.training import ddp, tb_log
+from agrnav.training.conv3d_cpu import SubgridDilatedConv3d, accelerate_conv3d_for_cpu
 from agrnav.training.losses import (
     SEMANTIC_KITTI_CLASS_COUNTS,
     class_weights,
@@ -55,268 +54,19 @@ from agrnav.training.losses import (
     ssc_cross_entropy,
     to_occupancy_target,
 )
-
-PRESETS_DIR = Path(__file__).resolve().parent.parent / "presets"
-
-#: Validation metrics logged (as val_<key>) besides iou, precision, recall and miou; the unobserved ones
-#: are None when the validation frames have no never-observed scored voxel.
-VALIDATION_EXTRA_KEYS = ("iou_above_floor", "precision_above_floor", "recall_above_floor", "miou_above_floor",
-                         "unobserved_precision", "unobserved_recall", "unobserved_iou")
-
-#: Fields a resumed run may change; every other field must match the saved config.
-RESUMABLE_CHANGES = frozenset({"epochs", "max_time_s", "progress", "num_workers", "device", "num_threads", "resume",
-                               "tensorboard"})
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Everything a training run depends on; saved resolved beside its checkpoints."""
-
-    model: str = field(default="sconet", metadata={"help": "registered model name (agrnav.perception.model_names)"})
-    model_kwargs: dict[str, Any] = field(
-        default_factory=dict,
-        metadata={"help": "keyword arguments of build_model; grid_z defaults to grid_shape[2] where the model "
-                          "takes it"})
-    data_root: str = field(default="data/semantic_kitti",
-                           metadata={"help": "dataset root holding sequences/NN/voxels/"})
-    train_split: str | None = field(default="train", metadata={"help": "training split name (train, valid, test)"})
-    train_sequences: tuple[str, ...] | None = field(
-        default=None, metadata={"help": "explicit training sequences; when set they replace train_split"})
-    valid_root: str | None = field(
-        default=None, metadata={"help": "validation dataset root; null = data_root"})
-    valid_split: str | None = field(default="valid", metadata={"help": "validation split name"})
-    valid_sequences: tuple[str, ...] | None = field(
-        default=None, metadata={"help": "explicit validation sequences; when set they replace valid_split"})
-    grid_shape: tuple[int, int, int] = field(default=(256, 256, 32),
-                                             metadata={"help": "voxels along x, y, z of every frame"})
-    voxel_m: float = field(default=0.2, metadata={"help": "voxel edge in metres (recorded in the checkpoint)"})
-    epochs: int = field(default=80, metadata={"help": "number of epochs"})
-    batch_size: int = field(default=12, metadata={"help": "frames per step (per process under DDP)"})
-    lr: float = field(default=1e-3, metadata={"help": "Adam learning rate"})
-    lr_decay: float = field(default=0.98, metadata={"help": "learning-rate factor applied after every epoch"})
-    weight_decay: float = field(default=0.0, metadata={"help": "Adam weight decay"})
-    class_weights: Literal["semantic_kitti", "train_split", "uniform"] = field(
-        default="semantic_kitti",
-        metadata={"help": "class-weight counts: SemanticKITTI constants, counted on the training split, or all 1"})
-    flip_augment: bool = field(default=True, metadata={"help": "random x and y flips of training frames"})
-    select_best_by: Literal["miou", "iou", "miou_above_floor", "iou_above_floor"] = field(
-        default="miou", metadata={"help": "validation metric that picks the best checkpoint (the *_above_floor "
-                                          "ones leave out the bottom floor_layers z layers)"})
-    in_channels: int = field(
-        default=1, metadata={"help": "model input channels: 1 = occupancy (the paper), 2 = occupancy and the "
-                                     "observed-free .free grid (our extension); written into model_kwargs"})
-    unobserved_weight: float = field(
-        default=1.0, metadata={"help": "factor on the per-voxel loss of never-observed voxels (the .occluded "
-                                       "mask); 1 = the plain class-weighted loss"})
-    floor_layers: int = field(
-        default=0, metadata={"help": "bottom z layers left out of the *_above_floor validation metrics"})
-    amp: Literal["off", "bf16"] = field(
-        default="off",
-        metadata={"help": "bf16: the forward pass under torch.autocast(bfloat16), the loss in fp32; off: fp32"})
-    num_workers: int = field(default=0, metadata={"help": "DataLoader worker processes"})
-    seed: int = field(default=0, metadata={"help": "seed of initialisation, shuffling and flips"})
-    device: str = field(default="auto", metadata={"help": "cpu, cuda or auto"})
-    num_threads: int | None = field(default=None, metadata={"help": "torch CPU threads; null = torch default"})
-    out_dir: str = field(default="runs/train", metadata={"help": "output folder (must be new unless resume)"})
-    max_steps_per_epoch: int | None = field(
-        default=None, metadata={"help": "cap on optimiser steps per epoch (for budgets); null = whole split"})
-    max_valid_frames: int | None = field(
-        default=None, metadata={"help": "validate on the first N frames only; null = all"})
-    max_time_s: float | None = field(
-        default=None,
-        metadata={"help": "wall-time budget over all runs of out_dir; the epoch in progress stops, is validated "
-                          "and saved"})
-    progress: bool = field(default=True, metadata={"help": "tqdm progress bars (rank 0 only)"})
-    tensorboard: bool = field(
-        default=False, metadata={"help": "also write the loss, lr and validation metrics of every epoch as "
-                                         "TensorBoard scalars to out_dir/tensorboard/ (rank 0; the tb extra)"})
-    resume: bool = field(default=False, metadata={"help": "continue from out_dir/last (optimizer and scheduler "
-                                                          "state included)"})
-    init_from: str | None = field(default=None, metadata={
-        "help": "start from the weights of this checkpoint folder (the same model and model_kwargs; fine-tuning, "
-                "e.g. a DAgger round on new loop data); the optimizer starts fresh; null = random initialisation"})
-
-    def __post_init__(self) -> None:
-        def need(cond: bool, name: str, expected: str) -> None:
-            if not cond:
-                raise BadConfigError(f"TrainConfig.{name}: expected {expected}, found {getattr(self, name)!r}")
-
-        need(len(self.grid_shape) == 3 and min(self.grid_shape) >= 1, "grid_shape", "3 positive integers")
-        need(math.isfinite(self.voxel_m) and self.voxel_m > 0, "voxel_m", "a finite number > 0")
-        need(self.epochs >= 1, "epochs", ">= 1")
-        need(self.batch_size >= 1, "batch_size", ">= 1")
-        need(math.isfinite(self.lr) and self.lr > 0, "lr", "a finite number > 0")
-        need(0 < self.lr_decay <= 1, "lr_decay", "a number in (0, 1]")
-        need(self.weight_decay >= 0, "weight_decay", ">= 0")
-        need(self.num_workers >= 0, "num_workers", ">= 0")
-        need(self.num_threads is None or self.num_threads >= 1, "num_threads", "null or >= 1")
-        need(self.max_steps_per_epoch is None or self.max_steps_per_epoch >= 1, "max_steps_per_epoch",
-             "null or >= 1")
-        need(self.max_valid_frames is None or self.max_valid_frames >= 1, "max_valid_frames", "null or >= 1")
-        need(self.max_time_s is None or self.max_time_s > 0, "max_time_s", "null or > 0")
-        need(self.device in ("cpu", "cuda", "auto"), "device", "'cpu', 'cuda' or 'auto'")
-        need(self.train_split is not None or self.train_sequences is not None, "train_split",
-             "a split name or train_sequences")
-        need(self.valid_split is not None or self.valid_sequences is not None, "valid_split",
-             "a split name or valid_sequences")
-        need(bool(self.out_dir), "out_dir", "a folder path")
-        need(self.in_channels in (1, 2), "in_channels", "1 (occupancy) or 2 (occupancy, observed free)")
-        need(math.isfinite(self.unobserved_weight) and self.unobserved_weight >= 0, "unobserved_weight",
-             "a finite number >= 0")
-        need(0 <= self.floor_layers < self.grid_shape[2], "floor_layers",
-             f"an int in [0, grid_shape[2] = {self.grid_shape[2]})")
-        if "in_channels" in self.model_kwargs and self.model_kwargs["in_channels"] != self.in_channels:
-            raise BadConfigError(f"TrainConfig.model_kwargs['in_channels']: expected TrainConfig.in_channels "
-                                 f"({self.in_channels}) or no entry, found {self.model_kwargs['in_channels']!r}; "
-                                 f"set in_channels instead")
-
-
-# ----- presets and overrides -----------------------------------------------------------------------
-def _register_presets() -> None:
-    for path in sorted(PRESETS_DIR.glob("*.yaml")):
-        register_preset(TrainConfig, path.stem)(lambda p=path: load_yaml(TrainConfig, p))
-
-
-_register_presets()
-
-
-def _parse_override(key: str, text: str) -> Any:
-    """The value of `--override key=text`, by the command line's one rule (`agrnav.config.parse_field_text`)."""
-    hints = typing.get_type_hints(TrainConfig)
-    if key not in hints:
-        raise BadConfigError(f"--override {key}={text}: unknown key {key!r}; expected one of {sorted(hints)}")
-    return parse_field_text(text, hints[key], f"--override {key}={text}")
-
-
-def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...] = (),
-                      resume: bool = False) -> TrainConfig:
-    """A TrainConfig from a YAML file or a preset name, with `key=value` overrides applied.
-
-    A path that exists wins over a preset of the same name. Unknown keys, bad values and unknown
-    presets raise BadConfigError naming them.
-    """
-    p = Path(config)
-    if p.is_file():
-        base = to_dict(load_yaml(TrainConfig, p))
-        source = str(p)
-    elif str(config) in preset_names(TrainConfig):
-        base = to_dict(load_yaml(TrainConfig, PRESETS_DIR / f"{config}.yaml"))
-        source = f"preset {config}"
-    else:
-        raise BadConfigError(f"--config: expected a YAML file or a preset name {preset_names(TrainConfig)}, "
-                             f"found {str(config)!r} (no such file)")
-    for item in overrides:
-        if "=" not in item:
-            raise BadConfigError(f"--override: expected KEY=VALUE, found {item!r}")
-        key, text = item.split("=", 1)
-        base[key.strip()] = _parse_override(key.strip(), text)
-    if resume:
-        base["resume"] = True
-    return from_dict(TrainConfig, base, source=f"{source} with overrides {list(overrides)}")
-
-
-# ----- model construction and checkpoints ----------------------------------------------------------
-def build_train_model(cfg: TrainConfig) -> tuple[torch.nn.Module, dict]:
-    """(build_model(cfg.model, **kwargs), kwargs), with grid_z = grid_shape[2] added when the model
-    takes it and in_channels = cfg.in_channels when it is not 1 (so 1-channel checkpoints keep the
-    model_kwargs they always had); the kwargs returned are the ones that rebuild the model from the
-    checkpoint."""
-    from agrnav.perception import build_model
-
-    kwargs = dict(cfg.model_kwargs)
-    if cfg.in_channels != 1:
-        kwargs["in_channels"] = cfg.in_channels
-    if "grid_z" not in kwargs:
-        try:
-            with_z = {**kwargs, "grid_z": cfg.grid_shape[2]}
-            return build_model(cfg.model, **with_z), with_z
-        except (TypeError, BadConfigError) as e:
-            if "grid_z" not in str(e):
-                raise
-    return build_model(cfg.model, **kwargs), kwargs
-
-
-def model_num_classes(model: torch.nn.Module, cfg: TrainConfig) -> int:
-    """Logit channels of `model`: its `num_classes`, else one forward pass on an empty grid."""
-    n = getattr(model, "num_classes", None)
-    if isinstance(n, int):
-        return n
-    with torch.no_grad():
-        was = model.training
-        model.eval()
-        out = model(torch.zeros(1, cfg.in_channels, *cfg.grid_shape))
-        model.train(was)
-    return int(out.shape[1])
-
-
-def _save(model: torch.nn.Module, cfg: TrainConfig, model_kwargs: dict, folder: Path, info: dict) -> None:
-    from agrnav.perception import save_checkpoint
-
-    save_checkpoint(folder, model, cfg.model, model_kwargs, {"train": info, "train_config": to_dict(cfg)},
-                    grid_shape=cfg.grid_shape, voxel_m=cfg.voxel_m)
-    (folder / "train_state.json").write_text(json.dumps(info, indent=2) + "\n")
-
-
-def is_better(value: float, best: float | None) -> bool:
-    """Strictly greater than the best so far (the first validation always wins; NaN never does)."""
-    if not math.isfinite(value):
-        return False
-    return best is None or value > best
-
-
-# ----- CPU speed-up of the 3D head ------------------------------------------------------------------
-class SubgridDilatedConv3d(torch.nn.Conv3d):
-    """A stride-1, zero-padded Conv3d of dilation d computed as a plain 3x3x3 conv on the d^3
-    interleaved sub-grids (the "space-to-batch" identity of dilated convolution, Yu & Koltun, ICLR
-    2016, section 2): output voxel p only reads inputs p + d k, all of p's residue class mod d.
-
-    Same parameters and the same outputs (up to float rounding) as nn.Conv3d; it exists because
-    oneDNN's dilated Conv3d backward on CPU is about 10x slower than a plain one (docs/decisions.md).
-    """
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        d = self.dilation[0]
-        b, c, nx, ny, nz = x.shape
-        px, py, pz = (-nx) % d, (-ny) % d, (-nz) % d
-        if px or py or pz:  # zeros appended beyond the grid are what the conv's zero padding reads anyway
-            x = torch.nn.functional.pad(x, (0, pz, 0, py, 0, px))
-        sx, sy, sz = (n // d for n in x.shape[2:])
-        # [B, C, sx*d, sy*d, sz*d] -> [B, C, sx, d, sy, d, sz, d] -> [B, d, d, d, C, sx, sy, sz]
-        s = x.reshape(b, c, sx, d, sy, d, sz, d).permute(0, 3, 5, 7, 1, 2, 4, 6)
-        s = s.reshape(b * d ** 3, c, sx, sy, sz).contiguous(memory_format=torch.channels_last_3d)
-        y = torch.nn.functional.conv3d(s, self.weight, self.bias, padding=1)
-        co = y.shape[1]
-        # inverse: [B*d^3, Co, sx, sy, sz] -> [B, Co, sx, d, sy, d, sz, d] -> [B, Co, X, Y, Z]
-        y = y.reshape(b, d, d, d, co, sx, sy, sz).permute(0, 4, 5, 1, 6, 2, 7, 3).reshape(b, co, sx * d, sy * d,
-                                                                                              sz * d)
-        return y[:, :, :nx, :ny, :nz]
-
-
-def accelerate_conv3d_for_cpu(model: torch.nn.Module) -> int:
-    """Make the Conv3d layers of `model` fast to train on CPU, in place, without changing its
-    parameters, names or outputs: dilated ones become SubgridDilatedConv3d, and every 5-D weight
-    goes to channels_last_3d (oneDNN's fast layout for small channel counts; the 8-channel
-    [8, 8, 64, 64, 16] conv backward drops from 2-6 s to 0.2 s). Returns the layers swapped.
-    """
-    swapped = 0
-    for parent in list(model.modules()):
-        for name, child in list(parent.named_children()):
-            if (type(child) is torch.nn.Conv3d and child.dilation[0] > 1 and len(set(child.dilation)) == 1
-                    and child.stride == (1, 1, 1) and child.groups == 1 and child.padding_mode == "zeros"
-                    and child.padding == child.dilation and child.kernel_size == (3, 3, 3)):
-                new = SubgridDilatedConv3d(child.in_channels, child.out_channels, 3, padding=child.padding,
-                                           dilation=child.dilation, bias=child.bias is not None,
-                                           device=child.weight.device, dtype=child.weight.dtype)
-                new.weight = child.weight
-                if child.bias is not None:
-                    new.bias = child.bias
-                new.train(child.training)
-                setattr(parent, name, new)
-                swapped += 1
-    for m in model.modules():
-        if isinstance(m, torch.nn.Conv3d):
-            m.weight.data = m.weight.data.contiguous(memory_format=torch.channels_last_3d)
-    return swapped
+from agrnav.training.train_config import PRESETS_DIR, RESUMABLE_CHANGES, TrainConfig, load_train_config
+from agrnav.training.train_state import (
+    VALIDATION_EXTRA_KEYS,
+    _init_weights,
+    _open_run,
+    _resume_state,
+    _save,
+    _write_log,
+    build_train_model,
+    is_better,
+    model_num_classes,
+    read_train_log,
+)
 
 
 # ----- the loop -------------------------------------------------------------------------------------
@@ -350,68 +100,6 @@ def _class_counts(cfg: TrainConfig, train_ds) -> np.ndarray:
     return count_classes(plain.load_numpy(i)[1] for i in range(len(plain))).astype(np.float64)
 
 
-def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler, device):
-    """Load `last/` into the model, optimizer and scheduler; (epoch, step, elapsed s, best value).
-    A damaged or foreign `last/` is an error naming the file and what it lacks, never a raw traceback;
-    nothing of the previous run is changed."""
-    from safetensors.torch import load_file
-
-    weights = last_dir / "model.safetensors"
-    try:
-        model.load_state_dict(load_file(str(weights), device=str(device)), strict=True)
-    except Exception as e:  # noqa: BLE001 - any failure to read the weights is the file's fault
-        raise BadInputFileError(f"{weights}: expected the weights of the run being resumed, found a file that "
-                                f"cannot be loaded ({type(e).__name__}: {e})") from None
-    try:
-        state = torch.load(state_path, map_location=device, weights_only=True)
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        out = (int(state["epoch"]), int(state["global_step"]), float(state["elapsed_s"]),
-               None if state["best_value"] is None else float(state["best_value"]))
-    except Exception as e:  # noqa: BLE001 - a torn, truncated or foreign trainer state
-        raise BadInputFileError(f"{state_path}: expected the trainer state written by this trainer (optimizer, "
-                                f"scheduler, epoch, global_step, elapsed_s, best_value), found a file that cannot be "
-                                f"used ({type(e).__name__}: {e})") from None
-    return out
-
-
-def _init_weights(model: torch.nn.Module, cfg: TrainConfig, model_kwargs: dict) -> None:
-    """Load `cfg.init_from`'s weights into `model` (strict; the checkpoint must be of the same model and kwargs)."""
-    from agrnav.errors import CheckpointMismatchError
-    from agrnav.perception.checkpoint import load_checkpoint
-
-    init, icfg = load_checkpoint(cfg.init_from, "cpu", expect_model=cfg.model)
-    same = yaml.safe_dump(dict(icfg.model_kwargs), sort_keys=True) == yaml.safe_dump(
-        {k: list(v) if isinstance(v, tuple) else v for k, v in model_kwargs.items()}, sort_keys=True)
-    if not same:
-        raise CheckpointMismatchError(f"TrainConfig.init_from {cfg.init_from}: expected model_kwargs {model_kwargs}, "
-                                      f"found {icfg.model_kwargs}")
-    model.load_state_dict(init.state_dict(), strict=True)
-
-
-def _check_resume_config(cfg: TrainConfig, saved_path: Path) -> None:
-    saved = to_dict(load_yaml(TrainConfig, saved_path))
-    now = to_dict(cfg)
-    diff = sorted(k for k in now if k not in RESUMABLE_CHANGES and now[k] != saved.get(k))
-    if diff:
-        detail = ", ".join(f"{k}: saved {saved.get(k)!r}, now {now[k]!r}" for k in diff)
-        raise BadConfigError(f"{saved_path}: resume expected the same config except {sorted(RESUMABLE_CHANGES)}, "
-                             f"found changes in {detail}")
-
-
-def _write_log(out: Path, row: dict) -> None:
-    with (out / "train_log.jsonl").open("a") as f:
-        f.write(json.dumps(row) + "\n")
-    flat = {k: v for k, v in row.items() if not isinstance(v, (list, dict))}
-    csv_path = out / "metrics.csv"
-    new = not csv_path.exists()
-    with csv_path.open("a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(flat))
-        if new:
-            w.writeheader()
-        w.writerow(flat)
-
-
 def train(cfg: TrainConfig) -> Path:
     """Train per `cfg`; returns the output folder. Joins a torchrun process group when launched by one."""
     from agrnav.provenance import finish_provenance
@@ -429,27 +117,6 @@ def train(cfg: TrainConfig) -> Path:
         ddp.cleanup(ctx)
     if ctx.is_main:
         finish_provenance(out, "completed")
-    return out
-
-
-def _open_run(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
-    """Check the output folder (new, or a run to resume with the same config) and, on rank 0, write the
-    resolved config and the provenance; returns the folder."""
-    out = Path(cfg.out_dir)
-    state_path = out / "last" / "trainer_state.pt"
-    if cfg.resume:
-        if not state_path.is_file():
-            raise BadArgumentError(f"{state_path}: resume expected the trainer state of a previous run, found none")
-        _check_resume_config(cfg, out / "config.yaml")
-    elif (out / "train_log.jsonl").exists() or (out / "last").exists():
-        raise BadArgumentError(f"{out}: expected a new output folder (or resume=true), found a previous run there")
-    ddp.barrier(ctx)  # nobody writes before every rank has checked the folder
-    if ctx.is_main:
-        from agrnav.provenance import write_provenance
-
-        out.mkdir(parents=True, exist_ok=True)
-        save_yaml(cfg, out / "config.yaml")
-        write_provenance(out, extra={"kind": "train", "world_size": ctx.world_size})
     return out
 
 
@@ -520,14 +187,12 @@ def _train_epoch(net, loader, n_steps: int, optimizer, weight, occupancy: bool, 
 
 
 def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
-    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusions
-
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
     if cfg.tensorboard:  # a missing package stops the run before anything is written
         tb_log.require_tensorboard()
     out = _open_run(cfg, ctx)
-    last_dir, best_dir = out / "last", out / "best"
+    last_dir = out / "last"
     state_path = last_dir / "trainer_state.pt"
     writer = tb_log.open_writer(out) if cfg.tensorboard and ctx.is_main else None
 
@@ -577,53 +242,70 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
         lr_used = optimizer.param_groups[0]["lr"]
         scheduler.step()
 
-        net.eval()
-        confs, frames = confusion_over(model, valid_ds, valid_indices, ctx.device, cfg.batch_size, num_classes,
-                                       progress=cfg.progress and ctx.is_main, desc=f"valid {epoch + 1}",
-                                       floor_layers=cfg.floor_layers)
-        confs = {k: ddp.all_reduce_sum(v, ctx) for k, v in confs.items()}
-        frames = int(ddp.all_reduce_sum(torch.tensor([frames], dtype=torch.int64), ctx).item())
-        totals = ddp.all_reduce_sum(torch.stack([loss_sum.cpu(), torch.tensor(float(steps), dtype=torch.float64)]),
-                                    ctx)
-        metrics = metrics_from_confusions(confs, frames, cfg.floor_layers)
+        metrics, frames, train_loss = _validate(net, model, valid_ds, valid_indices, num_classes, loss_sum, steps,
+                                                cfg, ctx, epoch)
         value = float(metrics[cfg.select_best_by])
         improved = is_better(value, best_value)
         if improved:
             best_value = value
-        row = {"epoch": epoch + 1, "steps": steps, "global_step": global_step,
-               "train_loss": float(totals[0] / totals[1]) if totals[1] > 0 else float("nan"),
-               "lr": lr_used, "epoch_time_s": time.monotonic() - t_epoch, "elapsed_s": elapsed(),
-               "val_iou": metrics["iou"], "val_precision": metrics["precision"], "val_recall": metrics["recall"],
-               "val_miou": metrics["miou"], **{f"val_{k}": metrics[k] for k in VALIDATION_EXTRA_KEYS},
-               "val_frames": frames, "best": improved,
-               "stopped_by_time": out_of_time, "val_per_class_iou": list(metrics["per_class_iou"])}
+        row = _epoch_row(epoch, steps, global_step, train_loss, lr_used, time.monotonic() - t_epoch, elapsed(),
+                         metrics, frames, improved, out_of_time)
         if ctx.is_main:
-            info = {"epoch": epoch + 1, "global_step": global_step, "select_best_by": cfg.select_best_by,
-                    "value": value, "metrics": {k: row[k] for k in ("val_iou", "val_precision", "val_recall",
-                                                                    "val_miou", *(f"val_{m}" for m in
-                                                                                  VALIDATION_EXTRA_KEYS))}}
-            if improved:
-                _save(model, cfg, model_kwargs, best_dir, info)
-            _save(model, cfg, model_kwargs, last_dir, info)
-            torch.save({"epoch": epoch + 1, "global_step": global_step, "elapsed_s": elapsed(),
-                        "best_value": best_value, "optimizer": optimizer.state_dict(),
-                        "scheduler": scheduler.state_dict()}, state_path)
-            _write_log(out, row)
-            if writer is not None:
-                tb_log.write_row(writer, row)
+            _save_epoch(out, row, value, best_value, improved, model, model_kwargs, optimizer, scheduler, elapsed,
+                        cfg, writer)
         ddp.barrier(ctx)
     if writer is not None:
         writer.close()
     return out
 
 
-def read_train_log(out_dir: str | Path) -> list[dict]:
-    """The rows of `out_dir/train_log.jsonl`."""
-    p = Path(out_dir) / "train_log.jsonl"
-    if not p.is_file():
-        raise BadArgumentError(f"{p}: expected a training log, found none")
-    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+def _validate(net, model, valid_ds, valid_indices, num_classes: int, loss_sum: torch.Tensor, steps: int,
+              cfg: TrainConfig, ctx: ddp.DistContext, epoch: int) -> tuple[dict, int, float]:
+    """The epoch's validation metrics, validation frames and mean training loss, summed over all ranks."""
+    from agrnav.training.evaluate_checkpoint import confusion_over, metrics_from_confusions
+
+    net.eval()
+    confs, frames = confusion_over(model, valid_ds, valid_indices, ctx.device, cfg.batch_size, num_classes,
+                                   progress=cfg.progress and ctx.is_main, desc=f"valid {epoch + 1}",
+                                   floor_layers=cfg.floor_layers)
+    confs = {k: ddp.all_reduce_sum(v, ctx) for k, v in confs.items()}
+    frames = int(ddp.all_reduce_sum(torch.tensor([frames], dtype=torch.int64), ctx).item())
+    totals = ddp.all_reduce_sum(torch.stack([loss_sum.cpu(), torch.tensor(float(steps), dtype=torch.float64)]),
+                                ctx)
+    metrics = metrics_from_confusions(confs, frames, cfg.floor_layers)
+    train_loss = float(totals[0] / totals[1]) if totals[1] > 0 else float("nan")
+    return metrics, frames, train_loss
 
 
-__all__ = ["RESUMABLE_CHANGES", "TrainConfig", "build_train_model", "is_better", "load_train_config",
+def _epoch_row(epoch: int, steps: int, global_step: int, train_loss: float, lr_used: float, epoch_time_s: float,
+               elapsed_s: float, metrics: dict, frames: int, improved: bool, out_of_time: bool) -> dict:
+    """The epoch's row of train_log.jsonl and metrics.csv."""
+    return {"epoch": epoch + 1, "steps": steps, "global_step": global_step, "train_loss": train_loss,
+            "lr": lr_used, "epoch_time_s": epoch_time_s, "elapsed_s": elapsed_s,
+            "val_iou": metrics["iou"], "val_precision": metrics["precision"], "val_recall": metrics["recall"],
+            "val_miou": metrics["miou"], **{f"val_{k}": metrics[k] for k in VALIDATION_EXTRA_KEYS},
+            "val_frames": frames, "best": improved,
+            "stopped_by_time": out_of_time, "val_per_class_iou": list(metrics["per_class_iou"])}
+
+
+def _save_epoch(out: Path, row: dict, value: float, best_value: float | None, improved: bool, model, model_kwargs,
+                optimizer, scheduler, elapsed, cfg: TrainConfig, writer) -> None:
+    """Rank 0 after an epoch: `best/` when it improved, `last/` with the trainer state, the log row."""
+    info = {"epoch": row["epoch"], "global_step": row["global_step"], "select_best_by": cfg.select_best_by,
+            "value": value, "metrics": {k: row[k] for k in ("val_iou", "val_precision", "val_recall",
+                                                            "val_miou", *(f"val_{m}" for m in
+                                                                          VALIDATION_EXTRA_KEYS))}}
+    if improved:
+        _save(model, cfg, model_kwargs, out / "best", info)
+    _save(model, cfg, model_kwargs, out / "last", info)
+    torch.save({"epoch": row["epoch"], "global_step": row["global_step"], "elapsed_s": elapsed(),
+                "best_value": best_value, "optimizer": optimizer.state_dict(),
+                "scheduler": scheduler.state_dict()}, out / "last" / "trainer_state.pt")
+    _write_log(out, row)
+    if writer is not None:
+        tb_log.write_row(writer, row)
+
+
+__all__ = ["PRESETS_DIR", "RESUMABLE_CHANGES", "VALIDATION_EXTRA_KEYS", "SubgridDilatedConv3d", "TrainConfig",
+           "accelerate_conv3d_for_cpu", "build_train_model", "is_better", "load_train_config", "model_num_classes",
            "read_train_log", "train"]
