@@ -24,34 +24,26 @@ The output folder (docs/CONTRACTS.md, "Replay"): `summary.json`, `plans.jsonl`, 
 `replay.mcap` (agrnav.replay.foxglove), `predictions/` (SemanticKITTI layout, `agrnav.datasets.semantic_kitti`)
 and `provenance.json` (agrnav.provenance). A folder holding an earlier replay is refused unless
 `overwrite` (docs/bad_inputs.md row 27); one writer per folder (agrnav.folder_lock).
+
+This module is the loop and its output; the settings and their checks are in `agrnav.replay.settings`, what
+is read from the recording before the loop in `agrnav.replay.inputs`.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
 from agrnav.errors import BadArgumentError, BadInputFileError
 from agrnav.replay.frames import CameraMount, DepthRays, PixelCounts, PoseTrack, yaw_of
-from agrnav.replay.recording import (
-    CAMERA_INFO,
-    IMAGE,
-    POSE_TYPES,
-    Intrinsics,
-    Recording,
-    camera_info_intrinsics,
-    decode_depth,
-    decode_pose,
-    stamp_ns,
-)
+from agrnav.replay.inputs import _first_frame, _intrinsics, _map_grid, _poses, _stamp
+from agrnav.replay.recording import IMAGE, POSE_TYPES, Intrinsics, Recording, decode_depth
+from agrnav.replay.settings import CLOCKS, ReplaySettings, _check, _finite
 
 #: What a replay writes into its folder (an earlier replay's are refused without `overwrite`).
 OUTPUT_FILES = ("summary.json", "plans.jsonl", "map.npz", "replay.mcap", "predictions")
@@ -59,135 +51,6 @@ OUTPUT_FILES = ("summary.json", "plans.jsonl", "map.npz", "replay.mcap", "predic
 SEQUENCE = "00"
 #: Spacing of the trajectory samples in plans.jsonl and on /agrnav/plan (s).
 SAMPLE_DT_S = 0.1
-CLOCKS = ("header", "log")
-
-
-@dataclass(frozen=True)
-class ReplaySettings:
-    """What to replay and how (the flags of `agrnav replay`; None = the simulator's value)."""
-
-    bag: str
-    depth_topic: str
-    odom_topic: str
-    goal_m: tuple[float, float, float]
-    out_dir: str
-    camera_info_topic: str | None = None
-    intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy (px), without camera info
-    method: str = "agrnav"
-    checkpoints_dir: str | None = None
-    perception_dtype: str = "auto"
-    every: int = 1                     # use every n-th depth message
-    max_frames: int | None = None      # of the messages kept by `every`
-    plan_every_s: float | None = None  # None: EpisodeConfig.replan_period_s
-    perceive_every_s: float | None = None  # None: EpisodeConfig.perception_period_s
-    pose_tolerance_s: float = 0.1
-    camera_offset_m: tuple[float, float, float] | None = None  # None: (0, 0, EpisodeConfig.camera_height_m)
-    camera_pitch_rad: float = 0.0
-    pixel_stride: int = 1
-    map_bounds_m: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax; None: from the poses
-    clock: str = "header"
-    overwrite: bool = False
-    rerun: str | None = None           # also write a Rerun recording (.rrd) of the replay (the viewer extra)
-
-
-def _finite(v, what: str, positive: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(float(v)) \
-            or (positive and not float(v) > 0):
-        raise BadArgumentError(f"{what}: expected a finite number{' > 0' if positive else ''}, found {v!r}")
-    return float(v)
-
-
-def _whole(v, what: str, least: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < least:
-        raise BadArgumentError(f"{what}: expected a whole number >= {least}, found {v!r}")
-    return int(v)
-
-
-def _check(s: ReplaySettings) -> None:
-    g = s.goal_m
-    if not (isinstance(g, (tuple, list)) and len(g) == 3):
-        raise BadArgumentError(f"--goal X Y Z: expected 3 numbers, found {g!r}")
-    for v in g:
-        _finite(v, "--goal X Y Z")
-    _whole(s.every, "--every")
-    if s.max_frames is not None:
-        _whole(s.max_frames, "--max-frames")
-    for name, flag in (("plan_every_s", "--plan-every-s"), ("perceive_every_s", "--perceive-every-s")):
-        if getattr(s, name) is not None:
-            _finite(getattr(s, name), flag, positive=True)
-    _finite(s.pose_tolerance_s, "--pose-tolerance-s")
-    if s.pose_tolerance_s < 0:
-        raise BadArgumentError(f"--pose-tolerance-s: expected a number >= 0, found {s.pose_tolerance_s}")
-    _whole(s.pixel_stride, "--pixel-stride")
-    if s.clock not in CLOCKS:
-        raise BadArgumentError(f"--clock: expected one of {list(CLOCKS)}, found {s.clock!r}")
-    if (s.camera_info_topic is None) == (s.intrinsics is None):
-        raise BadArgumentError("intrinsics: expected exactly one of --camera-info-topic T or --fx/--fy/--cx/--cy, "
-                               f"found camera-info-topic={s.camera_info_topic!r} and intrinsics={s.intrinsics!r}")
-    if s.map_bounds_m is not None:
-        b = [_finite(v, "--map-bounds XMIN YMIN XMAX YMAX") for v in s.map_bounds_m]
-        if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
-            raise BadArgumentError(f"--map-bounds XMIN YMIN XMAX YMAX: expected XMIN < XMAX and YMIN < YMAX, found "
-                                   f"{list(s.map_bounds_m)}")
-
-
-def _stamp(msg, log_ns: int, clock: str, where: str) -> int:
-    if clock == "log":
-        return log_ns
-    t = stamp_ns(msg)
-    if t <= 0:
-        raise BadInputFileError(f"{where}: expected a header stamp > 0 (--clock header), found {t}; replay with "
-                                f"--clock log to use the recording's log times instead")
-    return t
-
-
-def _intrinsics(rec: Recording, s: ReplaySettings) -> Intrinsics:
-    if s.intrinsics is not None:
-        fx, fy, cx, cy = (_finite(v, f"--{n}") for v, n in zip(s.intrinsics, ("fx", "fy", "cx", "cy")))
-        return Intrinsics(fx, fy, cx, cy)
-    rec.require(s.camera_info_topic, (CAMERA_INFO,), "--camera-info-topic")
-    for index, _, msg in rec.messages(s.camera_info_topic):
-        return camera_info_intrinsics(msg, f"{rec.path}: topic {s.camera_info_topic}: message {index}")
-    raise BadInputFileError(f"{rec.path}: topic {s.camera_info_topic}: expected a CameraInfo message, found none")
-
-
-def _poses(rec: Recording, s: ReplaySettings, msgtype: str) -> tuple[PoseTrack, str]:
-    t, p, q, frame = [], [], [], ""
-    for index, log_ns, msg in rec.messages(s.odom_topic):
-        where = f"{rec.path}: topic {s.odom_topic}: message {index}"
-        sample = decode_pose(msg, msgtype, where)
-        t.append(_stamp(msg, log_ns, s.clock, where))
-        p.append(sample.position_m)
-        q.append(sample.quaternion_xyzw)
-        frame = frame or sample.frame_id
-    return PoseTrack(t, p, q), frame
-
-
-def _first_frame(rec: Recording, s: ReplaySettings, intr: Intrinsics) -> None:
-    """Decode the first depth frame up front, so that a recording whose frames cannot be replayed (another
-    encoding, a short image, an image of another size than the camera info's, no stamp) is refused before
-    the output folder is touched; later frames are checked as they come."""
-    for index, log_ns, msg in rec.messages(s.depth_topic):
-        where = f"{rec.path}: topic {s.depth_topic}: message {index}"
-        _stamp(msg, log_ns, s.clock, where)
-        DepthRays(intr, decode_depth(msg, where).depth_m.shape, s.pixel_stride)
-        return
-
-
-def _map_grid(track: PoseTrack, s: ReplaySettings, cfg, mount: CameraMount):
-    """The map: `--map-bounds` in x-y, else the poses' x-y extent grown by the map's range plus the camera's
-    offset; z from the ground (0) to `EpisodeConfig.map_height_m`; the memory check of `map_grid`."""
-    from agrnav.sim.episode_config import map_grid
-
-    if s.map_bounds_m is not None:
-        lo_xy, hi_xy = np.asarray(s.map_bounds_m[:2], float), np.asarray(s.map_bounds_m[2:], float)
-    else:
-        margin = cfg.occupancy.max_range_m + float(np.linalg.norm(mount.offset_m))
-        lo_xy = track.positions_m[:, :2].min(axis=0) - margin
-        hi_xy = track.positions_m[:, :2].max(axis=0) + margin
-    extent = SimpleNamespace(name="replay map (--map-bounds)", bounds_min_m=(float(lo_xy[0]), float(lo_xy[1]), 0.0),
-                             bounds_max_m=(float(hi_xy[0]), float(hi_xy[1]), float(cfg.map_height_m)))
-    return map_grid(extent, cfg)
 
 
 def _out_folder(s: ReplaySettings) -> Path:
