@@ -5,6 +5,10 @@ the algorithm; this module holds the numba code and states its data layout in on
 arrive as two flat arrays indexed by the P_* / IP_* slots, the loop's state between chunks lives in
 `counters` (C_* slots, the status a SearchStatus), and the nodes in parallel arrays (one row per node, its
 kind one of NODE_*).
+
+Size: one file on purpose. numba compiles helpers from other modules too, but the on-disk cache of a kernel
+(cache=True) is invalidated only when the kernel's own file changes, so a helper or slot constant moved to
+another file could change while a stale compiled `_search_chunk` keeps running.
 """
 
 from __future__ import annotations
