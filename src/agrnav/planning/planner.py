@@ -319,8 +319,28 @@ class Planner:
         # capping the search's primitives too makes it explore far more nodes (the heuristic cannot
         # know the caps), for paths the back end slows down anyway.
         search_cap = cap if cfg.speed_compensation_in_search else None
+        res = self._search(p0, v0, goal, pmap, grid, search_cap, remaining, budget, t_begin)
+        timings["search"] = time.perf_counter() - t_search
+        if not res.ok:
+            status = PlanStatus.TIMEOUT if res.status == SearchStatus.TIMEOUT else PlanStatus.NO_PATH
+            return done(status, msg=res.message, snapped=snapped, nodes=res.nodes_expanded)
+        if not res.edges:  # already within the goal tolerance at rest
+            still = UniformBspline(np.repeat(p0[None], 4, axis=0), cfg.knot_span_s)
+            return done(PlanStatus.OK, Trajectory(still, ground_z_m=cfg.ground_z_m), "within the goal tolerance",
+                        snapped, res.nodes_expanded)
+
+        t_opt = time.perf_counter()
+        traj, how = self._back_end(res, p0, v0, a0, pmap, cap, budget - (t_opt - t_begin))
+        timings["optimize"] = time.perf_counter() - t_opt
+        return done(PlanStatus.OK, traj, f"{res.message}; {how}{escaped}", snapped, res.nodes_expanded)
+
+    def _search(self, p0, v0, goal, pmap: PlanningMap, grid, search_cap, remaining_s: float, budget: float,
+                t_begin: float) -> SearchResult:
+        """The front end: the search in its share of the remaining time and, when it ran out of nodes or time,
+        one greedier retry (`fallback_heuristic_weight`) in what is left of the budget."""
+        cfg = self.cfg
         res = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m, cfg.search,
-                     ground_speed_cap=search_cap, time_budget_s=remaining * cfg.first_search_share)
+                     ground_speed_cap=search_cap, time_budget_s=remaining_s * cfg.first_search_share)
         if res.status in (SearchStatus.BUDGET, SearchStatus.TIMEOUT) and \
                 cfg.fallback_heuristic_weight > cfg.search.heuristic_weight:
             # The accumulated air cost makes the near-optimal search explore every cheap ground state
@@ -335,19 +355,7 @@ class Planner:
                                    retry.message + f" (greedy retry, w = {cfg.fallback_heuristic_weight})")
             else:
                 res = retry
-        timings["search"] = time.perf_counter() - t_search
-        if not res.ok:
-            status = PlanStatus.TIMEOUT if res.status == SearchStatus.TIMEOUT else PlanStatus.NO_PATH
-            return done(status, msg=res.message, snapped=snapped, nodes=res.nodes_expanded)
-        if not res.edges:  # already within the goal tolerance at rest
-            still = UniformBspline(np.repeat(p0[None], 4, axis=0), cfg.knot_span_s)
-            return done(PlanStatus.OK, Trajectory(still, ground_z_m=cfg.ground_z_m), "within the goal tolerance",
-                        snapped, res.nodes_expanded)
-
-        t_opt = time.perf_counter()
-        traj, how = self._back_end(res, p0, v0, a0, pmap, cap, budget - (t_opt - t_begin))
-        timings["optimize"] = time.perf_counter() - t_opt
-        return done(PlanStatus.OK, traj, f"{res.message}; {how}{escaped}", snapped, res.nodes_expanded)
+        return res
 
     def _back_end(self, res: SearchResult, p0, v0, a0, pmap: PlanningMap, cap, remaining_s: float):
         cfg = self.cfg
