@@ -3,6 +3,9 @@
 The code cites `docs/facts.md section N`, `docs/bad_inputs.md row N` and `docs/<name>.md, "Entry"`;
 notes kept outside the repository (FACTS.md, BAD_INPUTS.md, DESIGN.md, ../shared, "issue N") are
 invisible to users and must not be cited.
+
+And README's architecture table matches the tree: every part of the package has a row, and every file
+a row names exists in that part.
 """
 
 from __future__ import annotations
@@ -167,3 +170,34 @@ def test_outside_patterns_catch_the_old_citations(pattern, text):
                                   "the issue radii", "docs/decisions.md"])
 def test_outside_patterns_leave_repository_citations_alone(text):
     assert not any(p.search(text) for p in OUTSIDE)
+
+
+def _architecture_rows() -> list[tuple[list[str], str]]:
+    """(parts named in the first column, the second column) of each row of README's `## Architecture` table."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("\n## Architecture\n", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("| `agrnav.") and len(cells) == 2:
+            rows.append((re.findall(r"`agrnav\.(\w+)`", cells[0]), cells[1]))
+    return rows
+
+
+def test_the_readme_architecture_table_names_every_part():
+    src = ROOT / "src" / "agrnav"
+    parts = {p.name for p in src.iterdir() if (p / "__init__.py").is_file()}
+    parts |= {p.stem for p in src.glob("*.py") if p.stem not in ("__init__", "__main__")}
+    named = {part for row, _ in _architecture_rows() for part in row}
+    assert sorted(parts - named) == [], "parts without a row in README's architecture table"
+    assert sorted(named - parts) == [], "rows for parts that do not exist"
+
+
+def test_the_readme_architecture_table_names_only_files_that_exist():
+    src = ROOT / "src" / "agrnav"
+    rows = _architecture_rows()
+    assert len(rows) > 10
+    missing = [f"agrnav.{'/'.join(parts)}: {name}" for parts, cell in rows
+               for name in re.findall(r"`([\w/]+\.py)`", cell)
+               if not any((src / part / name).is_file() or (src / name).is_file() for part in parts)]
+    assert missing == []

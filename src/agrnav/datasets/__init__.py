@@ -1,4 +1,5 @@
-"""Scene-completion data: SemanticKITTI-format files and label maps (`semantic_kitti`, `labels`).
+"""Scene-completion data: SemanticKITTI-format files (`semantic_kitti_files`), their torch Dataset
+(`semantic_kitti`, which re-exports the file functions), label maps (`labels`), synthetic frames (`synthetic`).
 
 Nothing here imports torch at import time; `SemanticKittiDataset` imports it when it builds tensors.
 """
