@@ -63,6 +63,11 @@ class EpisodeConfig:
         "help": "what the inflation covers: 'capsule' = the whole body sphere (robot.radius_m above its lowest "
                 "point) with the map's sides and top as obstacles; 'ball' = a ball around the lowest point, no "
                 "walls (the rule before overhangs and ceilings were handled; reproduces older rows)"})
+    unseen_overhead_m: float | None = field(default=0.5, metadata={
+        "help": "never-observed voxels within this x-y distance of the robot and more than the drive-under "
+                "clearance (0.8 m) above its lowest point count as obstacles for its plans: a climb does not "
+                "rise into space the forward camera has never seen (null: unknown is free everywhere, as the "
+                "parents), m"})
     prediction_inflation_m: float | None = field(default=0.3, metadata={
         "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m (default: the "
                 "body radius; docs/decisions.md); null = inflation_m, predictions are obstacles like "
@@ -132,6 +137,11 @@ class EpisodeConfig:
         if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and 0 < c < 1):
             raise BadArgumentError(f"EpisodeConfig.prediction_min_confidence: expected null or a number in (0, 1), "
                                    f"found {c!r}")
+        u = self.unseen_overhead_m
+        if u is not None and not (isinstance(u, (int, float)) and not isinstance(u, bool) and math.isfinite(u)
+                                  and u > 0):
+            raise BadArgumentError(f"EpisodeConfig.unseen_overhead_m: expected null or a finite number > 0, "
+                                   f"found {u!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):

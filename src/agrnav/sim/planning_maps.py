@@ -38,6 +38,27 @@ def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray,
     return observed
 
 
+def unseen_overhead(grid, known: np.ndarray, robot_m, radius_m: float, above_m: float) -> np.ndarray:
+    """bool [X, Y, Z]: the never-observed voxels whose centres lie within `radius_m` (x-y) of the robot and
+    at least `above_m` above the floor. A forward camera never sees the space right above itself, so a
+    robot that drove under a crown would otherwise take off into it (EpisodeConfig.unseen_overhead_m)."""
+    out = np.zeros(grid.shape, dtype=bool)
+    c = np.asarray(robot_m, dtype=float).reshape(3)
+    r = int(math.ceil(radius_m / grid.voxel_m))
+    i0 = grid.world_to_index(c[None])[0]
+    lo = np.maximum(i0[:2] - r, 0)
+    hi = np.minimum(i0[:2] + r + 1, np.asarray(grid.shape[:2]))
+    k0 = int(math.ceil(above_m / grid.voxel_m - 0.5 - 1e-9))  # first layer whose centre is >= above_m
+    if np.any(hi <= lo) or k0 >= grid.shape[2]:
+        return out
+    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - c[0]
+    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - c[1]
+    disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= radius_m ** 2
+    box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]), slice(max(k0, 0), None))
+    out[box] = ~known[box] & disk[:, :, None]
+    return out
+
+
 class PlanningMaps:
     """Occupancy the planner sees, its inflation and its ESDF, refreshed only where they changed.
 
@@ -53,6 +74,7 @@ class PlanningMaps:
         self.grid = grid
         self.inflation_m = cfg.inflation_m
         self.local_box_half_m = cfg.local_box_half_m
+        self.unseen_overhead_m = cfg.unseen_overhead_m
         self.occupied = np.zeros(grid.shape, dtype=bool)
         self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
         # The body's extent above its reference point and the map's sides and top as obstacles
@@ -225,6 +247,15 @@ def planning_map(maps: PlanningMaps, omap, prediction: PredictionState | None, s
 
     observed = omap.blocked()
     occ = prediction.combined(omap, observed) if prediction is not None else observed
+    if maps.unseen_overhead_m is not None and center_m is not None:
+        from agrnav.world.layout import DRIVE_UNDER_CLEARANCE_M
+
+        # Above the body's reach from where it is now (its lowest point + the drive-under clearance), so the
+        # robot's own, unseen, position is never inside an obstacle.
+        above = float(np.asarray(center_m, dtype=float).reshape(3)[2]) + DRIVE_UNDER_CLEARANCE_M
+        unseen = unseen_overhead(maps.grid, omap.known(), center_m, maps.unseen_overhead_m, above)
+        observed = observed | unseen  # as observed obstacles: the full margin, and the fallback keeps them
+        occ = occ | unseen
     split = prediction is not None and maps.observed is not None  # predictions have their own margin
     t_esdf = maps.refresh(occ, center_m, observed if split else None)
     ground_cls = None
