@@ -49,7 +49,12 @@ def run_trials_ray(specs, address: str | None, workers: int, trial_fn: Callable,
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}})
         else:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except (ConnectionError, RuntimeError, TimeoutError) as e:  # what ray raises when no cluster answers
+                raise AgrnavError(f"--address: expected a running Ray cluster at {address!r}, found none "
+                                  f"({type(e).__name__}: {e}); start one with `ray start --head`, or leave "
+                                  f"--address out for a local instance") from None
     try:
         remote = ray.remote(num_cpus=1, max_retries=1)(_call)
         fn_ref = ray.put(trial_fn)
