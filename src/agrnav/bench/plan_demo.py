@@ -65,7 +65,12 @@ def build_map(world, voxel_m: float = 0.1, observed_only: bool = False, frames_p
         ground_class = om.ground_class
         info.update(frames=len(poses) * frames_per_pose, points_per_pass=points)
     info["occupied_voxels"] = int(np.count_nonzero(occupied))
-    return PlanningMap.from_occupancy(grid, occupied, voxel_m, ground_class=ground_class), info
+    # The simulator's inflation rule and body (EpisodeConfig): the same clearance as in every episode.
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    cfg = EpisodeConfig()
+    return PlanningMap.from_occupancy(grid, occupied, cfg.inflation_m, ground_class=ground_class,
+                                      rise_m=cfg.body_rise_m, walls=cfg.map_walls), info
 
 
 def plan_world(world_name: str, seed: int = 0, method: str = "agrnav", observed_only: bool = False,
