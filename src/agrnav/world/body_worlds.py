@@ -130,18 +130,27 @@ def _pillars(rng, placer: Placer, inner: float, count, height_m) -> list[Box]:
     return out
 
 
+def _fenced_room(rng, half: float, height: float, tiles, end_x: float, end_y: float):
+    """What both worlds start from: floor tiles, perimeter walls 0.2 m thick and `height` tall, start (-end_x, y)
+    and goal (end_x, y) with y in [-end_y, end_y], the fence across. (prims, placer, inner half size, start,
+    goal, x of the fence's face)."""
+    t = 0.2
+    inner = half - t
+    prims: list = mixed_floor(rng, (-half, -half), (half, half), tiles)
+    prims += perimeter((-half, -half), (half, half), t, height)
+    placer = Placer(rng)
+    start, goal = _ends(rng, inner, end_x, end_y, placer)
+    xb, fence = _barrier(rng, placer, inner)
+    prims.append(fence)
+    return prims, placer, inner, start, goal, xb
+
+
 @register_world("overhang")
 def _overhang(rng: np.random.Generator) -> dict:
     """20 x 20 x 5 m: a low fence across the room with trees whose crowns reach over it; more trees with
     raised crowns, tables, gates (a beam on posts), low and tall pillars."""
-    half, t = OVERHANG_HALF_M, 0.2
-    inner = half - t
-    prims: list = mixed_floor(rng, (-half, -half), (half, half), (4, 4))
-    prims += perimeter((-half, -half), (half, half), t, OVERHANG_HEIGHT_M)
-    placer = Placer(rng)
-    start, goal = _ends(rng, inner, 8.0, 6.0, placer)
-    xb, fence = _barrier(rng, placer, inner)
-    prims.append(fence)
+    half = OVERHANG_HALF_M
+    prims, placer, inner, start, goal, xb = _fenced_room(rng, half, OVERHANG_HEIGHT_M, (4, 4), 8.0, 6.0)
     for _ in range(_n(rng, BARRIER_TREES)):  # crowns over the fence, trunks 0.4-1.2 m from it
         cr, tr = _u(rng, CROWN_RADIUS_M), _u(rng, (0.12, 0.2))
         side = 1.0 if rng.random() < 0.5 else -1.0
@@ -186,15 +195,9 @@ def _overhang(rng: np.random.Generator) -> dict:
 def _indoor(rng: np.random.Generator) -> dict:
     """16 x 16 m under a 2.6-3.0 m ceiling: a low fence across the room, shelves to the ceiling, cabinets too
     tall to fly over, crates, tables, and ducts hanging from the ceiling (two of them across the fence)."""
-    half, t = INDOOR_HALF_M, 0.2
-    inner = half - t
+    half = INDOOR_HALF_M
     ceiling = _u(rng, INDOOR_CEILING_M)
-    prims: list = mixed_floor(rng, (-half, -half), (half, half), (2, 2))
-    prims += perimeter((-half, -half), (half, half), t, ceiling)
-    placer = Placer(rng)
-    start, goal = _ends(rng, inner, 6.5, 5.0, placer)
-    xb, fence = _barrier(rng, placer, inner)
-    prims.append(fence)
+    prims, placer, inner, start, goal, xb = _fenced_room(rng, half, ceiling, (2, 2), 6.5, 5.0)
     for _ in range(_n(rng, INDOOR_SHELVES)):
         lx, ly = _u(rng, (2.0, 4.0)), _u(rng, (0.4, 0.6))
         if rng.random() < 0.5:
