@@ -129,3 +129,26 @@ def test_uniform_bspline_equals_scipys_bspline_and_its_derivatives(n, dt):
     for d in range(4):
         np.testing.assert_allclose(ours.evaluate(t[:-1], d), ref(t[:-1], nu=d), rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(ours.evaluate(t[-1:], 0), ref(t[-1:] - 1e-12), atol=1e-9)
+
+
+def test_control_points_are_a_read_only_copy():
+    q = np.arange(15, dtype=float).reshape(5, 3)
+    s = UniformBspline(q, 0.2)
+    q[0, 0] = 99.0  # the caller's array is copied, not kept
+    assert s.control_points[0, 0] == 0.0
+    with pytest.raises(ValueError):
+        s.control_points[1, 1] = 5.0
+    assert not s.with_dt(0.3).control_points.flags.writeable
+
+
+def test_boundary_rows_weigh_ten_by_default():
+    """The default boundary_weight is 10: a path the spline cannot follow exactly is fitted the same
+    way with the default as with 10 passed explicitly, and differently with another weight."""
+    t = np.linspace(0.0, 2.0, 21)
+    p = np.stack([t ** 3, np.sin(3 * t), np.zeros_like(t)], axis=1)
+    v = np.array([1.0, 0.5, 0.0])
+    default = fit_bspline(t, p, 0.2, start_vel=v)
+    ten = fit_bspline(t, p, 0.2, start_vel=v, boundary_weight=10.0)
+    other = fit_bspline(t, p, 0.2, start_vel=v, boundary_weight=20.0)
+    assert np.array_equal(default.control_points, ten.control_points)
+    assert not np.allclose(default.control_points, other.control_points)
