@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from agrnav.errors import BadArgumentError
-from agrnav.sim.energy import EnergyConfig, EnergyModel, Mode
+from agrnav.sim.energy import EnergyConfig, EnergyModel, Mode, trip_energy
 
 
 def test_paper_powers_are_the_defaults():
@@ -97,3 +97,69 @@ def test_default_model_is_the_papers_table_2_and_the_parents_mode_rule():
                                      Mode.HOVER, Mode.FLY, Mode.FLY]
     with pytest.raises(BadArgumentError, match="NaN"):
         m.mode(np.array([np.nan]), np.array([0.0]))
+
+
+def test_average_power_of_a_short_trajectory_and_empty_breakdown():
+    # 0.5 s of flight: the average power is the flight power (not 0 because the trip is under a second).
+    p = np.array([(0.5 * k, 0.0, 1.0) for k in range(5)])
+    e = EnergyModel().trajectory_energy(p, 0.1)
+    assert e.duration_s == pytest.approx(0.5) and e.average_power_w == pytest.approx(987.61)
+    empty = EnergyModel().trajectory_energy(np.zeros((0, 3)), 0.1)
+    assert (empty.energy_j, empty.duration_s, empty.ground_time_s, empty.hover_time_s, empty.fly_time_s) == \
+        (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_horizontal_speed_uses_x_and_y_of_the_given_velocities_not_z():
+    m = EnergyModel()
+    p = np.array([(0.0, 0.0, 1.0)] * 3)
+    # sideways at 0.5 m/s: flight; straight up at 1 m/s: hover (a vertical climb has no separate power)
+    v = np.array([(0.0, 0.5, 0.0), (0.0, 0.0, 1.0), (0.0, 0.5, 0.0)])
+    e = m.trajectory_energy(p, 0.1, velocities_mps=v)
+    assert e.fly_time_s == pytest.approx(0.2) and e.hover_time_s == pytest.approx(0.1)
+    # finite differences likewise use x and y only: a sideways drift flies, a climb hovers
+    side = np.array([(0.0, 0.1 * k, 1.0) for k in range(4)])
+    up = np.array([(0.0, 0.0, 1.0 + 0.1 * k) for k in range(4)])
+    assert m.trajectory_energy(side, 0.1).fly_time_s == pytest.approx(0.4)
+    assert m.trajectory_energy(up, 0.1).hover_time_s == pytest.approx(0.4)
+
+
+@pytest.mark.parametrize("mode", [3, -1, [0, 1, 2, 3], [-1, 0]])
+def test_power_of_a_mode_outside_0_to_2_is_refused(mode):
+    with pytest.raises(BadArgumentError, match="modes in 0..2"):
+        EnergyModel().power_w(np.asarray(mode))
+
+
+def test_power_of_each_mode_and_an_empty_array():
+    m = EnergyModel()
+    assert m.power_w(np.array([2, 0, 1])).tolist() == [987.61, 197.52, 532.07]
+    assert m.power_w(np.zeros(0, dtype=np.uint8)).shape == (0,)
+
+
+def test_trip_energy_by_hand():
+    """Uneven samples; each segment is metered by its midpoint's height and its own x-y speed."""
+    t = np.array([0.0, 1.0, 1.5, 3.5, 4.0, 5.0])
+    p = np.array([(0.0, 0.0, 0.0),    # drive 1.5 m in 1 s: ground
+                  (1.5, 0.0, 0.0),    # climb 0.4 m in 0.5 s, midpoint 0.2 m, no x-y motion: hover
+                  (1.5, 0.0, 0.4),    # 3 m along y in 2 s at 0.4 m: fly
+                  (1.5, 3.0, 0.4),    # descend to 0.15 m in 0.5 s, midpoint 0.275 m: hover
+                  (1.5, 3.0, 0.15),   # 0.1 m in 1 s while landing: starts airborne, midpoint 0.075 m: ground
+                  (1.6, 3.0, 0.0)])
+    e = trip_energy(t, p)
+    energy = 197.52 * 1.0 + 532.07 * 0.5 + 987.61 * 2.0 + 532.07 * 0.5 + 197.52 * 1.0
+    assert e["energy_j"] == pytest.approx(energy, rel=1e-12)
+    assert e["time_s"] == 5.0
+    assert e["air_time_s"] == pytest.approx(3.0)
+    assert e["length_m"] == pytest.approx(1.5 + 0.4 + 3.0 + 0.25 + np.hypot(0.1, 0.15), rel=1e-12)
+    assert e["avg_power_w"] == pytest.approx(energy / 5.0, rel=1e-12)
+    # the model passed in is the one used
+    cheap = trip_energy(t, p, EnergyModel(EnergyConfig(fly_w=10.0, hover_w=5.0, ground_w=1.0)))
+    assert cheap["energy_j"] == pytest.approx(1.0 + 2.5 + 20.0 + 2.5 + 1.0)
+
+
+def test_trip_energy_of_too_few_samples_or_no_time():
+    zero = {"energy_j": 0.0, "time_s": 0.0, "air_time_s": 0.0, "length_m": 0.0, "avg_power_w": 0.0}
+    assert trip_energy(np.zeros(1), np.zeros((1, 3))) == zero
+    assert trip_energy(np.zeros(0), np.zeros((0, 3))) == zero
+    # two samples at one time: nothing spent, no average power (not a division by zero)
+    e = trip_energy(np.array([2.0, 2.0]), np.array([(0.0, 0.0, 1.0), (0.0, 0.0, 1.0)]))
+    assert e["energy_j"] == 0.0 and e["time_s"] == 0.0 and e["avg_power_w"] == 0.0
