@@ -340,3 +340,77 @@ def test_ssc_metrics_without_masks_and_bad_inputs():
     assert m.compute() == r  # a refused update adds nothing
     with pytest.raises(BadArgumentError, match="floor_layers 2, found 0"):
         m.merge(SSCMetrics(20))
+
+
+# ----- the range of raw class ids, counts and attributes ---------------------------------------------------
+@pytest.mark.parametrize("bad", [256, -1, 511, 1000])
+def test_targets_outside_0_to_255_are_refused_not_wrapped(bad):
+    """int64 targets of 256 or -1 must not wrap to 0 (a scored empty voxel) or 255 (ignored)."""
+    conf = SSCConfusion()
+    with pytest.raises(BadArgumentError, match=rf"target: expected classes 0..19 or 255, found \[{bad}\]"):
+        conf.update(np.array([0, 1], dtype=np.int64), np.array([bad, 1], dtype=np.int64))
+    assert conf.matrix.sum() == 0
+
+
+@pytest.mark.parametrize("bad", [256, 261, -1, -255])
+def test_scored_predictions_outside_0_to_255_are_refused_not_wrapped(bad):
+    conf = SSCConfusion()
+    with pytest.raises(BadArgumentError, match=rf"pred: expected classes 0..19, found \[{bad}\]"):
+        conf.update(np.array([bad, 1], dtype=np.int64), np.array([0, 1], dtype=np.int64))
+    assert conf.matrix.sum() == 0
+    # where the voxel is not scored (ignore target or invalid), any prediction value goes
+    conf.update(np.array([bad, 1, bad], dtype=np.int64), np.array([255, 1, 3], dtype=np.int64),
+                invalid=np.array([0, 0, 1]))
+    assert conf.matrix.sum() == 1 and conf.matrix[1, 1] == 1
+
+
+def test_target_255_as_a_wide_dtype_is_the_ignore_label():
+    conf = SSCConfusion()
+    conf.update(np.array([3, 1, 2], dtype=np.int64), np.array([255, 1, 255], dtype=np.int64))
+    assert conf.matrix.sum() == 1 and conf.matrix[1, 1] == 1
+    with pytest.raises(BadArgumentError, match=r"target: expected classes 0..19 or 255, found \[20\]"):
+        conf.update(np.array([0, 0], dtype=np.int64), np.array([255, 20], dtype=np.int64))
+
+
+def test_from_matrix_refuses_fractional_counts_and_takes_integral_floats():
+    with pytest.raises(BadArgumentError, match="non-integers"):
+        SSCConfusion.from_matrix(np.array([[1.5, 0.0], [0.0, 2.0]]))
+    conf = SSCConfusion.from_matrix(np.array([[1.0, 0.0], [3.0, 2.0]]))
+    assert conf.matrix.dtype == np.int64 and conf.matrix.tolist() == [[1, 0], [3, 2]]
+
+
+def test_ssc_metrics_exposes_its_class_count():
+    from agrnav.metrics import SSCMetrics
+
+    m = SSCMetrics(num_classes=7, floor_layers=1)
+    assert m.num_classes == 7 and m.floor_layers == 1 and m.all.num_classes == 7
+
+
+class _DeviceTensor:
+    """Stands in for a tensor on an accelerator: no __array__, only detach().cpu().numpy() reaches the values."""
+
+    def __init__(self, a):
+        self._a = np.asarray(a)
+        self.shape = self._a.shape
+
+    def detach(self):
+        return self
+
+    def cpu(self):
+        return _HostTensor(self._a)
+
+
+class _HostTensor:
+    def __init__(self, a):
+        self._a = a
+
+    def numpy(self):
+        return self._a
+
+
+def test_device_tensors_are_read_through_detach_cpu_numpy():
+    conf = SSCConfusion()
+    conf.update(_DeviceTensor([[1, 2], [0, 0]]), _DeviceTensor([[1, 2], [255, 1]]),
+                invalid=_DeviceTensor([[False, True], [False, False]]))
+    m = conf.matrix
+    assert m[1, 1] == 1 and m[0, 1] == 1 and m.sum() == 2
