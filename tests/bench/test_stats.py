@@ -62,3 +62,15 @@ def test_few_values_give_nan_bounds_and_nonfinite_are_dropped():
 def test_bad_arguments(call):
     with pytest.raises(BadArgumentError):
         call()
+
+
+def test_bootstrap_default_seed_is_zero_and_seeds_differ():
+    x = np.random.default_rng(4).exponential(size=30)
+    assert mean_interval(x, method="bootstrap") == mean_interval(x, method="bootstrap", seed=0)
+    assert mean_interval(x, method="bootstrap", seed=0) != mean_interval(x, method="bootstrap", seed=1)
+
+
+@pytest.mark.parametrize("method", ["t", "bootstrap"])
+def test_one_value_gives_nan_bounds_with_either_method(method):
+    m, lo, hi = mean_interval([3.5, float("inf")], method=method)
+    assert m == 3.5 and math.isnan(lo) and math.isnan(hi)

@@ -242,3 +242,21 @@ def test_matches_scipy_on_a_room_sized_block():
     inside = ndimage.distance_transform_edt(occ, sampling=0.1)
     ref = np.clip(np.where(occ, 0.05 - inside, outside - 0.05), -10.0, 10.0)
     np.testing.assert_allclose(got, ref, atol=1e-5)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_nonfinite_occupancy_values_are_refused(bad):
+    occ = np.zeros((3, 3, 3), dtype=np.float64)
+    occ[1, 1, 1] = bad
+    with pytest.raises(BadArgumentError, match="finite"):
+        signed_distance(occ, 0.1, 1.0)
+    with pytest.raises(BadArgumentError, match="finite"):
+        EsdfMap(GridSpec((0, 0, 0), 0.1, (3, 3, 3)), occ, 1.0)
+
+
+@pytest.mark.parametrize("cap", [2.0, 1.0e7])
+def test_all_free_and_all_occupied_grids_are_the_cap_whatever_its_size(cap):
+    """docs/bad_inputs.md row 13: +cap everywhere without obstacles, -cap everywhere without free space,
+    also for a cap far beyond anything the transform could measure in the grid."""
+    assert np.all(signed_distance(np.zeros((3, 4, 2), bool), 1.0, cap) == np.float32(cap))
+    assert np.all(signed_distance(np.ones((3, 4, 2), bool), 1.0, cap) == np.float32(-cap))
