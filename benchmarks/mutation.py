@@ -75,7 +75,7 @@ TARGETS: dict[str, list[str]] = {
     "planning/bspline.py": ["tests/planning/test_bspline.py"],
     "sim/energy.py": ["tests/sim/test_energy.py"],
     "metrics.py": ["tests/test_metrics.py"],
-    "planning/speed_compensation.py": ["tests/planning/test_planner.py"],
+    "planning/speed_compensation.py": ["tests/planning/test_speed_compensation.py", "tests/planning/test_planner.py"],
     "bench/stats.py": ["tests/bench/test_stats.py"],
     "mapping/esdf.py": ["tests/mapping/test_esdf.py"],
 }
