@@ -163,3 +163,11 @@ def test_trip_energy_of_too_few_samples_or_no_time():
     # two samples at one time: nothing spent, no average power (not a division by zero)
     e = trip_energy(np.array([2.0, 2.0]), np.array([(0.0, 0.0, 1.0), (0.0, 0.0, 1.0)]))
     assert e["energy_j"] == 0.0 and e["time_s"] == 0.0 and e["avg_power_w"] == 0.0
+
+
+@pytest.mark.parametrize("z,s", [(np.nan, 0.0), (1.0, np.nan), (np.inf, 0.0), (1.0, -np.inf)])
+def test_nonfinite_height_or_speed_is_refused(z, s):
+    with pytest.raises(BadArgumentError, match="NaN or Inf"):
+        EnergyModel().mode(np.array([0.5, z]), np.array([0.0, s]))
+    with pytest.raises(BadArgumentError, match="NaN or Inf"):
+        EnergyModel().step_energy_j(z, s, 0.1)
