@@ -157,6 +157,9 @@ def test_velocity_and_acceleration_penalties_separately_by_hand():
     # An excess below 1 (m/s)^2 still counts: V = 4 against vmax sqrt(15.5) gives (0.5)^2.
     c, _ = _costs(q, vmax=np.sqrt(15.5), amax=100.0)
     assert c[2] == pytest.approx(0.25, rel=1e-9)
+    # and likewise for the acceleration: A = +-6 against amax sqrt(35.5) gives 2 (0.5)^2.
+    c, _ = _costs(q, vmax=100.0, amax=np.sqrt(35.5))
+    assert c[2] == pytest.approx(0.5, rel=1e-9)
 
 
 def test_curvature_penalty_of_a_ground_polygon_by_hand():
@@ -325,7 +328,9 @@ def test_all_points_fixed_is_returned_as_is_and_one_free_point_is_optimised():
     cfg = OptimizerConfig(time_budget_s=0.0)
     # six control points with a fixed start and a fixed end: nothing is free
     q6 = np.array([[-6.5, 0.05 * k, 0.0] for k in range(6)]) + np.array([[0.1 * k, 0, 0] for k in range(6)])
+    t0 = time.perf_counter()
     res = optimize(UniformBspline(q6, 0.2), dist, ROOM.origin, 0.1, cfg, fix_end=True)
+    assert 0.0 < res.time_s <= time.perf_counter() - t0
     assert res.evaluations == 0 and res.cost_after == res.cost_before
     assert np.array_equal(res.spline.control_points, q6)
     # seven: the middle point is free, starts next to the pillar and is pushed away from it
