@@ -4,6 +4,7 @@
     python benchmarks/mutation.py --list-survivors   # the mutants no test noticed, with their edits
     python benchmarks/mutation.py --list             # the selected mutants, without running anything
     python benchmarks/mutation.py --rerun-survived   # run the recorded survivors again (after adding tests)
+    python benchmarks/mutation.py --table            # the table of the results file, without running anything
 
 A mutant is the module's source with one small edit. For each module in TARGETS the script parses the
 source, lists every candidate edit, draws `--per-module` of them with a seeded generator (the same
@@ -78,6 +79,8 @@ TARGETS: dict[str, list[str]] = {
     "planning/speed_compensation.py": ["tests/planning/test_speed_compensation.py", "tests/planning/test_planner.py"],
     "bench/stats.py": ["tests/bench/test_stats.py"],
     "mapping/esdf.py": ["tests/mapping/test_esdf.py"],
+    # The paper's numbers (Table 2 powers, the mode rule's thresholds) are the energy model's defaults.
+    "paper.py": ["tests/sim/test_energy.py"],
 }
 
 #: Floats smaller than this in size are round-off guards and are not mutated (module doc).
@@ -522,6 +525,7 @@ def main(argv=None) -> None:
     ap.add_argument("--include-equivalent", action="store_true", help="run the equivalent ones too")
     ap.add_argument("--list", action="store_true", help="print the selected mutants and exit")
     ap.add_argument("--list-survivors", action="store_true", help="print the survivors and exit")
+    ap.add_argument("--table", action="store_true", help="print the table of the results file and exit")
     ap.add_argument("--count", action="store_true", help="print the number of candidates per module and exit")
     args = ap.parse_args(argv)
 
@@ -555,6 +559,9 @@ def main(argv=None) -> None:
         return
     if args.list_survivors:
         list_survivors(selected, sources, results, equivalent)
+        return
+    if args.table:
+        print(table(selected, sources, results, equivalent))
         return
     run(args, selected, sources, results, equivalent)
     print(table(selected, sources, results, equivalent))
