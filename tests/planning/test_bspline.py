@@ -152,3 +152,55 @@ def test_boundary_rows_weigh_ten_by_default():
     other = fit_bspline(t, p, 0.2, start_vel=v, boundary_weight=20.0)
     assert np.array_equal(default.control_points, ten.control_points)
     assert not np.allclose(default.control_points, other.control_points)
+
+
+def test_derivative_control_points_are_the_curve_at_the_knots():
+    """The acceleration curve is the linear B-spline of the acceleration control points (it passes
+    through them at the knots); the velocity at knot j is the mean of velocity points j and j + 1."""
+    s = _random_spline(7, n=9, dt=0.4)
+    knots = s.dt_s * np.arange(s.num_segments + 1)
+    acc = s.acceleration_control_points()
+    vel = s.velocity_control_points()
+    assert acc.shape == (7, 3) and vel.shape == (8, 3)
+    np.testing.assert_allclose(s.evaluate(knots, 2), acc, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(s.evaluate(knots, 1), 0.5 * (vel[:-1] + vel[1:]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(acc, np.diff(s.control_points, 2, axis=0) / 0.16, rtol=1e-12)
+
+
+def test_fit_of_a_path_that_starts_away_from_the_origin_and_at_a_later_time():
+    t = np.linspace(5.0, 7.0, 21)
+    p = np.stack([3.0 + (t - 5.0), -2.0 + 0.5 * (t - 5.0) ** 2, np.full_like(t, 1.5)], axis=1)
+    s = fit_bspline(t, p, 0.2, start_vel=[1.0, 0.0, 0.0], start_acc=[0.0, 1.0, 0.0], end_vel=[1.0, 2.0, 0.0],
+                    end_acc=[0.0, 1.0, 0.0])
+    assert s.duration_s == pytest.approx(2.0) and s.num_segments == 10
+    assert np.allclose(s.evaluate([0.0])[0], p[0], atol=1e-3)
+    assert np.allclose(s.evaluate([2.0])[0], p[-1], atol=1e-3)
+    assert np.allclose(s.evaluate(t - 5.0), p, atol=5e-3)
+
+
+def test_fit_accepts_a_repeated_time_and_refuses_a_decreasing_one():
+    """A sample repeated in time (a stop sampled twice) is accepted: times need only never decrease."""
+    t = np.array([0.0, 0.5, 0.5, 1.0])
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [2, 0, 0]], dtype=float)
+    s = fit_bspline(t, p, 0.2)
+    ref = fit_bspline(np.delete(t, 2), np.delete(p, 2, axis=0), 0.2)
+    np.testing.assert_allclose(s.control_points, ref.control_points, rtol=1e-12, atol=1e-12)
+    with pytest.raises(BadArgumentError, match="increasing"):
+        fit_bspline([0.0, 0.6, 0.5, 1.0], p, 0.2)
+
+
+@pytest.mark.parametrize("v", [0.0, -1.0, float("nan"), float("inf")])
+def test_allocate_times_refuses_a_bad_speed(v):
+    with pytest.raises(BadArgumentError, match="max_vel_mps"):
+        allocate_times(np.zeros((3, 3)), v)
+    with pytest.raises(BadArgumentError, match="max_vel_mps"):
+        fit_waypoints(np.array([[0, 0, 0], [1, 0, 0.0]]), v, 0.2)
+
+
+def test_two_waypoints_give_a_rest_to_rest_move():
+    s = fit_waypoints(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), 1.0, 0.2)
+    assert s.duration_s == pytest.approx(2.0)
+    assert np.allclose(s.evaluate([0.0])[0], [0, 0, 0], atol=2e-3)
+    assert np.allclose(s.evaluate([2.0])[0], [2, 0, 0], atol=2e-3)
+    assert np.allclose(s.evaluate([0.0, 2.0], 1), 0.0, atol=1e-2)  # at rest at both ends (least squares)
+    assert np.allclose(s.evaluate([1.0])[0], [1, 0, 0], atol=0.05)  # half way at half time
