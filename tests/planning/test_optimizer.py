@@ -360,3 +360,16 @@ def test_a_tie_keeps_the_optimised_point_within_the_bounds():
     assert res.cost_after == res.cost_before == 0.0
     z = res.spline.control_points[:, 2]
     assert np.all(z[3:-3] == 0.7) and np.all(z[:3] == 1.0) and np.all(z[-3:] == 1.0)
+
+
+def test_free_points_stay_under_z_max_while_the_pillar_pushes_them_up():
+    """A flight 0.1 m over the pillar's top: the collision term lifts it (to about 1.4 m without a cap);
+    with z_max_m = 1.15 no control point goes higher, and the cost still falls."""
+    q = np.array([[-7.5 + 0.25 * k, 0.0, 1.1] for k in range(15)])
+    s = UniformBspline(q, 0.2)
+    cfg = OptimizerConfig(time_budget_s=0.0)
+    free = optimize(s, _field(), ROOM.origin, 0.1, cfg)
+    capped = optimize(s, _field(), ROOM.origin, 0.1, cfg, z_max_m=1.15)
+    assert free.spline.control_points[:, 2].max() > 1.3
+    assert capped.spline.control_points[:, 2].max() <= 1.15
+    assert capped.cost_after < capped.cost_before
