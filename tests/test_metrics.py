@@ -414,3 +414,36 @@ def test_device_tensors_are_read_through_detach_cpu_numpy():
                 invalid=_DeviceTensor([[False, True], [False, False]]))
     m = conf.matrix
     assert m[1, 1] == 1 and m[0, 1] == 1 and m.sum() == 2
+
+
+def test_out_of_range_targets_where_not_scored_are_accepted():
+    """An invalid voxel is not scored, so its target may hold anything (here 300 and -5 as int64)."""
+    conf = SSCConfusion()
+    conf.update(np.array([1, 2, 0], dtype=np.int64), np.array([300, 2, -5], dtype=np.int64),
+                invalid=np.array([1, 0, 1], dtype=np.uint8))
+    assert conf.matrix.sum() == 1 and conf.matrix[2, 2] == 1
+
+
+@pytest.mark.parametrize("shape", [(3, 2), (3, 1), (4,), (2, 2, 2)])
+def test_from_matrix_refuses_a_matrix_that_is_not_square(shape):
+    with pytest.raises(BadArgumentError, match="square"):
+        SSCConfusion.from_matrix(np.ones(shape, dtype=np.int64))
+
+
+def test_defaults_of_from_matrix_and_ssc_metrics():
+    from agrnav.metrics import ssc_metrics
+
+    conf = SSCConfusion.from_matrix(np.eye(3, dtype=np.int64))
+    assert conf.frames == 0 and conf.compute()["frames"] == 0
+    r = ssc_metrics(np.eye(3, dtype=np.int64), np.eye(3, dtype=np.int64), np.zeros((2, 2), dtype=np.int64))
+    assert r["floor_layers"] == 0 and r["frames"] == 0
+
+
+def test_merge_returns_the_accumulator_for_chaining():
+    from agrnav.metrics import SSCMetrics
+
+    a, b = SSCMetrics(5, floor_layers=1), SSCMetrics(5, floor_layers=1)
+    b.update(np.ones((2, 2, 3), np.uint8), np.ones((2, 2, 3), np.uint8))
+    assert a.merge(b) is a and a.compute()["voxels"] == 12
+    c, d = SSCConfusion(5), SSCConfusion(5)
+    assert c.merge(d) is c

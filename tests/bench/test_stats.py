@@ -74,3 +74,33 @@ def test_bootstrap_default_seed_is_zero_and_seeds_differ():
 def test_one_value_gives_nan_bounds_with_either_method(method):
     m, lo, hi = mean_interval([3.5, float("inf")], method=method)
     assert m == 3.5 and math.isnan(lo) and math.isnan(hi)
+
+
+@pytest.mark.parametrize("confidence", [0.0, 1.0, -0.5, 1.5, float("nan")])
+def test_confidence_outside_the_open_unit_interval_is_refused(confidence):
+    with pytest.raises(BadArgumentError, match="confidence"):
+        wilson_interval(3, 10, confidence=confidence)
+    with pytest.raises(BadArgumentError, match="confidence"):
+        mean_interval([1.0, 2.0, 3.0], confidence=confidence)
+
+
+def test_no_values_give_nan_without_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "mean of empty slice" would be one
+        for method in ("t", "bootstrap"):
+            assert all(math.isnan(v) for v in mean_interval([], method=method))
+            assert all(math.isnan(v) for v in mean_interval([float("nan")], method=method))
+
+
+@pytest.mark.parametrize("confidence", [0.95, 0.8])
+def test_bootstrap_interval_is_close_to_the_t_interval_on_normal_data(confidence):
+    """For 200 normal values the percentile bootstrap and the t interval nearly agree (the bootstrap is
+    a little narrower: plug-in sd, resampling noise); one at the wrong level, e.g. 98.75 % for 95 %, would
+    be about 25 % wider."""
+    x = np.random.default_rng(12).normal(3.0, 2.0, size=200)
+    m, lo_t, hi_t = mean_interval(x, confidence=confidence)
+    mb, lo_b, hi_b = mean_interval(x, confidence=confidence, method="bootstrap", seed=5)
+    assert mb == m
+    assert (hi_b - lo_b) / (hi_t - lo_t) == pytest.approx(1.0, abs=0.1)

@@ -171,3 +171,10 @@ def test_nonfinite_height_or_speed_is_refused(z, s):
         EnergyModel().mode(np.array([0.5, z]), np.array([0.0, s]))
     with pytest.raises(BadArgumentError, match="NaN or Inf"):
         EnergyModel().step_energy_j(z, s, 0.1)
+
+
+def test_trip_energy_average_power_of_a_trip_under_a_second():
+    t = np.array([0.0, 0.25, 0.5])
+    p = np.array([(0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (2.0, 0.0, 1.0)])  # 4 m/s at 1 m: flight
+    e = trip_energy(t, p)
+    assert e["time_s"] == 0.5 and e["avg_power_w"] == pytest.approx(987.61, rel=1e-12)
