@@ -546,10 +546,10 @@ def main(argv=None) -> None:
     else:
         selected = {mod: select(mod, sources[mod], args.per_module, args.seed) for mod in modules}
     equivalent = load_equivalent(args.equivalent)
-    chosen = {m.id for ms in selected.values() for m in ms}
+    every_id = {m.id for mod in TARGETS for m in candidates(mod, sources[mod])}
     for mid in equivalent:
-        if mid.split(":", 1)[0] in selected and mid not in chosen and not args.only:
-            print(f"note: equivalent entry {mid} is not among the selected mutants", file=sys.stderr)
+        if mid not in every_id:  # the source changed under it: look at the entry again
+            print(f"note: equivalent entry {mid} matches no candidate of the current source", file=sys.stderr)
     results = _load_results(args.results)
 
     if args.list:
