@@ -37,13 +37,17 @@ _EPS = 1e-9
 _MAX_SHIFTS = 33
 
 
+def _check_voxel(voxel_m: float) -> float:
+    if not (isinstance(voxel_m, (int, float, np.floating)) and math.isfinite(voxel_m) and voxel_m > 0):
+        raise BadArgumentError(f"voxel_m: expected a finite number > 0, found {voxel_m!r}")
+    return float(voxel_m)
+
+
 def _radius_voxels(radius_m: float, voxel_m: float) -> float:
     if isinstance(radius_m, bool) or not isinstance(radius_m, (int, float, np.integer, np.floating)) \
             or not math.isfinite(radius_m) or radius_m < 0:
         raise BadArgumentError(f"radius_m: expected a finite number >= 0, found {radius_m!r}")
-    if not (isinstance(voxel_m, (int, float, np.floating)) and math.isfinite(voxel_m) and voxel_m > 0):
-        raise BadArgumentError(f"voxel_m: expected a finite number > 0, found {voxel_m!r}")
-    return float(radius_m) / float(voxel_m)
+    return float(radius_m) / _check_voxel(voxel_m)
 
 
 def rise_voxels(rise_m: float, voxel_m: float) -> int:
@@ -52,8 +56,7 @@ def rise_voxels(rise_m: float, voxel_m: float) -> int:
     if isinstance(rise_m, bool) or not isinstance(rise_m, (int, float, np.integer, np.floating)) \
             or not math.isfinite(rise_m) or rise_m < 0:
         raise BadArgumentError(f"rise_m: expected a finite number >= 0, found {rise_m!r}")
-    _radius_voxels(0.0, voxel_m)
-    return int(math.floor(float(rise_m) / float(voxel_m) + 0.5))
+    return int(math.floor(float(rise_m) / _check_voxel(voxel_m) + 0.5))
 
 
 def ball_offsets(radius_m: float, voxel_m: float) -> np.ndarray:

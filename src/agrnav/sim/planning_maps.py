@@ -15,6 +15,7 @@ import numpy as np
 from agrnav.errors import BadArgumentError
 from agrnav.mapping.inflation import body_offsets, inflate, inflated_from_distance, wall_band
 from agrnav.sim.episode_config import EpisodeConfig
+from agrnav.world.layout import DRIVE_UNDER_CLEARANCE_M
 
 
 def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray, robot_m, keep_m: float
@@ -24,18 +25,26 @@ def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray,
     on its way; the near ones it would enter before seeing them settled. Modifies `observed` in place."""
     if keep_m <= 0:
         return observed
-    c = grid.world_to_index(np.asarray(robot_m, dtype=float).reshape(1, 3))[0]
-    r = int(math.ceil(keep_m / grid.voxel_m))
-    lo = np.maximum(c[:2] - r, 0)
-    hi = np.minimum(c[:2] + r + 1, np.asarray(grid.shape[:2]))
-    if np.any(hi <= lo):
-        return observed
-    box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
-    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - robot_m[0]
-    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - robot_m[1]
-    disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= keep_m ** 2
-    observed[box] |= with_predictions[box] & disk[:, :, None]
+    near = _xy_disk(grid, robot_m, keep_m)
+    if near is not None:
+        box, disk = near
+        observed[box] |= with_predictions[box] & disk[:, :, None]
     return observed
+
+
+def _xy_disk(grid, robot_m, radius_m: float):
+    """(x-y box of columns, bool disk over it): the columns whose centres lie within `radius_m` (x-y) of the
+    robot; None when the box misses the grid."""
+    c = np.asarray(robot_m, dtype=float).reshape(3)
+    i0 = grid.world_to_index(c[None])[0]
+    r = int(math.ceil(radius_m / grid.voxel_m))
+    lo = np.maximum(i0[:2] - r, 0)
+    hi = np.minimum(i0[:2] + r + 1, np.asarray(grid.shape[:2]))
+    if np.any(hi <= lo):
+        return None
+    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - c[0]
+    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - c[1]
+    return (slice(lo[0], hi[0]), slice(lo[1], hi[1])), (cx[:, None] ** 2 + cy[None, :] ** 2) <= radius_m ** 2
 
 
 def unseen_overhead(grid, known: np.ndarray, robot_m, radius_m: float, above_m: float) -> np.ndarray:
@@ -43,18 +52,12 @@ def unseen_overhead(grid, known: np.ndarray, robot_m, radius_m: float, above_m: 
     at least `above_m` above the floor. A forward camera never sees the space right above itself, so a
     robot that drove under a crown would otherwise take off into it (EpisodeConfig.unseen_overhead_m)."""
     out = np.zeros(grid.shape, dtype=bool)
-    c = np.asarray(robot_m, dtype=float).reshape(3)
-    r = int(math.ceil(radius_m / grid.voxel_m))
-    i0 = grid.world_to_index(c[None])[0]
-    lo = np.maximum(i0[:2] - r, 0)
-    hi = np.minimum(i0[:2] + r + 1, np.asarray(grid.shape[:2]))
     k0 = int(math.ceil(above_m / grid.voxel_m - 0.5 - 1e-9))  # first layer whose centre is >= above_m
-    if np.any(hi <= lo) or k0 >= grid.shape[2]:
+    near = _xy_disk(grid, robot_m, radius_m)
+    if near is None or k0 >= grid.shape[2]:
         return out
-    cx = grid.origin[0] + (np.arange(lo[0], hi[0]) + 0.5) * grid.voxel_m - c[0]
-    cy = grid.origin[1] + (np.arange(lo[1], hi[1]) + 0.5) * grid.voxel_m - c[1]
-    disk = (cx[:, None] ** 2 + cy[None, :] ** 2) <= radius_m ** 2
-    box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]), slice(max(k0, 0), None))
+    (bx, by), disk = near
+    box = (bx, by, slice(max(k0, 0), None))
     out[box] = ~known[box] & disk[:, :, None]
     return out
 
@@ -162,10 +165,9 @@ class PlanningMaps:
             return False
         shape = np.asarray(self.grid.shape)
         ijk = self.grid.world_to_index(points_m)
-        if occupied is None:
-            inside = self.grid.contains_index(ijk)
-            return bool(self.inflated[tuple(ijk[inside].T)].any())
         inside = self.grid.contains_index(ijk)
+        if occupied is None:
+            return bool(self.inflated[tuple(ijk[inside].T)].any())
         if self.walls[tuple(ijk[inside].T)].any():
             return True
         full = occupied if (self.observed is None or observed is None) else observed
@@ -248,8 +250,6 @@ def planning_map(maps: PlanningMaps, omap, prediction: PredictionState | None, s
     observed = omap.blocked()
     occ = prediction.combined(omap, observed) if prediction is not None else observed
     if maps.unseen_overhead_m is not None and center_m is not None:
-        from agrnav.world.layout import DRIVE_UNDER_CLEARANCE_M
-
         # Above the body's reach from where it is now (its lowest point + the drive-under clearance), so the
         # robot's own, unseen, position is never inside an obstacle.
         above = float(np.asarray(center_m, dtype=float).reshape(3)[2]) + DRIVE_UNDER_CLEARANCE_M
