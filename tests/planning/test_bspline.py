@@ -204,3 +204,29 @@ def test_two_waypoints_give_a_rest_to_rest_move():
     assert np.allclose(s.evaluate([2.0])[0], [2, 0, 0], atol=2e-3)
     assert np.allclose(s.evaluate([0.0, 2.0], 1), 0.0, atol=1e-2)  # at rest at both ends (least squares)
     assert np.allclose(s.evaluate([1.0])[0], [1, 0, 0], atol=0.05)  # half way at half time
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 60), st.floats(0.05, 0.5), st.integers(0, 2**31 - 1))
+def test_the_fits_own_least_squares_equals_lapacks(nseg, dt, seed):
+    """fit_bspline solves its least squares by the normal equations in plain loops (the same bits on every
+    CPU); on the fit's own matrices it agrees with LAPACK's SVD-based lstsq to round-off."""
+    from agrnav.planning.bspline import _least_squares
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, nseg * dt, 4 * nseg + 2)
+    p = np.cumsum(rng.normal(size=(t.size, 3)) * dt, axis=0)
+    captured = {}
+    import agrnav.planning.bspline as bs
+
+    def spy(a, b):
+        captured["a"], captured["b"] = a.copy(), b.copy()
+        return _least_squares(a, b)
+
+    bs._least_squares, orig = spy, bs._least_squares
+    try:
+        fit = fit_bspline(t, p, dt, start_vel=rng.normal(size=3), end_vel=rng.normal(size=3))
+    finally:
+        bs._least_squares = orig
+    want, *_ = np.linalg.lstsq(captured["a"], captured["b"], rcond=None)
+    np.testing.assert_allclose(fit.control_points, want, rtol=0, atol=1e-9 * (1 + np.abs(want).max()))

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from agrnav.errors import BadArgumentError
@@ -166,8 +167,57 @@ def fit_bspline(times_s, points_m, dt_s: float, start_vel=None, start_acc=None, 
     b[0] *= w
     a[nseg] *= w
     b[nseg] *= w
-    q, *_ = np.linalg.lstsq(a, b, rcond=None)
+    q = _least_squares(a, b)
     return UniformBspline(q, dt_eff)
+
+
+@numba.njit(cache=True)
+def _least_squares(a, b):
+    """argmin_q |a q - b|^2 for a full-column-rank a [M, N], b [M, D]: the normal equations solved by a
+    Cholesky factorisation, all in plain loops.
+
+    Written by hand instead of numpy.linalg.lstsq on purpose: LAPACK / BLAS kernels are chosen per CPU
+    and round differently, and one bit in a fitted control point changes a closed-loop episode, so the
+    benchmark's rows would depend on the machine. The fit's matrix is small (N = segments + 3) and well
+    conditioned (B-spline collocation with boundary weight 10), so the squared condition number of the
+    normal equations costs nothing measurable (tests/planning/test_bspline.py checks it against lstsq)."""
+    m, n = a.shape
+    d = b.shape[1]
+    g = np.zeros((n, n))
+    r = np.zeros((n, d))
+    for k in range(m):
+        for i in range(n):
+            aki = a[k, i]
+            if aki == 0.0:
+                continue
+            for j in range(n):
+                g[i, j] += aki * a[k, j]
+            for c in range(d):
+                r[i, c] += aki * b[k, c]
+    ell = np.zeros((n, n))
+    for j in range(n):
+        s = g[j, j]
+        for k in range(j):
+            s -= ell[j, k] * ell[j, k]
+        ell[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = g[i, j]
+            for k in range(j):
+                s -= ell[i, k] * ell[j, k]
+            ell[i, j] = s / ell[j, j]
+    y = np.zeros((n, d))
+    for c in range(d):
+        for i in range(n):
+            s = r[i, c]
+            for k in range(i):
+                s -= ell[i, k] * y[k, c]
+            y[i, c] = s / ell[i, i]
+        for i in range(n - 1, -1, -1):
+            s = y[i, c]
+            for k in range(i + 1, n):
+                s -= ell[k, i] * y[k, c]
+            y[i, c] = s / ell[i, i]
+    return y
 
 
 def allocate_times(points_m, max_vel_mps: float) -> np.ndarray:

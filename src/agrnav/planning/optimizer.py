@@ -283,7 +283,12 @@ def optimize(spline: UniformBspline, distance: np.ndarray, origin_m, voxel_m: fl
     def total(qq):
         c = cost_terms(qq, dt, dist, origin, float(voxel_m), vm, cfg.max_acc_mps2, cfg.clearance_m,
                        cfg.max_curvature_1pm, ground, end_t, not fix_end, grads)
-        return float(weights @ c), np.tensordot(weights, grads, axes=1)
+        # Summed term by term in a fixed order, not by a BLAS dot: the same bits on every CPU.
+        cost, grad = 0.0, np.zeros_like(grads[0])
+        for w_i, c_i, g_i in zip(weights, c, grads):
+            cost += float(w_i) * float(c_i)
+            grad += w_i * g_i
+        return cost, grad
 
     cost_before = total(q)[0]
     if idx.size == 0:

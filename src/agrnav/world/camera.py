@@ -97,9 +97,9 @@ class CameraPose:
         """Body-to-world rotation R = Rz(yaw) Ry(pitch), float64 [3, 3]."""
         cy, sy = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         cp, sp = math.cos(self.pitch_rad), math.sin(self.pitch_rad)
-        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-        return rz @ ry
+        # The product written out (no BLAS call: its kernels round differently on different CPUs, and
+        # the simulator's rows must not depend on the machine; docs/decisions.md, "Deterministic benchmark").
+        return np.array([[cy * cp, -sy, cy * sp], [sy * cp, cy, sy * sp], [-sp, 0.0, cp]])
 
     def to_dict(self) -> dict:
         return {"position_m": list(self.position_m), "yaw_rad": self.yaw_rad, "pitch_rad": self.pitch_rad}
