@@ -273,3 +273,32 @@ def test_a_recorder_sees_every_perception_call_and_changes_nothing():
     assert all(s.prediction is None for s in samples)
     assert without["perception_calls"] == 0 and without["unobs_tp"] == without["unobs_fp"] == 0
     assert without["unobs_precision"] is None and without["unobs_recall"] is None
+
+
+def test_phantom_predictions_as_a_cost_never_close_the_way():
+    """EpisodeConfig.prediction_cost_per_s: a predictor that fills the whole window stops the real planner
+    under the paper's rule (no fallback); as a cost it steers but closes nothing, so the robot crosses the
+    empty room with no fallback plan, and every plan saw the phantoms as a positive soft cost."""
+    from standins import PhantomPredictor
+
+    from agrnav.sim.methods import make_method
+
+    class Recording:
+        def __init__(self, inner):
+            self.inner, self.soft_max = inner, []
+
+        def plan(self, start, goal, pmap, time_budget_s=None):
+            self.soft_max.append(0.0 if pmap.soft_cost is None else float(pmap.soft_cost.max()))
+            return self.inner.plan(start, goal, pmap, time_budget_s)
+
+    def run(**kw):
+        planner = Recording(make_method("agrnav_nopred").planner)
+        method = Method("p", planner, predictor=PhantomPredictor(), update_rule="query")
+        return run_episode(_world(), method, EpisodeConfig(timeout_s=25.0, prediction_fallback=False, **kw)), planner
+
+    strict, _ = run()
+    assert strict.metrics["outcome"] == "planner_failure"
+    soft, planner = run(prediction_cost_per_s=20.0)
+    assert soft.metrics["outcome"] == "success", soft.metrics["error"]
+    assert soft.metrics["fallback_plans"] == 0
+    assert max(planner.soft_max) == pytest.approx(20.0)

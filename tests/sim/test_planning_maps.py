@@ -93,3 +93,35 @@ def test_apply_with_expiry_drops_predictions_no_later_call_renewed():
     assert state.predicted.sum() == 2 * 8  # both obstacles (2 x 2 x 2 map voxels each)
     state.apply(prediction(9.0), omap, far, expire_frames=2)  # the first one is 3 frames old: gone
     assert state.predicted.sum() == 8 and state.predicted[80:100].any() and not state.predicted[:40].any()
+
+
+@pytest.mark.parametrize("clearance", ["capsule", "ball"])
+def test_soft_cost_layer_against_brute_force(clearance):
+    """Predictions as a cost: the rate on exactly the voxels within the prediction margin of a predicted
+    voxel inside the local box, minus those the observed map blocks; cleared where the box moved away."""
+    grid = GridSpec((0.0, 0.0, 0.0), 0.1, (60, 50, 12))
+    cfg = EpisodeConfig(inflation_m=0.4, prediction_inflation_m=0.2, local_box_half_m=1.5, body_clearance=clearance,
+                        prediction_cost_per_s=25.0)
+    maps = PlanningMaps(grid, cfg)
+    rng = np.random.default_rng(5)
+    observed = np.zeros(grid.shape, bool)
+    observed[20:24, 20:30, 0:6] = True
+    predicted = (rng.random(grid.shape) < 0.01) & ~observed
+    for center in ((2.0, 2.5, 0.0), (4.5, 2.5, 0.0), None):
+        maps.refresh(observed, center)
+        soft = maps.soft_cost(predicted, center).copy()
+        lo, hi = maps.local_box(center)
+        inside = np.zeros(grid.shape, bool)
+        inside[tuple(slice(a, b) for a, b in zip(lo, hi))] = True
+        want = inflate(predicted & inside, 0.1, 0.2, cfg.body_rise_m) & ~maps.inflated
+        np.testing.assert_array_equal(soft > 0, want)
+        assert set(np.unique(soft)) <= {0.0, 25.0}
+        assert want.any() and not (want & maps.inflated).any()
+
+
+def test_prediction_cost_must_be_positive_and_finite():
+    for bad in (0.0, -1.0, float("inf"), True):
+        with pytest.raises(BadArgumentError, match="prediction_cost_per_s"):
+            EpisodeConfig(prediction_cost_per_s=bad)
+    assert not EpisodeConfig(prediction_cost_per_s=10.0).fallback_active
+    assert EpisodeConfig().fallback_active

@@ -338,14 +338,30 @@ def _path_edges(end: int, nodes: tuple[np.ndarray, ...], gp) -> list[Edge]:
     return edges
 
 
+def _soft_array(soft_cost, shape) -> np.ndarray:
+    """The kernel's soft-cost grid: `soft_cost` checked (shape, finite, >= 0) as float32 (one compiled
+    kernel), or a 1 x 1 x 1 placeholder when None."""
+    if soft_cost is None:
+        return np.zeros((1, 1, 1), dtype=np.float32)
+    soft = np.ascontiguousarray(soft_cost, dtype=np.float32)
+    if soft.shape != tuple(shape):
+        raise BadArgumentError(f"search.soft_cost: expected shape {tuple(shape)}, found {soft.shape}")
+    if not np.all(np.isfinite(soft) & (soft >= 0)):
+        raise BadArgumentError("search.soft_cost: expected finite values >= 0, found "
+                               f"{soft[~(np.isfinite(soft) & (soft >= 0))].ravel()[0]!r}")
+    return soft
+
+
 def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,
            cfg: SearchConfig = SearchConfig(), ground_speed_cap: np.ndarray | None = None,
-           time_budget_s: float | None = None) -> SearchResult:
+           time_budget_s: float | None = None, soft_cost: np.ndarray | None = None) -> SearchResult:
     """Kinodynamic search from (start_p, start_v) towards goal_p (arrive at rest).
 
     `occupied_inflated` bool [X,Y,Z] over the grid at `origin_m` / `voxel_m`; `ground_speed_cap`
-    float [X,Y] (m/s) caps the horizontal speed on the ground per cell. A start with z < ground_z_m
-    and |vz| small is taken as on the ground and put at z = 0, vz = 0 exactly.
+    float [X,Y] (m/s) caps the horizontal speed on the ground per cell; `soft_cost` float [X,Y,Z] >= 0
+    is a cost per second that every edge (primitive, landing, shot) pays while its collision samples lie
+    in a voxel (free voxels only; blocked ones stay walls). A start with z < ground_z_m and |vz| small is
+    taken as on the ground and put at z = 0, vz = 0 exactly.
     """
     t_begin = time.perf_counter()
     _check_config(cfg)
@@ -358,6 +374,7 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
         return SearchResult(SearchStatus.TIMEOUT, (), math.inf, 0, 0, time.perf_counter() - t_begin, None,
                             f"time budget {budget} s leaves no time to search")
     cap_arr = np.zeros((1, 1)) if ground_speed_cap is None else np.ascontiguousarray(ground_speed_cap, dtype=float)
+    soft = _soft_array(soft_cost, occ.shape)
     # Upper bound on the samples per primitive: the farthest a primitive can go (per-axis limits).
     n_check = max(2, int(math.ceil(math.sqrt(3.0) * cfg.max_vel_mps * cfg.tau_s / cfg.check_step_m)))
     nodes = _new_nodes(cfg, sp, sv, gp, start_ground)
@@ -370,7 +387,8 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
     status = SearchStatus.RUNNING
     while True:
-        _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, cross, surcharge,
+        _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, soft, soft_cost is not None,
+                      cross, surcharge,
                       sp, gp, params, iparams, *nodes, counters, tkeys, tg, tclosed, shot_best, cfg.chunk_expansions)
         code = int(counters[kernel.C_STATUS])  # a Python int: numpy compares with an IntEnum slowly (3 us)
         if code != SearchStatus.RUNNING:

@@ -28,16 +28,21 @@ DEFAULT_MAX_DISTANCE_M = 2.0
 
 @dataclass(frozen=True)
 class PlanningMap:
-    """grid; occupied_inflated bool [X,Y,Z] (search); esdf (optimiser); ground_class uint8 [X,Y] | None.
+    """grid; occupied_inflated bool [X,Y,Z] (search); esdf (optimiser); ground_class uint8 [X,Y] | None;
+    soft_cost float32 [X,Y,Z] | None (search).
 
     `ground_class` holds the SemanticKITTI class under each x-y cell (255 = unknown), used by the
     semantic speed compensation; None means no semantics (every cell gets the unknown factor).
+    `soft_cost` is a cost per second that the search charges a path while it is in a voxel (finite,
+    >= 0; the simulator puts predicted obstacles there when EpisodeConfig.prediction_cost_per_s is
+    set, so they steer the search without closing a way); None: no soft cost.
     """
 
     grid: GridSpec
     occupied_inflated: np.ndarray
     esdf: EsdfMap
     ground_class: np.ndarray | None = None
+    soft_cost: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.grid, GridSpec):
@@ -62,6 +67,17 @@ class PlanningMap:
             gc = gc.astype(np.uint8).copy()
             gc.flags.writeable = False
             object.__setattr__(self, "ground_class", gc)
+        if self.soft_cost is not None:
+            sc = np.asarray(self.soft_cost)
+            if sc.shape != self.grid.shape:
+                raise BadArgumentError(f"PlanningMap.soft_cost: expected shape {self.grid.shape}, found {sc.shape}")
+            sc = np.ascontiguousarray(sc, dtype=np.float32).copy()
+            bad = ~(np.isfinite(sc) & (sc >= 0))
+            if bad.any():
+                raise BadArgumentError(f"PlanningMap.soft_cost: expected finite values >= 0, found "
+                                       f"{sc[bad].ravel()[0]!r}")
+            sc.flags.writeable = False
+            object.__setattr__(self, "soft_cost", sc)
 
     @property
     def distance(self) -> np.ndarray:

@@ -340,7 +340,8 @@ class Planner:
         one greedier retry (`fallback_heuristic_weight`) in what is left of the budget."""
         cfg = self.cfg
         res = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m, cfg.search,
-                     ground_speed_cap=search_cap, time_budget_s=remaining_s * cfg.first_search_share)
+                     ground_speed_cap=search_cap, time_budget_s=remaining_s * cfg.first_search_share,
+                     soft_cost=pmap.soft_cost)
         if res.status in (SearchStatus.BUDGET, SearchStatus.TIMEOUT) and \
                 cfg.fallback_heuristic_weight > cfg.search.heuristic_weight:
             # The accumulated air cost makes the near-optimal search explore every cheap ground state
@@ -348,7 +349,7 @@ class Planner:
             left = budget - (time.perf_counter() - t_begin)
             retry = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
                            replace(cfg.search, heuristic_weight=cfg.fallback_heuristic_weight),
-                           ground_speed_cap=search_cap, time_budget_s=left)
+                           ground_speed_cap=search_cap, time_budget_s=left, soft_cost=pmap.soft_cost)
             if retry.ok:
                 res = SearchResult(retry.status, retry.edges, retry.cost, res.nodes_expanded + retry.nodes_expanded,
                                    retry.nodes_stored, res.time_s + retry.time_s, retry.end_state,

@@ -118,6 +118,16 @@ def _blocked(occ, origin, inv_vox, x, y, z):
 
 
 @numba.njit(cache=True, inline="always")
+def _soft_at(soft, origin, inv_vox, x, y, z):
+    """The soft cost rate (per second) of the voxel holding a point that passed _blocked (indices clamped to
+    the grid): the planning map's `soft_cost`, e.g. predicted obstacles as a cost instead of a wall."""
+    i = min(max(int((x - origin[0]) * inv_vox), 0), soft.shape[0] - 1)
+    j = min(max(int((y - origin[1]) * inv_vox), 0), soft.shape[1] - 1)
+    k = min(max(int((z - origin[2]) * inv_vox), 0), soft.shape[2] - 1)
+    return soft[i, j, k]
+
+
+@numba.njit(cache=True, inline="always")
 def _cell_at(grid2d, origin, inv_vox, x, y):
     """The value of the x-y cell holding (x, y) in a per-column grid [X, Y] (clamped to its edges)."""
     i = min(max(int((x - origin[0]) * inv_vox), 0), grid2d.shape[0] - 1)
@@ -233,42 +243,48 @@ def _landing_z(z0, w0, tl, amax):
 
 
 @numba.njit(cache=True)
-def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground_z, kmax, vmin_curv, cap, use_cap):
-    """(ok, airborne fraction) of the one-shot cubic: collision, floor, velocity, acceleration, curvature."""
+def _check_shot(coef, t_total, occ, origin, inv_vox, vmax, amax, n_check, ground_z, kmax, vmin_curv, cap, use_cap,
+                soft, use_soft):
+    """(ok, airborne fraction, soft cost) of the one-shot cubic: collision, floor, velocity, acceleration,
+    curvature; the soft cost is the `soft` rate integrated over its samples."""
     # Acceleration is linear in time: its extremes are at the ends.
     for k in range(3):
         if abs(2.0 * coef[k, 2]) > amax + 1e-9 or abs(2.0 * coef[k, 2] + 6.0 * coef[k, 3] * t_total) > amax + 1e-9:
-            return False, 0.0
+            return False, 0.0, 0.0
     n_air = 0
+    pen = 0.0
+    dt = t_total / (n_check + 1.0)
     for s in range(n_check + 1):
         t = t_total * s / n_check
         x = coef[0, 0] + t * (coef[0, 1] + t * (coef[0, 2] + t * coef[0, 3]))
         y = coef[1, 0] + t * (coef[1, 1] + t * (coef[1, 2] + t * coef[1, 3]))
         z = coef[2, 0] + t * (coef[2, 1] + t * (coef[2, 2] + t * coef[2, 3]))
         if z < -1e-9 or _blocked(occ, origin, inv_vox, x, y, max(z, 0.0)):
-            return False, 0.0
+            return False, 0.0, 0.0
         vx = coef[0, 1] + t * (2.0 * coef[0, 2] + 3.0 * t * coef[0, 3])
         vy = coef[1, 1] + t * (2.0 * coef[1, 2] + 3.0 * t * coef[1, 3])
         vz = coef[2, 1] + t * (2.0 * coef[2, 2] + 3.0 * t * coef[2, 3])
         if abs(vx) > vmax + 1e-9 or abs(vy) > vmax + 1e-9 or abs(vz) > vmax + 1e-9:
-            return False, 0.0
+            return False, 0.0, 0.0
+        if use_soft:
+            pen += _soft_at(soft, origin, inv_vox, x, y, max(z, 0.0)) * dt
         if z >= ground_z:
             n_air += 1
         else:
             sp = math.sqrt(vx * vx + vy * vy)
             if use_cap and sp > _cell_at(cap, origin, inv_vox, x, y) + 1e-9:
-                return False, 0.0
+                return False, 0.0, 0.0
             if z < 1e-6 and sp > vmin_curv:
                 ax = 2.0 * coef[0, 2] + 6.0 * t * coef[0, 3]
                 ay = 2.0 * coef[1, 2] + 6.0 * t * coef[1, 3]
                 if abs(vx * ay - vy * ax) > kmax * sp ** 3 + 1e-9:
-                    return False, 0.0
-    return True, n_air / (n_check + 1.0)
+                    return False, 0.0, 0.0
+    return True, n_air / (n_check + 1.0), pen
 
 
 @numba.njit(cache=True)
 def _best_shot(p0, v0, goal_p, zero3, rho, tau, n_check, frontier, air_ratio, occ, origin, inv_vox, cap, use_cap,
-               vmax, amax, ground_z, kmax, vmin_curv):
+               soft, use_soft, vmax, amax, ground_z, kmax, vmin_curv):
     """(cost, duration) of the cheapest feasible one-shot cubic from (p0, v0) to the goal at rest; duration 0:
     none is feasible."""
     _jopt, topt = time_effort_heuristic(p0, v0, goal_p, zero3, rho)
@@ -282,12 +298,12 @@ def _best_shot(p0, v0, goal_p, zero3, rho, tau, n_check, frontier, air_ratio, oc
         t_shot = topt * (1.0 if mult == 0 else (1.5 if mult == 1 else (2.0 if mult == 2 else 3.0)))
         coef = cubic_coeffs(p0, v0, goal_p, zero3, t_shot)
         ns = max(4, int(math.ceil(n_check * t_shot / tau)))
-        ok, frac = _check_shot(coef, t_shot, occ, origin, inv_vox, vmax, amax, ns, ground_z, kmax, vmin_curv, cap,
-                               use_cap)
+        ok, frac, pen = _check_shot(coef, t_shot, occ, origin, inv_vox, vmax, amax, ns, ground_z, kmax, vmin_curv,
+                                    cap, use_cap, soft, use_soft)
         if ok:
             # Air time at the air rate, as for the primitives (the parent's cost: all at the ground rate).
             rate = rho if frontier else rho * (1.0 + (air_ratio - 1.0) * frac)
-            c_shot = min_effort(p0, v0, goal_p, zero3, t_shot) + rate * t_shot
+            c_shot = min_effort(p0, v0, goal_p, zero3, t_shot) + rate * t_shot + pen
             if c_shot < best_c:
                 best_c = c_shot
                 best_t = t_shot
@@ -345,7 +361,7 @@ def _save(counters, size, count):
 # ----- the search loop -------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
+def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, surcharge,
                   start_p, goal_p, params, iparams,
                   npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
                   hf, hid, counters, tkeys, tg, tclosed, shot_best, n_iter):
@@ -353,7 +369,8 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
 
     Settings: params (P_* slots), iparams (IP_* slots). Nodes: one row per node in npos, nvel, ng, nf,
     nparent, nu, ndur, nkind (NODE_*), nground; open heap hf / hid; closed set and best g per state bin
-    in the hash table tkeys / tg / tclosed; shot_best[0] the cost of the cheapest shot so far. The loop
+    in the hash table tkeys / tg / tclosed; shot_best[0] the cost of the cheapest shot so far. With use_soft,
+    every edge also pays the `soft` rate (per second) of the voxels its samples pass through. The loop
     stops early with counters[C_STATUS] set (a SearchStatus) when the search is over; the caller checks
     the clock between chunks.
     """
@@ -432,7 +449,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
         # and the search ends when one is popped, so a slow shot cannot beat a cheaper path found later.
         if dgoal <= shot_radius and count < max_nodes:
             best_c, best_t = _best_shot(p0, v0, goal_p, zero3, rho, tau, n_check, frontier, air_ratio, occ, origin,
-                                        inv_vox, cap, use_cap, vmax, amax, ground_z, kmax, vmin_curv)
+                                        inv_vox, cap, use_cap, soft, use_soft, vmax, amax, ground_z, kmax, vmin_curv)
             if best_t > 0.0 and ng[cur] + best_c < shot_best[0]:
                 shot_best[0] = ng[cur] + best_c
                 counters[C_SHOT_NODE] = count
@@ -488,6 +505,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         reach += abs(v0[k]) * tau + 0.5 * abs(u) * tau * tau
                     nsamp = _n_samples(reach, check_step, n_check)
                     ok = True
+                    pen = 0.0
                     for s in range(nsamp, 0, -1):  # far end first: it collides most often
                         t = tau * s / nsamp
                         x = p0[0] + v0[0] * t + 0.5 * ux * t * t
@@ -496,6 +514,8 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         if _blocked(occ, origin, inv_vox, x, y, z):
                             ok = False
                             break
+                        if use_soft:
+                            pen += _soft_at(soft, origin, inv_vox, x, y, z) * (tau / nsamp)
                         if child_ground:
                             vx = v0[0] + ux * t
                             vy = v0[1] + uy * t
@@ -508,6 +528,10 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                                 break
                     if not ok:
                         continue
+                    if pen > 0.0:  # the soft cost, known only now: the bin's best g is tested again
+                        g += pen
+                        if tkeys[slot] == key and tg[slot] <= g:
+                            continue
                     f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
                                  air_term, tau, amax, child_ground, frontier)
                     size, count, status = _push_child(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid,
@@ -546,6 +570,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         reach += abs(v0[k]) * tl + 0.5 * abs(ux if k == 0 else uy) * tl * tl
                     ns = _n_samples(reach, check_step, n_check * int(land_mult[il]))
                     ok = True
+                    pen = 0.0
                     for s in range(ns, 0, -1):
                         t = tl * s / ns
                         x = p0[0] + v0[0] * t + 0.5 * ux * t * t
@@ -555,8 +580,14 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, cross, surcharge,
                         if z < -1e-9 or abs(vz) > vmax + 1e-9 or _blocked(occ, origin, inv_vox, x, y, max(z, 0.0)):
                             ok = False
                             break
+                        if use_soft:
+                            pen += _soft_at(soft, origin, inv_vox, x, y, max(z, 0.0)) * (tl / ns)
                     if not ok:
                         continue
+                    if pen > 0.0:
+                        g += pen
+                        if tkeys[slot] == key and tg[slot] <= g:
+                            continue
                     f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
                                  air_term, tau, amax, True, frontier)
                     size, count, status = _push_child(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid,

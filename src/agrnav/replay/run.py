@@ -286,7 +286,7 @@ class _Run:
         start = State(pose.position_m, pose.velocity_mps, np.zeros(3))
         res, status, crash = plan_once(self.method.planner, start, self.goal, pmap)
         first_status, fallback = status, False
-        if status != ok and crash is None and self.prediction is not None and self.cfg.prediction_fallback:
+        if status != ok and crash is None and self.prediction is not None and self.cfg.fallback_active:
             self.maps_obs, pmap_fb, _ = fallback_planning_map(self.maps_obs, self.grid, self.cfg, self.omap, occ,
                                                               observed, pose.position_m,
                                                               self.method.speed_compensation)

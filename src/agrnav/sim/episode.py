@@ -292,7 +292,7 @@ def _replan(ep: EpisodeState) -> None:
     res, status = out
     ep.count_status(status)
     fallback = False
-    if status != _OK and pred is not None and ep.cfg.prediction_fallback:
+    if status != _OK and pred is not None and ep.cfg.fallback_active:
         out = _fallback_plan(ep, start, occ, observed)
         if out is None:
             return

@@ -72,6 +72,11 @@ class EpisodeConfig:
         "help": "margin of a predicted (not observed) voxel for the search, at most inflation_m (default: the "
                 "body radius; docs/decisions.md); null = inflation_m, predictions are obstacles like "
                 "observations, m"})
+    prediction_cost_per_s: float | None = field(default=None, metadata={
+        "help": "predictions as a cost instead of a wall: the search charges this much per second a path spends "
+                "within a predicted (not observed) voxel's margin, so a prediction steers the plan but never closes "
+                "a way, and the optimiser sees only observed obstacles (the ground rate is the search's rho = 10 "
+                "per second, flying 5 x that; docs/decisions.md); null = predictions are obstacles (the paper)"})
     prediction_min_confidence: float | None = field(default=None, metadata={
         "help": "a network's voxel is predicted occupied only where its probability of not being empty reaches "
                 "this (networks with probabilities; the oracles are exact); null = the class argmax (the paper)"})
@@ -142,6 +147,11 @@ class EpisodeConfig:
                                   and u > 0):
             raise BadArgumentError(f"EpisodeConfig.unseen_overhead_m: expected null or a finite number > 0, "
                                    f"found {u!r}")
+        c = self.prediction_cost_per_s
+        if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                                  and c > 0):
+            raise BadArgumentError(f"EpisodeConfig.prediction_cost_per_s: expected null or a finite number > 0, "
+                                   f"found {c!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -170,6 +180,12 @@ class EpisodeConfig:
         """How far the body reaches above its reference point for the inflation (agrnav.mapping.inflation):
         the sphere's centre, `robot.radius_m`, with the capsule; 0 with the ball."""
         return float(self.robot.radius_m) if self.body_clearance == "capsule" else 0.0
+
+    @property
+    def fallback_active(self) -> bool:
+        """Whether a failed plan with predictions is retried on the observed map (prediction_fallback); never
+        with predictions as a cost, whose walls are the observed map's already."""
+        return bool(self.prediction_fallback) and self.prediction_cost_per_s is None
 
     @property
     def map_walls(self) -> bool:

@@ -94,6 +94,11 @@ class PlanningMaps:
         self.prediction_margin_m = pm
         self.observed = np.zeros(grid.shape, dtype=bool) if pm < cfg.inflation_m else None
         self.pred_offsets = body_offsets(pm, grid.voxel_m, self.rise_m)
+        # Predictions as a cost (EpisodeConfig.prediction_cost_per_s): the soft layer the search reads, and the
+        # box it was last written in (cleared at the next write).
+        self.prediction_cost_per_s = cfg.prediction_cost_per_s
+        self.soft = None
+        self._soft_box = None
         if not cfg.inflation_m + grid.voxel_m < cfg.esdf_max_distance_m:
             raise BadArgumentError(f"EpisodeConfig.esdf_max_distance_m: expected > inflation_m + map_voxel_m "
                                    f"({cfg.inflation_m + grid.voxel_m}), found {cfg.esdf_max_distance_m}")
@@ -107,15 +112,10 @@ class PlanningMaps:
         predicted ones by `prediction_margin_m`."""
         t0 = time.perf_counter()
         shape = np.asarray(self.grid.shape)
-        if center_m is None:
-            b_lo, b_hi = np.zeros(3, dtype=np.int64), shape.copy()
-        else:
-            c = self.grid.world_to_index(np.asarray(center_m, dtype=float))
-            h = int(math.ceil(self.local_box_half_m / self.grid.voxel_m))
-            b_lo = np.array([max(c[0] - h, 0), max(c[1] - h, 0), 0])
-            b_hi = np.array([min(c[0] + h + 1, shape[0]), min(c[1] + h + 1, shape[1]), shape[2]])
-            if np.any(b_hi <= b_lo):
-                return time.perf_counter() - t0
+        local = self.local_box(center_m)
+        if local is None:
+            return time.perf_counter() - t0
+        b_lo, b_hi = local
         box = tuple(slice(a, b) for a, b in zip(b_lo, b_hi))
         diff = occupied[box] != self.occupied[box]
         if self.observed is not None:
@@ -150,6 +150,53 @@ class PlanningMaps:
             self.inflated[region] = near | grown[crop]
         self.inflated[region] |= self.walls[region]
         return time.perf_counter() - t0
+
+    def local_box(self, center_m) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lo, hi) voxel indices of the local box around `center_m` (x-y half size local_box_half_m, every
+        z), the whole grid for None; None when the box misses the grid."""
+        shape = np.asarray(self.grid.shape)
+        if center_m is None:
+            return np.zeros(3, dtype=np.int64), shape.copy()
+        c = self.grid.world_to_index(np.asarray(center_m, dtype=float))
+        h = int(math.ceil(self.local_box_half_m / self.grid.voxel_m))
+        lo = np.array([max(c[0] - h, 0), max(c[1] - h, 0), 0])
+        hi = np.array([min(c[0] + h + 1, shape[0]), min(c[1] + h + 1, shape[1]), shape[2]])
+        return None if np.any(hi <= lo) else (lo, hi)
+
+    def soft_cost(self, predicted: np.ndarray, center_m) -> np.ndarray:
+        """float32 [X, Y, Z]: `prediction_cost_per_s` on the voxels within the prediction margin (the rule of
+        `refresh`: the capsule of `prediction_margin_m`) of a `predicted` voxel inside the local box around
+        `center_m`, 0 elsewhere and on the voxels the last refresh blocked (walls stay walls). Call after
+        `refresh`; the array is reused (overwritten by the next call)."""
+        if self.soft is None:
+            self.soft = np.zeros(self.grid.shape, dtype=np.float32)
+        if self._soft_box is not None:
+            self.soft[self._soft_box] = 0.0
+            self._soft_box = None
+        box = self.local_box(center_m)
+        if box is None:
+            return self.soft
+        lo, hi = box
+        hit = predicted[tuple(slice(a, b) for a, b in zip(lo, hi))]
+        if not hit.any():
+            return self.soft
+        # Only the predicted voxels' bounding box, grown by the margin in x-y (whole columns: the rise).
+        ext = np.array([np.flatnonzero(hit.any(axis=tuple(a for a in range(3) if a != ax)))[[0, -1]]
+                        for ax in range(3)])
+        pad = int(math.ceil(self.prediction_margin_m / self.grid.voxel_m)) + 1
+        shape = np.asarray(self.grid.shape)
+        r_lo = np.maximum(lo + ext[:, 0] - pad, 0)
+        r_hi = np.minimum(lo + ext[:, 1] + pad + 1, shape)
+        r_lo[2], r_hi[2] = 0, shape[2]
+        region = tuple(slice(a, b) for a, b in zip(r_lo, r_hi))
+        src = np.zeros(tuple(r_hi - r_lo), dtype=bool)
+        s_lo, s_hi = np.maximum(lo, r_lo), np.minimum(hi, r_hi)
+        src[tuple(slice(a - c, b - c) for a, b, c in zip(s_lo, s_hi, r_lo))] = \
+            predicted[tuple(slice(a, b) for a, b in zip(s_lo, s_hi))]
+        grown = inflate(src, self.grid.voxel_m, self.prediction_margin_m, self.rise_m) & ~self.inflated[region]
+        self.soft[region] = np.where(grown, np.float32(self.prediction_cost_per_s), np.float32(0.0))
+        self._soft_box = region
+        return self.soft
 
     def blocked(self, points_m: np.ndarray, occupied: np.ndarray | None = None,
                 observed: np.ndarray | None = None) -> bool:
@@ -256,12 +303,18 @@ def planning_map(maps: PlanningMaps, omap, prediction: PredictionState | None, s
         unseen = unseen_overhead(maps.grid, omap.known(), center_m, maps.unseen_overhead_m, above)
         observed = observed | unseen  # as observed obstacles: the full margin, and the fallback keeps them
         occ = occ | unseen
-    split = prediction is not None and maps.observed is not None  # predictions have their own margin
-    t_esdf = maps.refresh(occ, center_m, observed if split else None)
+    soft = None
+    if prediction is not None and maps.prediction_cost_per_s is not None:
+        # Predictions as a cost: the walls and the ESDF are the observed map's, the predictions a soft layer.
+        t_esdf = maps.refresh(observed, center_m)
+        soft = maps.soft_cost(occ & ~observed, center_m)
+    else:
+        split = prediction is not None and maps.observed is not None  # predictions have their own margin
+        t_esdf = maps.refresh(occ, center_m, observed if split else None)
     ground_cls = None
     if speed_compensation:
         ground_cls = prediction.ground_class(omap) if prediction is not None else omap.ground_class
-    return PlanningMap(maps.grid, maps.inflated, maps.esdf, ground_cls), occ, observed, t_esdf
+    return PlanningMap(maps.grid, maps.inflated, maps.esdf, ground_cls, soft), occ, observed, t_esdf
 
 
 def fallback_planning_map(maps_obs: PlanningMaps | None, grid, cfg: EpisodeConfig, omap, occupancy: np.ndarray,
