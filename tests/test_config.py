@@ -63,3 +63,18 @@ def test_presets_by_name():
         config.preset(P, "huge")
     assert config.field_help(Inner)["max_vel_mps"] == "speed limit"
     assert config.replace(P(), n=5) == P(5)
+
+
+def test_a_literal_name_that_yaml_reads_as_a_boolean_stays_a_name(tmp_path):
+    """`amp: off` (YAML 1.1: False) in a file and `--override amp=off` both mean the name 'off'."""
+    from agrnav.training.train_config import TrainConfig
+
+    p = tmp_path / "t.yaml"
+    p.write_text("amp: off\n")
+    assert config.load_yaml(TrainConfig, p).amp == "off"
+    import typing
+
+    assert config.parse_field_text("off", typing.get_type_hints(TrainConfig)["amp"], "amp") == "off"
+    p.write_text("amp: yes\n")  # no name spelt like True: still refused, naming the field
+    with pytest.raises(BadConfigError, match="amp"):
+        config.load_yaml(TrainConfig, p)

@@ -37,6 +37,10 @@ def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+#: The words YAML 1.1 reads as True / False (a Literal field that has one of them as a name gets it back).
+_YAML_BOOL_WORDS = {True: ("y", "yes", "true", "on"), False: ("n", "no", "false", "off")}
+
+
 def _convert(value: Any, tp: Any, where: str) -> Any:
     """Convert a YAML value to the annotated type `tp`, or raise naming `where`."""
     origin = typing.get_origin(tp)
@@ -56,6 +60,9 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
                 errors.append(str(e))
         raise BadConfigError(f"{where}: expected {tp}, found {value!r}")
     if typing.get_origin(tp) is typing.Literal:
+        if isinstance(value, bool):  # YAML 1.1 reads on / off / yes / no as booleans: back to the name
+            names = [a for a in args if isinstance(a, str) and a.lower() in _YAML_BOOL_WORDS[value]]
+            value = names[0] if len(names) == 1 else value
         if value not in args:
             raise BadConfigError(f"{where}: expected one of {list(args)}, found {value!r}")
         return value
@@ -250,6 +257,8 @@ def parse_field_text(text: str, tp: Any, where: str) -> Any:
     is_null = stripped in ("null", "~", "None", "")
     if tp is str or (str in args and type(None) in args):
         return None if is_null and type(None) in args else text
+    if typing.get_origin(tp) is typing.Literal and args and all(isinstance(a, str) for a in args):
+        return stripped.strip("'\"")  # one of the names as written: YAML 1.1 would make `off` False
     if any(typing.get_origin(a) is tuple and typing.get_args(a)[:1] == (str,) for a in (tp, *args)):
         if is_null and type(None) in args:
             return None
