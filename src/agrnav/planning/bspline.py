@@ -180,7 +180,9 @@ def _least_squares(a, b):
     and round differently, and one bit in a fitted control point changes a closed-loop episode, so the
     benchmark's rows would depend on the machine. The fit's matrix is small (N = segments + 3) and well
     conditioned (B-spline collocation with boundary weight 10), so the squared condition number of the
-    normal equations costs nothing measurable (tests/planning/test_bspline.py checks it against lstsq)."""
+    normal equations costs nothing measurable (tests/planning/test_bspline.py checks it against lstsq; the
+    solutions differ by ~1e-13) and it is 7-14x faster than lstsq at 10-60 segments
+    (benchmarks/bench_fit.py)."""
     m, n = a.shape
     d = b.shape[1]
     g = np.zeros((n, n))
