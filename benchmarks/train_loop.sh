@@ -2,7 +2,7 @@
 # Loop-trained networks (issue: SCONet trained on what the robot actually sees). Stages:
 #   data   closed-loop episodes on training-band seeds -> $DATA (agrnav data loop; ~17 min here, 7,412 frames)
 #   train  each of $MODELS under the same wall-time budget $BUDGET_S (3 x the shipped checkpoints' 1080 s),
-#          preset `loop` (2 input channels, never-observed voxels x4 in the loss, bf16 autocast), 1 thread each;
+#          preset `loop` (2 input channels, never-observed voxels x4 in the loss, bf16 autocast where native), 1 thread each;
 #          a folder with a trainer state is resumed (the budget counts over all its runs)
 #   eval   held-out test episodes (sequence 11) with the floor layer left out of the headline -> $RUNS/test_metrics.md
 # Usage: benchmarks/train_loop.sh [stage...]    Environment: DATA, RUNS, BUDGET_S, MODELS, THREADS, PARALLEL

@@ -300,3 +300,20 @@ def test_evaluate_prediction_files_above_floor_and_unobserved(loop_data, tmp_pat
                                f"{100 * res['metrics']['per_class_iou'][1]:.2f}"]
     with pytest.raises(BadArgumentError, match=r"floor_layers expected an int in \[0, 8\)"):
         evaluate_prediction_files(loop_data, tmp_path / "pred", split="valid", shape=GRID, floor_layers=8)
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_amp_auto_is_bf16_only_where_the_cpu_has_it_and_the_run_records_which(loop_data, tmp_path, monkeypatch,
+                                                                             native):
+    import agrnav.perception.predictor as predictor
+    from agrnav.config import load_yaml
+    from agrnav.training.train_config import TrainConfig, resolve_amp
+
+    monkeypatch.setattr(predictor, "native_bf16_cpu", lambda: native)
+    cpu = torch.device("cpu")
+    assert resolve_amp("auto", cpu) == ("bf16" if native else "off")
+    assert resolve_amp("off", cpu) == "off" and resolve_amp("bf16", cpu) == "bf16"
+    assert load_train_config("loop").amp == "auto"
+    out = train(loop_cfg(loop_data, tmp_path / "auto", "amp=auto", "epochs=1", "max_steps_per_epoch=1",
+                         "batch_size=2"))
+    assert load_yaml(TrainConfig, out / "config.yaml").amp == ("bf16" if native else "off")

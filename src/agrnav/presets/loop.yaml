@@ -3,8 +3,9 @@
 # `.invalid` = no ground truth. The synthetic recipe with our extensions: 2 input channels (occupied,
 # observed free), the loss of never-observed voxels x4 (that is where completion has to predict), the
 # floor slab (layer 0) left out of the headline metrics, best checkpoint by mIoU above the floor, and
-# bf16 autocast: 1.8-1.9x the fp32 training steps/s on this CPU (AMX / AVX-512-BF16; benchmarks/bench_train_amp.py);
-# on a CPU without native bf16 set amp: "off" (emulated bf16 is slower).
+# bf16 autocast where the CPU has native bf16 (amp: auto): 1.8-1.9x the fp32 training steps/s on an AMX /
+# AVX-512-BF16 CPU (benchmarks/bench_train_amp.py); elsewhere fp32 (emulated bf16 was 25x slower than fp32 on
+# an AVX2 CPU).
 #   agrnav ssc train --config loop --override data_root=data/loop out_dir=runs/sconet_loop
 model: sconet
 model_kwargs: {}
@@ -27,7 +28,7 @@ select_best_by: miou_above_floor
 in_channels: 2
 unobserved_weight: 4.0
 floor_layers: 1
-amp: bf16
+amp: auto
 num_workers: 0
 seed: 0
 device: auto

@@ -35,6 +35,7 @@ of the 3D convolutions in `conv3d_cpu`. Their public names are importable from h
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -54,7 +55,7 @@ from agrnav.training.losses import (
     ssc_cross_entropy,
     to_occupancy_target,
 )
-from agrnav.training.train_config import PRESETS_DIR, RESUMABLE_CHANGES, TrainConfig, load_train_config
+from agrnav.training.train_config import PRESETS_DIR, RESUMABLE_CHANGES, TrainConfig, load_train_config, resolve_amp
 from agrnav.training.train_state import (
     VALIDATION_EXTRA_KEYS,
     _init_weights,
@@ -106,6 +107,8 @@ def train(cfg: TrainConfig) -> Path:
 
     ctx = ddp.init_distributed(cfg.device)
     try:
+        # 'auto' precision resolved once, so the saved config and a resumed run name the one that ran
+        cfg = dataclasses.replace(cfg, amp=resolve_amp(cfg.amp, ctx.device))
         out = _train(cfg, ctx)
     except BaseException as e:
         if ctx.is_main and (Path(cfg.out_dir) / "provenance.json").is_file():  # the run got as far as starting

@@ -62,9 +62,12 @@ class TrainConfig:
                                        "mask); 1 = the plain class-weighted loss"})
     floor_layers: int = field(
         default=0, metadata={"help": "bottom z layers left out of the *_above_floor validation metrics"})
-    amp: Literal["off", "bf16"] = field(
+    amp: Literal["off", "bf16", "auto"] = field(
         default="off",
-        metadata={"help": "bf16: the forward pass under torch.autocast(bfloat16), the loss in fp32; off: fp32"})
+        metadata={"help": "bf16: the forward pass under torch.autocast(bfloat16), the loss in fp32; off: fp32; "
+                          "auto: bf16 where the device computes bf16 natively (a CPU with AVX-512-BF16 or AMX, a "
+                          "CUDA GPU with bf16), else off (emulated bf16 on a CPU was 25x slower than fp32 here); the "
+                          "run's saved config records which"})
     num_workers: int = field(default=0, metadata={"help": "DataLoader worker processes"})
     seed: int = field(default=0, metadata={"help": "seed of initialisation, shuffling and flips"})
     device: str = field(default="auto", metadata={"help": "cpu, cuda or auto"})
@@ -168,3 +171,17 @@ def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...]
 
 
 __all__ = ["PRESETS_DIR", "RESUMABLE_CHANGES", "TrainConfig", "load_train_config"]
+
+
+def resolve_amp(amp: str, device) -> str:
+    """The precision TrainConfig.amp names on `device` (a torch.device): 'auto' is 'bf16' where the device
+    computes bf16 natively (agrnav.perception.predictor.native_bf16_cpu for a CPU), else 'off'."""
+    if amp != "auto":
+        return amp
+    import torch
+
+    if device.type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "off"
+    from agrnav.perception.predictor import native_bf16_cpu
+
+    return "bf16" if device.type == "cpu" and native_bf16_cpu() else "off"
