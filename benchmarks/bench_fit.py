@@ -37,8 +37,9 @@ def main(argv=None) -> None:
     for nseg in a.segments:
         m, b = fit_matrix(nseg, rng)
         _least_squares(m, b)  # compile
-        ours = min(timeit.repeat(lambda: _least_squares(m, b), number=a.number, repeat=5)) / a.number
-        lib = min(timeit.repeat(lambda: np.linalg.lstsq(m, b, rcond=None), number=a.number, repeat=5)) / a.number
+        ours = min(timeit.repeat(lambda m=m, b=b: _least_squares(m, b), number=a.number, repeat=5)) / a.number
+        lib = min(timeit.repeat(lambda m=m, b=b: np.linalg.lstsq(m, b, rcond=None), number=a.number,
+                                repeat=5)) / a.number
         diff = float(np.abs(_least_squares(m, b) - np.linalg.lstsq(m, b, rcond=None)[0]).max())
         print(f"| {nseg} | {ours * 1e6:.1f} | {lib * 1e6:.1f} | {ours / lib:.2f} | {diff:.1e} |")
 
