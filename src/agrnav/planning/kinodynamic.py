@@ -338,17 +338,18 @@ def _path_edges(end: int, nodes: tuple[np.ndarray, ...], gp) -> list[Edge]:
     return edges
 
 
-def _soft_array(soft_cost, shape) -> np.ndarray:
-    """The kernel's soft-cost grid: `soft_cost` checked (shape, finite, >= 0) as float32 (one compiled
-    kernel), or a 1 x 1 x 1 placeholder when None."""
+def soft_cost_array(soft_cost, shape, where: str = "search.soft_cost") -> np.ndarray:
+    """`soft_cost` as the search reads it: checked (shape, finite, >= 0; errors name `where`) and C-contiguous
+    float32 (one compiled kernel; no copy when it is so already), or a 1 x 1 x 1 placeholder when None.
+    PlanningMap.soft_cost is checked by the same rule."""
     if soft_cost is None:
         return np.zeros((1, 1, 1), dtype=np.float32)
     soft = np.ascontiguousarray(soft_cost, dtype=np.float32)
     if soft.shape != tuple(shape):
-        raise BadArgumentError(f"search.soft_cost: expected shape {tuple(shape)}, found {soft.shape}")
-    if not np.all(np.isfinite(soft) & (soft >= 0)):
-        raise BadArgumentError("search.soft_cost: expected finite values >= 0, found "
-                               f"{soft[~(np.isfinite(soft) & (soft >= 0))].ravel()[0]!r}")
+        raise BadArgumentError(f"{where}: expected shape {tuple(shape)}, found {soft.shape}")
+    bad = ~(np.isfinite(soft) & (soft >= 0))
+    if bad.any():
+        raise BadArgumentError(f"{where}: expected finite values >= 0, found {soft[bad].ravel()[0]!r}")
     return soft
 
 
@@ -374,7 +375,7 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
         return SearchResult(SearchStatus.TIMEOUT, (), math.inf, 0, 0, time.perf_counter() - t_begin, None,
                             f"time budget {budget} s leaves no time to search")
     cap_arr = np.zeros((1, 1)) if ground_speed_cap is None else np.ascontiguousarray(ground_speed_cap, dtype=float)
-    soft = _soft_array(soft_cost, occ.shape)
+    soft = soft_cost_array(soft_cost, occ.shape)
     # Upper bound on the samples per primitive: the farthest a primitive can go (per-axis limits).
     n_check = max(2, int(math.ceil(math.sqrt(3.0) * cfg.max_vel_mps * cfg.tau_s / cfg.check_step_m)))
     nodes = _new_nodes(cfg, sp, sv, gp, start_ground)

@@ -20,6 +20,7 @@ from agrnav.errors import BadArgumentError
 from agrnav.grid import GridSpec
 from agrnav.mapping.esdf import EsdfMap
 from agrnav.mapping.inflation import inflate
+from agrnav.planning.kinodynamic import soft_cost_array
 
 #: ESDF cap used by `from_occupancy`: larger than the optimiser's clearance d0 = 0.4 m, so the
 #: collision cost sees a real slope wherever it is active.
@@ -68,14 +69,7 @@ class PlanningMap:
             gc.flags.writeable = False
             object.__setattr__(self, "ground_class", gc)
         if self.soft_cost is not None:
-            sc = np.asarray(self.soft_cost)
-            if sc.shape != self.grid.shape:
-                raise BadArgumentError(f"PlanningMap.soft_cost: expected shape {self.grid.shape}, found {sc.shape}")
-            sc = np.ascontiguousarray(sc, dtype=np.float32).copy()
-            bad = ~(np.isfinite(sc) & (sc >= 0))
-            if bad.any():
-                raise BadArgumentError(f"PlanningMap.soft_cost: expected finite values >= 0, found "
-                                       f"{sc[bad].ravel()[0]!r}")
+            sc = soft_cost_array(self.soft_cost, self.grid.shape, "PlanningMap.soft_cost").copy()
             sc.flags.writeable = False
             object.__setattr__(self, "soft_cost", sc)
 

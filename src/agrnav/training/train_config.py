@@ -170,9 +170,6 @@ def load_train_config(config: str | Path, overrides: list[str] | tuple[str, ...]
     return from_dict(TrainConfig, base, source=f"{source} with overrides {list(overrides)}")
 
 
-__all__ = ["PRESETS_DIR", "RESUMABLE_CHANGES", "TrainConfig", "load_train_config"]
-
-
 def resolve_amp(amp: str, device) -> str:
     """The precision TrainConfig.amp names on `device` (a torch.device): 'auto' is 'bf16' where the device
     computes bf16 natively (agrnav.perception.predictor.native_bf16_cpu for a CPU), else 'off'."""
@@ -185,3 +182,7 @@ def resolve_amp(amp: str, device) -> str:
     from agrnav.perception.predictor import native_bf16_cpu
 
     return "bf16" if device.type == "cpu" and native_bf16_cpu() else "off"
+
+
+__all__ = ["PRESETS_DIR", "RESUMABLE_CHANGES", "TrainConfig", "load_train_config", "resolve_amp"]
+
