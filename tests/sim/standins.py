@@ -118,3 +118,40 @@ class PhantomPredictor:
 
     def predict(self, x):
         return np.ones_like(x, dtype=bool), np.full(x.shape, self.cls, dtype=np.uint8)
+
+
+class ZigzagPlanner(StraightPlanner):
+    """Ground segments `reach_m` ahead to y = +side_m and y = -side_m in turn (two equal ways, chosen
+    alternately, the receding-horizon oscillation), ignoring the map; the last one ends at the goal.
+    Commitment is the real planner's rule (Planner.keeps_current) with `commit_margin`."""
+
+    def __init__(self, commit_margin, speed_mps=2.0, reach_m=6.0, side_m=1.0):
+        from agrnav.planning.planner import Planner, PlannerConfig
+
+        super().__init__(speed_mps, reach_m)
+        self.side = side_m
+        self.keeps_current = Planner(PlannerConfig(commit_margin=commit_margin)).keeps_current
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        self.calls += 1
+        p = np.asarray(start.p_m, float)
+        g = np.asarray(goal_m, float)
+        if np.linalg.norm(g - p) <= self.horizon:
+            return _ok(StraightTrajectory(p, g, self.speed))
+        side = self.side if self.calls % 2 == 1 else -self.side
+        return _ok(StraightTrajectory(p, np.array([p[0] + self.horizon, side, 0.0]), self.speed))
+
+
+class StraightThenHopPlanner(StraightPlanner):
+    """The first plan drives straight at the goal (20 m horizon), every later one hops over everything;
+    it would always keep the trajectory it follows (keeps_current is always True)."""
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        self.calls += 1
+        if self.calls == 1:
+            p = np.asarray(start.p_m, float)
+            return _ok(StraightTrajectory(p, np.asarray(goal_m, float), self.speed))
+        return HopPlanner.plan(self, start, goal_m, pmap, time_budget_s)
+
+    def keeps_current(self, rest, new, dt_s, goal_m, pmap):
+        return True

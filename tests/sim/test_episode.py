@@ -302,3 +302,28 @@ def test_phantom_predictions_as_a_cost_never_close_the_way():
     assert soft.metrics["outcome"] == "success", soft.metrics["error"]
     assert soft.metrics["fallback_plans"] == 0
     assert max(planner.soft_max) == pytest.approx(20.0)
+
+
+def test_commitment_keeps_one_of_two_equal_ways_instead_of_switching_every_replan():
+    from standins import ZigzagPlanner
+
+    runs = {}
+    for margin in (None, 0.1):
+        r = run_episode(_world(), Method("z", ZigzagPlanner(margin, side_m=2.0)), FAST, record_trace=True)
+        runs[margin] = (r.metrics, r.trace["p_m"][:, 1])
+    (m0, y0), (m1, y1) = runs[None], runs[0.1]
+    assert m0["outcome"] == m1["outcome"] == "success"
+    # always the newest plan: the robot weaves from one side to the other
+    assert m0["kept_plans"] == 0 and y0.max() > 0.5 and y0.min() < -0.25
+    # committed: the plans towards the other side are refused, the robot stays on the first one's side
+    assert m1["kept_plans"] >= 2 and y1.min() > -1e-9 and y1.max() > 1.5
+    assert m1["path_length_m"] < m0["path_length_m"]
+
+
+def test_commitment_never_keeps_a_trajectory_that_meets_a_newly_seen_obstacle():
+    from standins import StraightThenHopPlanner
+
+    # a low wall 9 m ahead, seen on the way; the first trajectory drives into it, the planner would keep anything
+    wall = Box((1.0, -10, 0), (1.4, 10, 1.0), 13)
+    m = run_episode(_world([wall]), Method("k", StraightThenHopPlanner(2.0)), FAST).metrics
+    assert m["outcome"] == "success" and m["takeoffs"] == 1 and m["blocked_replans"] >= 1

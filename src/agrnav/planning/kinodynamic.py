@@ -82,7 +82,8 @@ from agrnav.planning.search_kernel import (  # re-exported: the search's public 
 )
 
 __all__ = ["AIR_HEURISTICS", "FLY_POWER_W", "GROUND_POWER_W", "HOVER_POWER_W", "NODE_LANDING", "NODE_ORDINARY",
-           "NODE_SHOT", "Edge", "SearchConfig", "SearchResult", "SearchStatus", "cubic_coeffs", "search"]
+           "NODE_SHOT", "Edge", "SearchConfig", "SearchResult", "SearchStatus", "cubic_coeffs", "search",
+           "trajectory_cost"]
 
 #: Table 2 of the paper (W).
 
@@ -415,3 +416,44 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     return SearchResult(status, tuple(_path_edges(end, nodes, gp)), float(ng[end]), expanded, stored, elapsed,
                         (npos[end].copy(), nvel[end].copy()),
                         "goal reached" if status == SearchStatus.REACHED_GOAL else "horizon reached")
+
+
+def trajectory_cost(p, v, a, dt_s: float, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,
+                    cfg: SearchConfig = SearchConfig(), soft_cost: np.ndarray | None = None) -> float:
+    """The search's estimate of the whole trip along a sampled trajectory: f = g + h of its end.
+
+    `p`, `v`, `a` float [N, 3] at times 0, dt_s, ..., (N - 1) dt_s. g charges each of the N - 1
+    intervals as a search edge is charged: (|a|^2 + time rate + soft cost) dt, the time rate rho on
+    the ground (z < ground_z_m at the interval's start) and the air rate of `search` in the air
+    (rho * air_power_ratio; rho with the parent's frontier cost). h is the search's own f of the end
+    state as a node, unweighted (w = 1, kernel._child_f): the time-effort heuristic to rest at the
+    goal, the air-time term of `cfg.air_heuristic` on this map, and the parent's frontier penalty
+    when that cost is asked for. It is the yardstick on which the receding-horizon loop compares the
+    rest of the trajectory it follows with a new plan (Planner.keeps_current); inf when the end
+    cannot reach the goal on this map.
+    """
+    p = np.asarray(p, dtype=float).reshape(-1, 3)
+    v = np.asarray(v, dtype=float).reshape(-1, 3)
+    a = np.asarray(a, dtype=float).reshape(-1, 3)
+    if not (len(p) == len(v) == len(a) >= 1):
+        raise BadArgumentError(f"trajectory_cost: expected p, v, a of one length >= 1, found {len(p)}, {len(v)}, "
+                               f"{len(a)}")
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise BadArgumentError(f"trajectory_cost: dt_s: expected a finite number > 0, found {dt_s!r}")
+    _check_config(cfg)
+    gp = np.array(goal_p, dtype=float).reshape(3)
+    occ = np.ascontiguousarray(occupied_inflated, dtype=np.bool_)
+    origin = np.asarray(origin_m, dtype=float).reshape(3)
+    air_rate = cfg.rho * (1.0 if cfg.parent_frontier_penalty else cfg.air_power_ratio)  # as the kernel's air_cost
+    head = slice(0, len(p) - 1)
+    rate = np.where(p[head, 2] < cfg.ground_z_m, cfg.rho, air_rate)
+    g = float(np.sum((np.einsum("ij,ij->i", a[head], a[head]) + rate) * dt_s))
+    inv_vox = 1.0 / float(voxel_m)
+    if soft_cost is not None:  # the kernel's look-up (indices clamped to the grid)
+        soft = soft_cost_array(soft_cost, occ.shape, "trajectory_cost: soft_cost")
+        g += sum(float(kernel._soft_at(soft, origin, inv_vox, x, y, z)) for x, y, z in p[head]) * dt_s
+    end_p, end_v, on_ground = _start_state(p[-1], v[-1], cfg)
+    cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
+    return float(kernel._child_f(g, end_p, end_v, gp, np.zeros(3), cfg.rho, 1.0, cross, origin, inv_vox,
+                                 surcharge, AIR_HEURISTICS.index(cfg.air_heuristic), cfg.tau_s, cfg.max_acc_mps2,
+                                 on_ground, cfg.parent_frontier_penalty))

@@ -29,7 +29,7 @@ import numpy as np
 
 from agrnav.config import replace
 from agrnav.planning.bspline import GROUND_Z_M, UniformBspline, fit_bspline, ground_air_intervals
-from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search
+from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search, trajectory_cost
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.optimizer import OptimizerConfig, optimize, stretch_knots
 from agrnav.planning.speed_compensation import SpeedCompensationConfig, ground_speed_cap, nominal_ground_speed
@@ -73,6 +73,10 @@ class PlannerConfig:
     time_budget_s: float = _f(0.1, "budget of one plan() call (search + optimisation)")
     ground_z_m: float = _f(GROUND_Z_M, "mode rule: z below this is on the ground")
     ground_climb_mps: float = _f(0.1, "a start below ground_z_m climbing slower than this is put on the ground")
+    commit_margin: float | None = _f(0.1, "receding-horizon commitment (keeps_current): a periodic replan replaces "
+                                           "the trajectory being followed only when its estimated trip cost is this "
+                                           "fraction lower (0.1: a tenth); null: always replace (the parents' rule)")
+    commit_min_rest_s: float = _f(1.5, "commitment keeps a trajectory only while at least this much of it is left")
 
 
 class Trajectory:
@@ -169,6 +173,12 @@ def limits_bad(cfg: PlannerConfig) -> str | None:
             v = getattr(owner, n)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 return f"{type(owner).__name__}.{n}: expected a finite number > 0, found {v!r}"
+    m = cfg.commit_margin
+    if m is not None and not (isinstance(m, (int, float)) and not isinstance(m, bool) and 0 <= m < 1):
+        return f"PlannerConfig.commit_margin: expected null or a number in [0, 1), found {m!r}"
+    r = cfg.commit_min_rest_s
+    if not (isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r) and r >= 0):
+        return f"PlannerConfig.commit_min_rest_s: expected a finite number >= 0, found {r!r}"
     return None
 
 
@@ -248,6 +258,35 @@ class Planner:
                time_budget_s: float | None = None) -> PlanResult:
         """Plan again from the state of `trajectory` at t_now_s (the receding-horizon loop)."""
         return self.plan(trajectory.state_at(t_now_s), goal_m, pmap, time_budget_s)
+
+    def keeps_current(self, rest, new, dt_s: float, goal_m, pmap: PlanningMap) -> bool:
+        """Commitment of the receding-horizon loop: keep following `rest` instead of taking `new`?
+
+        `rest` (what is left of the trajectory being followed) and `new` (a fresh plan from the same
+        reference state) are (p, v, a) arrays [N, 3] sampled `dt_s` apart; `new` was planned on `pmap`. True
+        when `commit_margin` is set, at least `commit_min_rest_s` of `rest` is left, every sample of it is
+        free on `pmap` (the map the new plan was made on: what was learnt since, e.g. unseen space
+        above the body, counts against the old trajectory as against the new one), and the new plan's
+        estimated trip cost (kinodynamic.trajectory_cost: its edges' cost plus the unweighted heuristic
+        of its end, on this map) is not `commit_margin` below the rest's. Between near-equal ways
+        (two gaps beside one box) a loop that always takes the newest plan can switch every second
+        and never pass either (docs/decisions.md, "Receding-horizon commitment"); the margin makes
+        it switch only for a clearly cheaper way, e.g. one that new map data opened.
+        """
+        cfg = self.cfg
+        if cfg.commit_margin is None or (len(rest[0]) - 1) * dt_s < cfg.commit_min_rest_s:
+            return False
+        if not np.all(pmap.is_free(np.asarray(rest[0], dtype=float).reshape(-1, 3))):
+            return False
+        goal = goal_point(goal_m)
+        if goal is None:
+            return False
+        if goal[2] < cfg.ground_z_m:
+            goal = np.array([goal[0], goal[1], 0.0])
+        grid = pmap.grid
+        j_rest, j_new = (trajectory_cost(*x, dt_s, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
+                                         cfg.search, pmap.soft_cost) for x in (rest, new))
+        return not (j_new < (1.0 - cfg.commit_margin) * j_rest)
 
     def plan(self, start: State, goal_m, pmap: PlanningMap, time_budget_s: float | None = None) -> PlanResult:
         t_begin = time.perf_counter()

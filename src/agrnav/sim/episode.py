@@ -223,6 +223,16 @@ def _occupancy_followed(ep: EpisodeState, observed: np.ndarray) -> np.ndarray:
     return pred.combined(omap, observed)
 
 
+def _rest_blocked(ep: EpisodeState) -> bool:
+    """Whether the rest of the current trajectory meets what is known now (on the map it was planned on)."""
+    t0 = time.perf_counter()
+    observed = ep.omap.blocked()
+    split = ep.prediction is not None and ep.maps.observed is not None  # predictions have their own margin
+    hit = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep, observed), observed if split else None)
+    ep.wall["check"] += time.perf_counter() - t0
+    return hit
+
+
 def _needs_replan(ep: EpisodeState, changed: bool) -> bool:
     """Periodic replan, no trajectory, its end reached, or its rest meets something we now know."""
     if ep.traj is None or ep.step % ep.replan_every == 0:
@@ -231,11 +241,7 @@ def _needs_replan(ep: EpisodeState, changed: bool) -> bool:
         return True
     if not changed:
         return False
-    t0 = time.perf_counter()
-    observed = ep.omap.blocked()
-    split = ep.prediction is not None and ep.maps.observed is not None  # predictions have their own margin
-    hit_rest = ep.maps.blocked(ep.traj.rest(ep.step), _occupancy_followed(ep, observed), observed if split else None)
-    ep.wall["check"] += time.perf_counter() - t0
+    hit_rest = _rest_blocked(ep)
     if hit_rest:
         ep.n.blocked_replans += 1
     return hit_rest
@@ -269,6 +275,18 @@ def _fallback_plan(ep: EpisodeState, start, occ: np.ndarray, observed: np.ndarra
     return out
 
 
+def _keeps_current(ep: EpisodeState, new: Following, pmap) -> bool:
+    """Commitment: the planner (if it has `keeps_current`) prefers the rest of the trajectory being
+    followed, still clear of everything known, to the new plan from the same state on `pmap`."""
+    keeps = getattr(ep.method.planner, "keeps_current", None)
+    cur = ep.traj
+    if keeps is None or cur is None or cur.finished(ep.step) or ep.on_fallback:
+        return False
+    i = cur.index(ep.step)
+    return bool(keeps((cur.p[i:], cur.v[i:], cur.a[i:]), (new.p, new.v, new.a), ep.dt, ep.goal, pmap)) \
+        and not _rest_blocked(ep)
+
+
 def _replan(ep: EpisodeState) -> None:
     """Refresh the planning maps around the robot, plan from the reference state (with the
     fallback when the predictions admit nothing), and take the new trajectory or count a failure."""
@@ -300,7 +318,12 @@ def _replan(ep: EpisodeState) -> None:
             (res, status), fallback = out, True
             ep.n.fallback_plans += 1
     if res.trajectory is not None and status == _OK:
-        ep.traj = Following(res.trajectory, ep.step, ep.dt)
+        new = Following(res.trajectory, ep.step, ep.dt)
+        if not fallback and _keeps_current(ep, new, pmap):
+            ep.n.kept_plans += 1
+            ep.fails = 0
+            return
+        ep.traj = new
         ep.on_fallback = fallback
         ep.fails = 0
         ep.n.replans += 1

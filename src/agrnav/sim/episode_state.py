@@ -142,6 +142,7 @@ class Counters:
     replans: int = 0
     plan_failures: int = 0
     fallback_plans: int = 0
+    kept_plans: int = 0
     blocked_replans: int = 0
     takeoffs: int = 0
     perception_calls: int = 0
@@ -251,7 +252,7 @@ def episode_metrics(ep: EpisodeState, seed: int) -> dict:
         "ground_dist_m": n.ground_dist_m, "air_dist_m": n.air_dist_m, "energy_j": n.energy_j,
         "avg_power_w": n.energy_j / time_s if time_s > 0 else 0.0, "takeoffs": n.takeoffs,
         "max_height_m": n.max_height_m, "replans": n.replans, "blocked_replans": n.blocked_replans,
-        "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans,
+        "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans, "kept_plans": n.kept_plans,
         "camera_frames": n.camera_frames,
         "perception_calls": n.perception_calls,
         **unobserved_metrics(n.unobs_tp, n.unobs_fp, n.unobs_fn),

@@ -183,8 +183,8 @@ def _kinodynamic_planner(planner_config, speed_compensation: bool, parent_fronti
     from agrnav.planning.planner import Planner
 
     cfg = sim_planner_config(speed_compensation, planner_config)
-    if parent_frontier_penalty:  # TABV's cost as published (docs/facts.md, "Search")
-        cfg = replace(cfg, search=replace(cfg.search, parent_frontier_penalty=True))
+    if parent_frontier_penalty:  # TABV as published (docs/facts.md, "Search"): its cost, always the newest plan
+        cfg = replace(cfg, commit_margin=None, search=replace(cfg.search, parent_frontier_penalty=True))
     return Planner(cfg)
 
 
