@@ -155,3 +155,28 @@ class StraightThenHopPlanner(StraightPlanner):
 
     def keeps_current(self, rest, new, dt_s, goal_m, pmap):
         return True
+
+
+class HopAndLandPlanner(StraightPlanner):
+    """Straight up to `height_m` where it stands, across at that height, down a straight ramp from
+    x = land_x_m - 1 to the floor at x = land_x_m, then on the ground to the goal (the world's
+    runs along x); replanned from any state it keeps the same path."""
+
+    def __init__(self, land_x_m, height_m=1.5, speed_mps=2.0):
+        super().__init__(speed_mps, horizon_m=100.0)
+        self.land_x, self.height = land_x_m, height_m
+
+    def plan(self, start, goal_m, pmap, time_budget_s=None):
+        p = np.asarray(start.p_m, float)
+        g = np.asarray(goal_m, float)
+        y = p[1]
+        top = np.array([self.land_x - 1.0, y, self.height])
+        down = np.array([self.land_x, y, 0.0])
+        if p[0] >= self.land_x - 1e-9:
+            pts = [p, g]
+        elif p[0] >= self.land_x - 1.0 - 1e-9:
+            pts = [p, down, g]
+        else:
+            pts = [p, np.array([p[0], y, self.height]), top, down, g]
+        keep = [pts[0]] + [b for a, b in zip(pts[:-1], pts[1:]) if np.linalg.norm(b - a) > 1e-9]
+        return _ok(Polyline(keep, self.speed))

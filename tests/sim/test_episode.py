@@ -1,3 +1,4 @@
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -327,3 +328,28 @@ def test_commitment_never_keeps_a_trajectory_that_meets_a_newly_seen_obstacle():
     wall = Box((1.0, -10, 0), (1.4, 10, 1.0), 13)
     m = run_episode(_world([wall]), Method("k", StraightThenHopPlanner(2.0)), FAST).metrics
     assert m["outcome"] == "success" and m["takeoffs"] == 1 and m["blocked_replans"] >= 1
+
+
+@pytest.mark.parametrize("land_x, prompt", [(2.0, 1), (6.0, 0)])
+def test_the_air_time_after_the_last_obstacle_is_timed_against_the_least_descent(land_x, prompt):
+    from standins import HopAndLandPlanner
+
+    wall = Box((0.0, -10, 0), (0.2, 10, 1.0), 13)
+    m = run_episode(_world([wall]), Method("h", HopAndLandPlanner(land_x)), FAST).metrics
+    assert m["outcome"] == "success" and m["landings"] == m["takeoffs"] == 1 and m["flights_over_nothing"] == 0
+    # last over the wall when the body (radius 0.3) leaves x = 0.5 at 1.5 m, level; then across to the ramp at
+    # land_x - 1 (2 m/s) and down the ramp (1.80 m at 2 m/s) until z < 0.1 m: 14/15 of it
+    ramp_s = math.hypot(1.0, 1.5) / 2.0
+    want = (land_x - 1.0 - 0.5) / 2.0 + ramp_s * 14.0 / 15.0
+    assert want <= m["landing_after_s"] <= want + 2 * FAST.dt_s + 1e-9
+    # the least time to rest on the floor from 1.5 m at rest with 2 m/s^2: 2 sqrt(1.5 / 2)
+    assert m["landing_min_s"] == pytest.approx(2.0 * math.sqrt(1.5 / 2.0))
+    assert m["prompt_landings"] == prompt
+
+
+def test_a_flight_over_nothing_is_counted_apart():
+    from standins import HopAndLandPlanner
+
+    m = run_episode(_world(), Method("h", HopAndLandPlanner(2.0)), FAST).metrics
+    assert m["landings"] == m["flights_over_nothing"] == 1
+    assert m["landing_after_s"] == m["landing_min_s"] == 0.0 and m["prompt_landings"] == 0

@@ -93,6 +93,7 @@ def summarize(rows: list[dict], confidence: float = 0.95) -> dict:
             entry[key + "_ci"] = _ci(mlo, mhi)
         entry["paper"] = PAPER_TABLE1.get((env, method))
         entry["perception"] = perception_scores(rs)
+        entry["landings"] = landing_scores(rs)
         out["rows"].append(entry)
     out["power_change_vs_fan"] = _power_change(out["rows"], "fan")
     # zhang is TABV as published, the paper's reference for AGRNav's power saving
@@ -191,6 +192,25 @@ def _fmt(v, ci=None, digits: int = 2, scale: float = 1.0) -> str:
     return s
 
 
+def landing_scores(rows: list[dict]) -> dict | None:
+    """Landings over all trials of a method (every trial: a flight that ended on the ground counts, whatever
+    the outcome), pooled: how many, how many over no obstacle at all, and for the others the air time after
+    each flight's last obstacle against the least time to come down then (agrnav.sim.episode._log_flight):
+    their sums, the ratio of the sums and the share of prompt landings (within PROMPT_LANDING_FACTOR of the
+    least, plus one step). None for a method that never landed (or rows from before the metric)."""
+    n = sum(int(r.get("landings") or 0) for r in rows)
+    if n == 0:
+        return None
+    nothing = sum(int(r.get("flights_over_nothing") or 0) for r in rows)
+    after = sum(float(r.get("landing_after_s") or 0.0) for r in rows)
+    least = sum(float(r.get("landing_min_s") or 0.0) for r in rows)
+    prompt = sum(int(r.get("prompt_landings") or 0) for r in rows)
+    over = n - nothing
+    return {"landings": n, "over_nothing": nothing, "after_s": after, "least_s": least,
+            "ratio": after / least if least > 0 else None,
+            "prompt_pct": 100.0 * prompt / over if over > 0 else None}
+
+
 def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
     """The summary as a Markdown page: our table, then the paper's Table 1 for the same cells."""
     pct = int(round(100 * summary["confidence"]))
@@ -230,6 +250,7 @@ def summary_markdown(summary: dict, title: str = "Navigation benchmark") -> str:
                 lines.append(f"| {c['env']} | {c['method']} | {_fmt(c['ours_pct'], None, 1)} "
                              f"| {_fmt(c['paper_pct'], None, 1)} |")
     lines += _perception_markdown(summary)
+    lines += _landing_markdown(summary)
     lines += _paired_markdown(summary)
     return "\n".join(lines) + "\n"
 
@@ -245,6 +266,26 @@ def _perception_markdown(summary: dict) -> list[str]:
         q = e["perception"]
         lines.append(f"| {e['env']} | {e['method']} | {q['calls']} | {_fmt(q['precision'], None, 3)} "
                      f"| {_fmt(q['recall'], None, 3)} | {_fmt(q['iou'], None, 3)} |")
+    return lines
+
+
+def _landing_markdown(summary: dict) -> list[str]:
+    rows = [e for e in summary["rows"] if e.get("landings")]
+    if not rows:
+        return []
+    from agrnav.sim.episode import PROMPT_LANDING_FACTOR
+
+    lines = ["", "Landings, pooled over all trials: air time after each flight's last obstacle against the least time "
+                 "the vehicle's vertical acceleration limit allows to come down from where it was then; prompt = "
+                 f"within {PROMPT_LANDING_FACTOR:g} x that (plus one step); flights over no obstacle counted apart:",
+             "",
+             "| env | method | landings | over nothing | air after s | least s | ratio | prompt % |",
+             "|---|---|---|---|---|---|---|---|"]
+    for e in rows:
+        q = e["landings"]
+        lines.append(f"| {e['env']} | {e['method']} | {q['landings']} | {q['over_nothing']} "
+                     f"| {_fmt(q['after_s'], None, 1)} | {_fmt(q['least_s'], None, 1)} | {_fmt(q['ratio'], None, 2)} "
+                     f"| {_fmt(q['prompt_pct'], None, 0)} |")
     return lines
 
 

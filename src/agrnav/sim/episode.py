@@ -379,6 +379,7 @@ def _track(ep: EpisodeState) -> None:
         n.air_dist_m += seg
     if ep.prev_mode == Mode.GROUND and mode != Mode.GROUND:
         n.takeoffs += 1
+    _log_flight(ep, new, mode)
     ep.prev_mode = int(mode)
     n.max_height_m = max(n.max_height_m, float(new.position_m[2]))
     if math.hypot(new.velocity_mps[0], new.velocity_mps[1]) > 0.1:
@@ -401,6 +402,43 @@ def _track(ep: EpisodeState) -> None:
         h, k = ep.history, ep.stall_n
         if len(h) > k and np.linalg.norm(h[-1] - h[-1 - k]) < cfg.stall_dist_m:
             ep.outcome, ep.error = "timeout", f"stalled: moved less than {cfg.stall_dist_m} m in {cfg.stall_time_s} s"
+
+
+#: A landing is prompt when the air time after the flight's last obstacle is at most this many times the least
+#: time the vehicle's limits allow to come down (plus one step, the loop's resolution).
+PROMPT_LANDING_FACTOR = 1.5
+
+
+def _log_flight(ep: EpisodeState, new, mode) -> None:
+    """The landing metric: while airborne, remember the last moment an obstacle of the world stood under the
+    body (its height and vertical speed then); at touch-down (the mode rule says ground again) count the
+    landing, the air time since that moment and the least time to rest on the floor from that state with
+    the vehicle's vertical acceleration limit (a bang-bang descent, heuristics.min_time_to_rest). A flight
+    with no obstacle under it is counted apart."""
+    from agrnav.paper import MAX_ACC_MPS2
+    from agrnav.planning.heuristics import min_time_to_rest
+    from agrnav.sim.energy import Mode
+    from agrnav.sim.robot import over_obstacle
+
+    t = (ep.step + 1) * ep.dt  # the time of `new` (called before the step counter moves)
+    if mode != Mode.GROUND:
+        if over_obstacle(ep.world, new.position_m, ep.cfg.robot):
+            ep.last_over = (t, float(new.position_m[2]), float(new.velocity_mps[2]))
+        return
+    if ep.prev_mode == Mode.GROUND:
+        return
+    n = ep.n
+    n.landings += 1
+    if ep.last_over is None:
+        n.flights_over_nothing += 1
+        return
+    t0, z0, vz0 = ep.last_over
+    after, least = t - t0, float(min_time_to_rest(z0, vz0, MAX_ACC_MPS2))
+    n.landing_after_s += after
+    n.landing_min_s += least
+    if after <= PROMPT_LANDING_FACTOR * least + ep.dt:
+        n.prompt_landings += 1
+    ep.last_over = None
 
 
 # ----- the loop --------------------------------------------------------------------------------

@@ -154,6 +154,12 @@ class Counters:
     ground_dist_m: float = 0.0
     air_dist_m: float = 0.0
     max_height_m: float = 0.0
+    # landings (flights that ended on the ground) and the air time after each one's last obstacle
+    landings: int = 0
+    landing_after_s: float = 0.0
+    landing_min_s: float = 0.0
+    prompt_landings: int = 0
+    flights_over_nothing: int = 0
     # the predicted occupied voxels on never-observed space against the ground truth (perceive)
     unobs_tp: int = 0
     unobs_fp: int = 0
@@ -196,6 +202,8 @@ class EpisodeState:
     maps_obs: PlanningMaps | None = None  # the observed map alone, built at the first fallback
     on_fallback: bool = False  # the trajectory followed was planned without the predictions
     prev_mode: int = 0
+    #: the current flight's last moment over an obstacle, (t_s, z_m, vz_mps), or None (none yet / on the ground)
+    last_over: tuple | None = None
     outcome: str | None = None
     error: str = ""
     n: Counters = field(default_factory=Counters)
@@ -253,6 +261,8 @@ def episode_metrics(ep: EpisodeState, seed: int) -> dict:
         "avg_power_w": n.energy_j / time_s if time_s > 0 else 0.0, "takeoffs": n.takeoffs,
         "max_height_m": n.max_height_m, "replans": n.replans, "blocked_replans": n.blocked_replans,
         "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans, "kept_plans": n.kept_plans,
+        "landings": n.landings, "landing_after_s": n.landing_after_s, "landing_min_s": n.landing_min_s,
+        "prompt_landings": n.prompt_landings, "flights_over_nothing": n.flights_over_nothing,
         "camera_frames": n.camera_frames,
         "perception_calls": n.perception_calls,
         **unobserved_metrics(n.unobs_tp, n.unobs_fp, n.unobs_fn),

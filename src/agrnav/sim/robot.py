@@ -105,6 +105,17 @@ def step_collides(world, p0_m, p1_m, cfg: RobotConfig) -> bool:
     return bool(np.any(world.collides_sphere(centers, cfg.radius_m)))
 
 
+def over_obstacle(world, position_m, cfg: RobotConfig) -> bool:
+    """Whether an obstacle of the ground-truth `world` stands under (or beside) the body: a vertical
+    capsule of the body's radius from the floor up to the body's centre touches it (spheres `radius_m`
+    apart). Used to time the air time after the last obstacle of a flight (the landing metric)."""
+    p = np.asarray(position_m, dtype=float).reshape(3)
+    r = cfg.radius_m
+    zc = np.arange(r, p[2] + r + 1e-9, r)
+    centers = np.column_stack([np.full(len(zc), p[0]), np.full(len(zc), p[1]), zc])
+    return bool(np.any(world.collides_sphere(centers, r)))
+
+
 def out_of_bounds(world, position_m, cfg: RobotConfig) -> bool:
     """Whether the body leaves the world's box (its walls or ceiling), which we count as a collision."""
     c = body_centers(position_m, cfg.radius_m)[0]
