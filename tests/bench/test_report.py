@@ -89,16 +89,17 @@ def test_landing_scores_pool_sums_and_count_flights_over_nothing_apart():
 
     def land(trial, outcome, n, nothing, after, least, prompt):
         return dict(_row("square_room", "agrnav_nopred", trial, outcome), landings=n, flights_over_nothing=nothing,
-                    landing_after_s=after, landing_min_s=least, prompt_landings=prompt)
+                    air_over_nothing_s=0.5 * nothing, landing_after_s=after, landing_min_s=least,
+                    prompt_landings=prompt)
 
     rows = [land(0, "success", 2, 0, 3.0, 2.0, 1), land(1, "timeout", 2, 1, 4.0, 1.0, 0),
             land(2, "success", 0, 0, 0.0, 0.0, 0)]
     q = landing_scores(rows)
     # 4 landings, 1 over nothing: 3 timed ones, 1 prompt; the ratio of the sums 7 / 3, not a mean of ratios
-    assert q == {"landings": 4, "over_nothing": 1, "after_s": 7.0, "least_s": 3.0, "ratio": 7.0 / 3.0,
-                 "prompt_pct": 100.0 / 3.0}
+    assert q == {"landings": 4, "over_nothing": 1, "over_nothing_s": 0.5, "after_s": 7.0, "least_s": 3.0,
+                 "ratio": 7.0 / 3.0, "prompt_pct": 100.0 / 3.0}
     assert landing_scores(rows[2:]) is None and landing_scores([_row("corridor", "fan", 0, "success")]) is None
     only_nothing = landing_scores([land(0, "success", 1, 1, 0.0, 0.0, 0)])
     assert only_nothing["ratio"] is None and only_nothing["prompt_pct"] is None
     md = summary_markdown(summarize(rows))
-    assert "| square_room | agrnav_nopred | 4 | 1 | 7.0 | 3.0 | 2.33 | 33 |" in md
+    assert "| square_room | agrnav_nopred | 4 | 1 | 0.5 | 7.0 | 3.0 | 2.33 | 33 |" in md

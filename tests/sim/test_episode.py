@@ -353,3 +353,18 @@ def test_a_flight_over_nothing_is_counted_apart():
     m = run_episode(_world(), Method("h", HopAndLandPlanner(2.0)), FAST).metrics
     assert m["landings"] == m["flights_over_nothing"] == 1
     assert m["landing_after_s"] == m["landing_min_s"] == 0.0 and m["prompt_landings"] == 0
+    # its air time: up 1.5 m and across 9 m at 2 m/s, then down the ramp to z < 0.1 m
+    want = 1.5 / 2.0 + 9.0 / 2.0 + math.hypot(1.0, 1.5) / 2.0 * 14.0 / 15.0
+    assert want - FAST.dt_s - 1e-9 <= m["air_over_nothing_s"] <= want + FAST.dt_s + 1e-9
+    assert m["air_over_nothing_s"] == pytest.approx(m["air_time_s"], abs=FAST.dt_s + 1e-9)
+
+
+def test_a_flight_that_reaches_the_goal_in_its_descent_is_closed_there():
+    wall = Box((0.0, -10, 0), (0.2, 10, 1.0), 13)
+    r = run_episode(_world([wall]), Method("h", HopPlanner(2.0)), FAST, record_trace=True)
+    m, t, p = r.metrics, r.trace["t_s"], r.trace["p_m"]
+    assert m["outcome"] == "success" and m["landings"] == m["takeoffs"] == 1 and p[-1, 2] > 0.1
+    # from the last sample within the body's radius (0.3 m) of the wall's far face (x = 0.2) to the end
+    last_over = t[np.nonzero(p[:, 0] < 0.5 - 1e-9)[0][-1]]
+    assert m["landing_after_s"] == pytest.approx(t[-1] - last_over)
+    assert m["landing_min_s"] == pytest.approx(2.0 * math.sqrt(1.5 / 2.0)) and m["prompt_landings"] == 0

@@ -194,7 +194,8 @@ def _fmt(v, ci=None, digits: int = 2, scale: float = 1.0) -> str:
 
 def landing_scores(rows: list[dict]) -> dict | None:
     """Landings over all trials of a method (every trial: a flight that ended on the ground counts, whatever
-    the outcome), pooled: how many, how many over no obstacle at all, and for the others the air time after
+    the outcome), pooled: how many, how many over no obstacle at all (and their air time), and for the others
+    the air time after
     each flight's last obstacle against the least time to come down then (agrnav.sim.episode._log_flight):
     their sums, the ratio of the sums and the share of prompt landings (within PROMPT_LANDING_FACTOR of the
     least, plus one step). None for a method that never landed (or rows from before the metric)."""
@@ -205,8 +206,9 @@ def landing_scores(rows: list[dict]) -> dict | None:
     after = sum(float(r.get("landing_after_s") or 0.0) for r in rows)
     least = sum(float(r.get("landing_min_s") or 0.0) for r in rows)
     prompt = sum(int(r.get("prompt_landings") or 0) for r in rows)
+    nothing_s = sum(float(r.get("air_over_nothing_s") or 0.0) for r in rows)
     over = n - nothing
-    return {"landings": n, "over_nothing": nothing, "after_s": after, "least_s": least,
+    return {"landings": n, "over_nothing": nothing, "over_nothing_s": nothing_s, "after_s": after, "least_s": least,
             "ratio": after / least if least > 0 else None,
             "prompt_pct": 100.0 * prompt / over if over > 0 else None}
 
@@ -279,11 +281,12 @@ def _landing_markdown(summary: dict) -> list[str]:
                  "the vehicle's vertical acceleration limit allows to come down from where it was then; prompt = "
                  f"within {PROMPT_LANDING_FACTOR:g} x that (plus one step); flights over no obstacle counted apart:",
              "",
-             "| env | method | landings | over nothing | air after s | least s | ratio | prompt % |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| env | method | landings | over nothing | their air s | air after s | least s | ratio | prompt % |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for e in rows:
         q = e["landings"]
         lines.append(f"| {e['env']} | {e['method']} | {q['landings']} | {q['over_nothing']} "
+                     f"| {_fmt(q['over_nothing_s'], None, 1)} "
                      f"| {_fmt(q['after_s'], None, 1)} | {_fmt(q['least_s'], None, 1)} | {_fmt(q['ratio'], None, 2)} "
                      f"| {_fmt(q['prompt_pct'], None, 0)} |")
     return lines

@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from agrnav.planning.planner import PlanStatus
+from agrnav.sim.energy import Mode
 from agrnav.sim.episode_config import EpisodeConfig, map_grid, occupancy_config
 from agrnav.sim.episode_state import (
     STAGES,
@@ -350,7 +351,6 @@ def _replan(ep: EpisodeState) -> None:
 def _track(ep: EpisodeState) -> None:
     """Follow the reference one step (stop where we are without one), sweep the body against the
     world, meter the energy of the mode, and decide the outcome."""
-    from agrnav.sim.energy import Mode
     from agrnav.sim.robot import out_of_bounds, step_collides, track_step
 
     t0 = time.perf_counter()
@@ -410,27 +410,34 @@ PROMPT_LANDING_FACTOR = 1.5
 
 
 def _log_flight(ep: EpisodeState, new, mode) -> None:
-    """The landing metric: while airborne, remember the last moment an obstacle of the world stood under the
-    body (its height and vertical speed then); at touch-down (the mode rule says ground again) count the
-    landing, the air time since that moment and the least time to rest on the floor from that state with
-    the vehicle's vertical acceleration limit (a bang-bang descent, heuristics.min_time_to_rest). A flight
-    with no obstacle under it is counted apart."""
-    from agrnav.paper import MAX_ACC_MPS2
-    from agrnav.planning.heuristics import min_time_to_rest
-    from agrnav.sim.energy import Mode
+    """The landing metric: while airborne, remember when the flight began and the last moment an obstacle
+    of the world stood under the body (its height and vertical speed then); at touch-down (the mode rule
+    says ground again) close the flight (_end_flight)."""
     from agrnav.sim.robot import over_obstacle
 
     t = (ep.step + 1) * ep.dt  # the time of `new` (called before the step counter moves)
     if mode != Mode.GROUND:
+        if ep.prev_mode == Mode.GROUND:
+            ep.flight_t0 = ep.step * ep.dt
         if over_obstacle(ep.world, new.position_m, ep.cfg.robot):
             ep.last_over = (t, float(new.position_m[2]), float(new.velocity_mps[2]))
-        return
-    if ep.prev_mode == Mode.GROUND:
-        return
+    elif ep.prev_mode != Mode.GROUND:
+        _end_flight(ep, t)
+
+
+def _end_flight(ep: EpisodeState, t: float) -> None:
+    """Count a flight that ended at `t` on the ground (or at the goal, still in the descent): the air time
+    since its last obstacle and the least time to rest on the floor from that state with the vehicle's
+    vertical acceleration limit (a bang-bang descent, heuristics.min_time_to_rest); a flight with no
+    obstacle under it is counted apart, with its air time."""
+    from agrnav.paper import MAX_ACC_MPS2
+    from agrnav.planning.heuristics import min_time_to_rest
+
     n = ep.n
     n.landings += 1
     if ep.last_over is None:
         n.flights_over_nothing += 1
+        n.air_over_nothing_s += t - ep.flight_t0
         return
     t0, z0, vz0 = ep.last_over
     after, least = t - t0, float(min_time_to_rest(z0, vz0, MAX_ACC_MPS2))
@@ -464,6 +471,8 @@ def run_episode(world, method, cfg: EpisodeConfig | None = None, seed: int = 0,
             if ep.outcome is not None:
                 break
         _track(ep)
+    if ep.outcome == "success" and ep.prev_mode != Mode.GROUND:  # reached the goal in the air: the flight ends here
+        _end_flight(ep, ep.step * ep.dt)
     metrics = episode_metrics(ep, seed)
     metrics["wall_total_s"] = time.perf_counter() - t_wall0
     return EpisodeResult(metrics, episode_trace(ep) if record_trace else None)

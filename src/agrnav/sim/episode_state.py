@@ -160,6 +160,7 @@ class Counters:
     landing_min_s: float = 0.0
     prompt_landings: int = 0
     flights_over_nothing: int = 0
+    air_over_nothing_s: float = 0.0
     # the predicted occupied voxels on never-observed space against the ground truth (perceive)
     unobs_tp: int = 0
     unobs_fp: int = 0
@@ -204,6 +205,8 @@ class EpisodeState:
     prev_mode: int = 0
     #: the current flight's last moment over an obstacle, (t_s, z_m, vz_mps), or None (none yet / on the ground)
     last_over: tuple | None = None
+    #: when the current flight took off (s)
+    flight_t0: float = 0.0
     outcome: str | None = None
     error: str = ""
     n: Counters = field(default_factory=Counters)
@@ -263,6 +266,7 @@ def episode_metrics(ep: EpisodeState, seed: int) -> dict:
         "plan_failures": n.plan_failures, "fallback_plans": n.fallback_plans, "kept_plans": n.kept_plans,
         "landings": n.landings, "landing_after_s": n.landing_after_s, "landing_min_s": n.landing_min_s,
         "prompt_landings": n.prompt_landings, "flights_over_nothing": n.flights_over_nothing,
+        "air_over_nothing_s": n.air_over_nothing_s,
         "camera_frames": n.camera_frames,
         "perception_calls": n.perception_calls,
         **unobserved_metrics(n.unobs_tp, n.unobs_fp, n.unobs_fn),
