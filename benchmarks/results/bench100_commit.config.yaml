@@ -12,7 +12,7 @@ methods:
 trials: 100
 seed: 0
 workers: 2
-out_dir: /work/runs/bench100_commit
+out_dir: /work/runs/bench100_final2
 resume: true
 keep_errors: false
 trial_time_limit_s: 300.0
