@@ -83,7 +83,7 @@ from agrnav.planning.search_kernel import (  # re-exported: the search's public 
 
 __all__ = ["AIR_HEURISTICS", "FLY_POWER_W", "GROUND_POWER_W", "HOVER_POWER_W", "NODE_LANDING", "NODE_ORDINARY",
            "NODE_SHOT", "Edge", "SearchConfig", "SearchResult", "SearchStatus", "cubic_coeffs", "search",
-           "trajectory_cost"]
+           "trajectory_cost", "trajectory_costs"]
 
 #: Table 2 of the paper (W).
 
@@ -432,28 +432,38 @@ def trajectory_cost(p, v, a, dt_s: float, goal_p, occupied_inflated: np.ndarray,
     rest of the trajectory it follows with a new plan (Planner.keeps_current); inf when the end
     cannot reach the goal on this map.
     """
-    p = np.asarray(p, dtype=float).reshape(-1, 3)
-    v = np.asarray(v, dtype=float).reshape(-1, 3)
-    a = np.asarray(a, dtype=float).reshape(-1, 3)
-    if not (len(p) == len(v) == len(a) >= 1):
-        raise BadArgumentError(f"trajectory_cost: expected p, v, a of one length >= 1, found {len(p)}, {len(v)}, "
-                               f"{len(a)}")
+    return trajectory_costs([(p, v, a)], dt_s, goal_p, occupied_inflated, origin_m, voxel_m, cfg, soft_cost)[0]
+
+
+def trajectory_costs(trajectories, dt_s: float, goal_p, occupied_inflated: np.ndarray, origin_m, voxel_m: float,
+                     cfg: SearchConfig = SearchConfig(), soft_cost: np.ndarray | None = None) -> list[float]:
+    """`trajectory_cost` of each (p, v, a) in `trajectories` on one map: the map's part (the air-time
+    term's column grid, the soft-cost check) is computed once for all."""
     if not (math.isfinite(dt_s) and dt_s > 0):
         raise BadArgumentError(f"trajectory_cost: dt_s: expected a finite number > 0, found {dt_s!r}")
     _check_config(cfg)
     gp = np.array(goal_p, dtype=float).reshape(3)
     occ = np.ascontiguousarray(occupied_inflated, dtype=np.bool_)
     origin = np.asarray(origin_m, dtype=float).reshape(3)
-    air_rate = cfg.rho * (1.0 if cfg.parent_frontier_penalty else cfg.air_power_ratio)  # as the kernel's air_cost
-    head = slice(0, len(p) - 1)
-    rate = np.where(p[head, 2] < cfg.ground_z_m, cfg.rho, air_rate)
-    g = float(np.sum((np.einsum("ij,ij->i", a[head], a[head]) + rate) * dt_s))
     inv_vox = 1.0 / float(voxel_m)
-    if soft_cost is not None:  # the kernel's look-up (indices clamped to the grid)
-        soft = soft_cost_array(soft_cost, occ.shape, "trajectory_cost: soft_cost")
-        g += sum(float(kernel._soft_at(soft, origin, inv_vox, x, y, z)) for x, y, z in p[head]) * dt_s
-    end_p, end_v, on_ground = _start_state(p[-1], v[-1], cfg)
+    soft = None if soft_cost is None else soft_cost_array(soft_cost, occ.shape, "trajectory_cost: soft_cost")
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
-    return float(kernel._child_f(g, end_p, end_v, gp, np.zeros(3), cfg.rho, 1.0, cross, origin, inv_vox,
-                                 surcharge, AIR_HEURISTICS.index(cfg.air_heuristic), cfg.tau_s, cfg.max_acc_mps2,
-                                 on_ground, cfg.parent_frontier_penalty))
+    air_rate = cfg.rho * (1.0 if cfg.parent_frontier_penalty else cfg.air_power_ratio)  # as the kernel's air_cost
+    costs = []
+    for p, v, a in trajectories:
+        p = np.asarray(p, dtype=float).reshape(-1, 3)
+        v = np.asarray(v, dtype=float).reshape(-1, 3)
+        a = np.asarray(a, dtype=float).reshape(-1, 3)
+        if not (len(p) == len(v) == len(a) >= 1):
+            raise BadArgumentError(f"trajectory_cost: expected p, v, a of one length >= 1, found {len(p)}, "
+                                   f"{len(v)}, {len(a)}")
+        head = slice(0, len(p) - 1)
+        rate = np.where(p[head, 2] < cfg.ground_z_m, cfg.rho, air_rate)
+        g = float(np.sum((np.einsum("ij,ij->i", a[head], a[head]) + rate) * dt_s))
+        if soft is not None:  # the kernel's look-up (indices clamped to the grid)
+            g += sum(float(kernel._soft_at(soft, origin, inv_vox, x, y, z)) for x, y, z in p[head]) * dt_s
+        end_p, end_v, on_ground = _start_state(p[-1], v[-1], cfg)
+        costs.append(float(kernel._child_f(g, end_p, end_v, gp, np.zeros(3), cfg.rho, 1.0, cross, origin, inv_vox,
+                                           surcharge, AIR_HEURISTICS.index(cfg.air_heuristic), cfg.tau_s,
+                                           cfg.max_acc_mps2, on_ground, cfg.parent_frontier_penalty)))
+    return costs

@@ -29,7 +29,7 @@ import numpy as np
 
 from agrnav.config import replace
 from agrnav.planning.bspline import GROUND_Z_M, UniformBspline, fit_bspline, ground_air_intervals
-from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search, trajectory_cost
+from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search, trajectory_costs
 from agrnav.planning.map_view import PlanningMap
 from agrnav.planning.optimizer import OptimizerConfig, optimize, stretch_knots
 from agrnav.planning.speed_compensation import SpeedCompensationConfig, ground_speed_cap, nominal_ground_speed
@@ -276,7 +276,8 @@ class Planner:
         cfg = self.cfg
         if cfg.commit_margin is None or (len(rest[0]) - 1) * dt_s < cfg.commit_min_rest_s:
             return False
-        if not np.all(pmap.is_free(np.asarray(rest[0], dtype=float).reshape(-1, 3))):
+        rest_p = np.asarray(rest[0], dtype=float).reshape(-1, 3)
+        if not np.all(pmap.is_free(rest_p)):
             return False
         goal = goal_point(goal_m)
         if goal is None:
@@ -284,8 +285,8 @@ class Planner:
         if goal[2] < cfg.ground_z_m:
             goal = np.array([goal[0], goal[1], 0.0])
         grid = pmap.grid
-        j_rest, j_new = (trajectory_cost(*x, dt_s, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
-                                         cfg.search, pmap.soft_cost) for x in (rest, new))
+        j_rest, j_new = trajectory_costs((rest, new), dt_s, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
+                                         cfg.search, pmap.soft_cost)
         return not (j_new < (1.0 - cfg.commit_margin) * j_rest)
 
     def plan(self, start: State, goal_m, pmap: PlanningMap, time_budget_s: float | None = None) -> PlanResult:

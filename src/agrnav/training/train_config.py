@@ -185,4 +185,3 @@ def resolve_amp(amp: str, device) -> str:
 
 
 __all__ = ["PRESETS_DIR", "RESUMABLE_CHANGES", "TrainConfig", "load_train_config", "resolve_amp"]
-
