@@ -21,3 +21,7 @@ HOVER_SPEED_MPS = 0.2
 #: The parent planners' acceleration limit per axis (m/s^2, docs/facts.md section 4): the planners' default and
 #: the vehicle limit of the simulator's landing metric.
 MAX_ACC_MPS2 = 2.0
+#: The parent planners' receding horizon (m, docs/facts.md section 4): the search stops at the first node this far
+#: from the start. TABV as published (`zhang`) and the Fan baseline keep it; our planner's default is longer
+#: (planning.kinodynamic.SearchConfig.horizon_m, docs/decisions.md "Receding horizon of 10 m").
+PARENT_HORIZON_M = 5.0

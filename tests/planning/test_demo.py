@@ -46,11 +46,11 @@ def test_receding_horizon_reaches_a_goal_on_an_open_floor(method):
     grid = GridSpec((-10.0, -10.0, 0.0), 0.1, (200, 200, 30))
     pmap = PlanningMap.from_occupancy(grid, np.zeros(grid.shape, dtype=bool), 0.1)
     # the benchmark's planners (node budgets, no wall-clock limit)
-    run = receding_horizon(make_method(method).planner, State([-8, 0, 0]), np.array([0.0, 1.0, 0.0]), pmap)
+    run = receding_horizon(make_method(method).planner, State([-8, 0, 0]), np.array([8.0, 1.0, 0.0]), pmap)
     assert run["reached"], run["plans"]
     assert np.all(np.diff(run["t_s"]) > 0)
-    assert np.linalg.norm(run["p_m"][-1] - [0, 1, 0]) <= 0.5
-    assert len(run["plans"]) >= 2  # 8 m with a 5 m horizon needs a replan
+    assert np.linalg.norm(run["p_m"][-1] - [8, 1, 0]) <= 0.5
+    assert len(run["plans"]) >= 2  # 16 m with a 10 m horizon (zhang and fan: 5 m) needs a replan
 
 
 @pytest.mark.slow

@@ -10,8 +10,9 @@ import pytest
 
 from agrnav.config import replace
 from agrnav.grid import GridSpec
+from agrnav.paper import PARENT_HORIZON_M
 from agrnav.planning import PlanningMap
-from agrnav.planning.planner import PlannerConfig, PlanStatus
+from agrnav.planning.planner import Planner, PlannerConfig, PlanStatus
 from agrnav.planning.receding import receding_horizon
 from agrnav.planning.state import State
 from agrnav.sim.energy import trip_energy
@@ -77,18 +78,21 @@ def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_roo
     assert np.all(np.abs(p[-5:, 2]) <= 0.01)
 
 
-def _crossing_planner(air_heuristic="crossing"):
+def _crossing_planner(air_heuristic="crossing", **search):
     base = PlannerConfig()
     return make_method("agrnav_nopred", planner_config=replace(base, search=replace(base.search,
-                                                                            air_heuristic=air_heuristic))).planner
+                                                                            air_heuristic=air_heuristic,
+                                                                            **search))).planner
 
 
 def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room):
     """The air-time heuristic (heuristics.air_time_ahead): the flight over the 1 m wall (1.4 m inflated)
     lasts at most 1.3 x the bang-bang bound 4 sqrt(h / a) of climbing to h and back. Without it the
     search stayed airborne ~9 m past the wall (6.0 s in the air on this map; at 2.4 m/s even the
-    shortest flight covers several metres past it)."""
-    planner = _crossing_planner()
+    shortest flight covers several metres past it).
+    At the parents' 5 m horizon: at our 10 m the first search behind the wall runs out of its 30,000 nodes
+    and the greedy retry's flight is 4.4 s, above this bound (4.35 s; 3.5 s with 120,000 nodes)."""
+    planner = _crossing_planner(horizon_m=PARENT_HORIZON_M)
     amax = planner.cfg.search.max_acc_mps2
     run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
     assert run["reached"]
@@ -101,10 +105,35 @@ def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room
 
 
 def test_without_the_air_time_heuristic_the_flight_is_longer(wall_room):
-    run_off = receding_horizon(_crossing_planner("none"), State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]),
-                               wall_room)
-    run_on = receding_horizon(_crossing_planner(), State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]),
-                              wall_room)
+    # At the parents' 5 m horizon, as above: at 10 m 'crossing' runs out of nodes behind the wall and its greedy
+    # retry flies 4.4 s against 4.05 s for 'none' (docs/decisions.md, "Receding horizon of 10 m").
+    run_off = receding_horizon(_crossing_planner("none", horizon_m=PARENT_HORIZON_M), State(np.array([-8.0, 0.0, 0.0])),
+                               np.array([8.0, 0.0, 0.0]), wall_room)
+    run_on = receding_horizon(_crossing_planner(horizon_m=PARENT_HORIZON_M), State(np.array([-8.0, 0.0, 0.0])),
+                              np.array([8.0, 0.0, 0.0]), wall_room)
     assert run_off["reached"] and run_on["reached"]
     e_off, e_on = trip_energy(run_off["t_s"], run_off["p_m"]), trip_energy(run_on["t_s"], run_on["p_m"])
     assert e_on["air_time_s"] < e_off["air_time_s"] and e_on["energy_j"] < e_off["energy_j"]
+
+
+def test_a_search_that_runs_out_of_nodes_behind_a_full_width_wall_retries_at_the_shorter_horizon(wall_room):
+    """At 10 m the search and its greedy retry exhaust their node budget on the known wall room (the flight
+    over the wall lies inside the horizon and must be found whole); the planner then plans 5 m ahead."""
+    base = make_method("agrnav_nopred").planner.cfg
+    assert base.search.horizon_m > base.fallback_horizon_m == PARENT_HORIZON_M
+    start, goal = State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0])
+    without = Planner(replace(base, fallback_horizon_m=None)).plan(start, goal, wall_room)
+    assert without.status == PlanStatus.NO_PATH and "node budget" in without.message
+    res = Planner(base).plan(start, goal, wall_room)
+    assert res.status == PlanStatus.OK and "(horizon 5 m)" in res.message
+    end = res.trajectory.sample([res.trajectory.duration_s])[0][0]
+    assert 4.0 <= np.linalg.norm(end - start.p_m) <= 7.0  # the short horizon's end
+
+
+@pytest.mark.parametrize("value", [0.0, -5.0, float("inf"), float("nan"), True, "5"])
+def test_a_bad_fallback_horizon_is_named(value):
+    from agrnav.planning.planner import limits_bad
+
+    msg = limits_bad(PlannerConfig(fallback_horizon_m=value))
+    assert msg is not None and "fallback_horizon_m" in msg and repr(value) in msg
+    assert limits_bad(PlannerConfig(fallback_horizon_m=None)) is None

@@ -102,10 +102,13 @@ def test_replanning_continues_from_the_trajectory_state(open_map):
 
 
 def test_goal_beyond_the_horizon_plans_to_the_frontier(open_map):
-    res = Planner().plan(State([-8, 0, 0]), [8, 0, 0], open_map, time_budget_s=BUDGET)
+    planner = Planner()
+    res = planner.plan(State([-8, 0, 0]), [8, 0, 0], open_map, time_budget_s=BUDGET)
     assert res.status == PlanStatus.OK
     end = res.trajectory.sample([res.trajectory.duration_s])[0][0]
-    assert 4.0 <= np.linalg.norm(end - [-8, 0, 0]) <= 7.0
+    horizon = planner.cfg.search.horizon_m
+    assert horizon < 16.0  # the goal lies beyond it
+    assert horizon - 1.0 <= np.linalg.norm(end - [-8, 0, 0]) <= horizon + 2.0
 
 
 @pytest.mark.parametrize("start,goal,status", [

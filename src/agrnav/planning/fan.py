@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from agrnav.paper import GROUND_Z_M, MAX_ACC_MPS2
+from agrnav.paper import GROUND_Z_M, MAX_ACC_MPS2, PARENT_HORIZON_M
 from agrnav.planning.fan_grid import _densify, _free, _min_clearance, _pool, astar
 from agrnav.planning.heuristics import time_effort_heuristic
 from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs
@@ -78,7 +78,7 @@ class FanConfig:
     path_weight: float = _f(1.0, "weight of the distance from the A* path in the primitive score")
     brake_radius_m: float = _f(2.0, "within this distance of the goal the score also penalises speed")
     goal_tolerance_m: float = _f(0.3, "the plan ends this close to the goal")
-    horizon_m: float = _f(5.0, "the plan ends after this much travel (receding horizon)")
+    horizon_m: float = _f(PARENT_HORIZON_M, "the plan ends after this much travel (receding horizon)")
     max_steps: int = _f(60, "most primitives in one plan")
     time_budget_s: float = _f(1.0, "budget of one plan() call")
     verify_step_m: float = _f(0.01, "spacing of the final check of the chained primitives against the inflated map "

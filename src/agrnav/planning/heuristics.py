@@ -21,6 +21,8 @@ import math
 import numba
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from agrnav.planning.minheap import heap_pop, heap_push
 
@@ -161,11 +163,9 @@ def air_time_ahead(z, vz, cross_m, amax):
 
 
 @numba.njit(cache=True)
-def crossing_heights(occ, k0, voxel, gi, gj):
-    """float [X, Y]: for every column, the least height (m) the robot must fly over on its way to the
-    goal's column (gi, gj): the minimax over 8-connected paths of each column's lowest free height
-    (0 where the floor voxel k0 is free; inf where the column is blocked to the top). 0 on the goal's
-    drivable component, inf where no path exists. Dijkstra with max in place of +."""
+def lowest_free_heights(occ, k0, voxel):
+    """float [X, Y]: each column's lowest free height (m) above the floor voxel layer k0: 0 where the floor
+    voxel is free (drivable), inf where the column is blocked to the top."""
     nx, ny, nz = occ.shape
     need = np.empty((nx, ny))
     for i in range(nx):
@@ -178,6 +178,17 @@ def crossing_heights(occ, k0, voxel, gi, gj):
                 if not occ[i, j, k]:
                     need[i, j] = (k - k0) * voxel
                     break
+    return need
+
+
+@numba.njit(cache=True)
+def crossing_heights(occ, k0, voxel, gi, gj):
+    """float [X, Y]: for every column, the least height (m) the robot must fly over on its way to the
+    goal's column (gi, gj): the minimax over 8-connected paths of each column's lowest free height
+    (lowest_free_heights). 0 on the goal's drivable component, inf where no path exists. Dijkstra with
+    max in place of +."""
+    nx, ny = occ.shape[0], occ.shape[1]
+    need = lowest_free_heights(occ, k0, voxel)
     out = np.full((nx, ny), np.inf)
     cap = 8 * nx * ny + 1
     hf = np.empty(cap)
@@ -213,3 +224,52 @@ def ground_reach(occ, k0, gi, gj):
     if goal == 0:  # the goal's own floor voxel is occupied: no drivable component holds it
         return np.ones(label.shape)
     return np.where(label == goal, 0.0, 1.0)
+
+
+def route_cost_to_go(occ, k0: int, voxel: float, gi: int, gj: int, ground_per_m: float, air_per_m: float,
+                     climb_per_sqrt_m: float) -> np.ndarray:
+    """float [X, Y]: the least cost from every column to the goal's column (gi, gj) along an 8-connected
+    route over the columns, the robot driving where the floor voxel k0 is free and flying elsewhere.
+
+    Each column is drivable (lowest_free_heights 0), flown (its lowest free height h > 0) or closed (inf).
+    A step between neighbouring columns costs its length times the mean of their per-metre rates
+    (`ground_per_m` on a drivable column, `air_per_m` on a flown one); a step up into a column whose
+    climb term c sqrt(h) (c = `climb_per_sqrt_m`, 0 on drivable columns) is higher than the last one's
+    also pays the difference, so a flight pays c sqrt(h_max) for its highest column once (the time up
+    to h and back down at the acceleration limit grows with sqrt(h)). inf where the goal cannot be
+    reached, and everywhere when the goal's column is closed.
+
+    This is the "holonomic with obstacles" heuristic of hybrid A* (Dolgov et al., "Practical search
+    techniques in path planning for autonomous driving", 2008) with the air-ground robot's two modes:
+    it ignores the dynamics but knows the detours and barriers of the whole map that the straight-line
+    heuristic cannot see (docs/decisions.md, "Route guidance"). scipy's Dijkstra on the reversed
+    directed graph (the climb term makes a step's cost depend on its direction).
+    """
+    need = lowest_free_heights(np.ascontiguousarray(occ, dtype=np.bool_), int(k0), float(voxel))
+    nx, ny = need.shape
+    out = np.full((nx, ny), np.inf)
+    if not np.isfinite(need[gi, gj]):
+        return out
+    open_ = np.isfinite(need) if math.isfinite(air_per_m) else need == 0.0  # no flight: flown columns closed
+    rate = np.where(need == 0.0, float(ground_per_m), float(air_per_m))
+    climb = np.where(open_, float(climb_per_sqrt_m) * np.sqrt(np.where(open_, need, 0.0)), 0.0)
+    idx = np.arange(nx * ny).reshape(nx, ny)
+    src_l, dst_l, w_l = [], [], []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            # forward step from column a = (i, j) to b = (i + di, j + dj), both open
+            a = (slice(max(0, -di), nx - max(0, di)), slice(max(0, -dj), ny - max(0, dj)))
+            b = (slice(max(0, di), nx - max(0, -di)), slice(max(0, dj), ny - max(0, -dj)))
+            ok = open_[a] & open_[b]
+            length = voxel * math.hypot(di, dj)
+            w = length * 0.5 * (rate[a] + rate[b]) + np.maximum(climb[b] - climb[a], 0.0)
+            # reversed graph: an edge b -> a of the forward step's cost, so distances from the goal are
+            # costs to go
+            src_l.append(idx[b][ok])
+            dst_l.append(idx[a][ok])
+            w_l.append(w[ok])
+    graph = csr_matrix((np.concatenate(w_l), (np.concatenate(src_l), np.concatenate(dst_l))), shape=(nx * ny,) * 2)
+    dist = dijkstra(graph, directed=True, indices=int(gi * ny + gj))
+    return dist.reshape(nx, ny)

@@ -20,7 +20,9 @@ air-ground robots by TABV (Zhang et al. 2022) and AGRNav (Wang et al. 2024, sect
 * near the goal a one-shot trajectory (per axis the cubic of minimum effort, at the T above) is
   tried and accepted when collision free and within the limits;
 * receding horizon: the search ends at the first expanded node farther than `horizon_m` from the
-  start (the goal is then beyond the horizon and the robot replans from there).
+  start (the goal is then beyond the horizon and the robot replans from there): 10 m by default, twice
+  the parents' 5 m (agrnav.paper.PARENT_HORIZON_M), because a 5 m search cannot use what the map
+  knows beyond it (docs/decisions.md, "Receding horizon of 10 m").
 
 Air-ground extension (the energy-saving part). On the ground the robot drives: z = 0 and vz = 0
 exactly, only the 25 horizontal accelerations with az = 0 keep it there, az > 0 takes off. In the
@@ -70,7 +72,7 @@ import numpy as np
 from agrnav.errors import BadArgumentError
 from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2
 from agrnav.planning import search_kernel as kernel
-from agrnav.planning.heuristics import crossing_heights, ground_reach, time_effort_heuristic
+from agrnav.planning.heuristics import crossing_heights, ground_reach, route_cost_to_go, time_effort_heuristic
 from agrnav.planning.search_kernel import (  # re-exported: the search's public types and the kernel entry
     AIR_HEURISTICS,
     NODE_LANDING,
@@ -98,7 +100,8 @@ class SearchConfig:
     max_acc_mps2: float = _f(MAX_ACC_MPS2, "acceleration limit per axis (primitive levels +-a, +-a/2, 0)")
     tau_s: float = _f(0.6, "duration a primitive's acceleration is held")
     rho: float = _f(10.0, "time weight of the edge cost (|u|^2 + rho) tau")
-    horizon_m: float = _f(5.0, "receding horizon: stop at the first node this far from the start")
+    horizon_m: float = _f(10.0, "receding horizon: stop at the first node this far from the start (the parents: "
+                                "5 m, agrnav.paper.PARENT_HORIZON_M)")
     goal_tolerance_m: float = _f(0.2, "a node this close to the goal, slower than tolerance/tau, ends the search")
     shot_radius_m: float = _f(3.0, "try the one-shot polynomial from nodes within this distance of the goal")
     heuristic_weight: float = _f(2.0, "f = g + w h; 1 is optimal A*, larger is greedier (parent: 5)")
@@ -112,6 +115,9 @@ class SearchConfig:
     air_heuristic: str = _f("crossing", "'crossing': the heuristic adds the least air time still ahead (over the "
                                         "lowest barrier to the goal, then down) at the air surcharge; 'none': a ground "
                                         "node that must fly adds one take-off edge only")
+    route_guidance: bool = _f(False, "the heuristic is at least the cost to go along a route over the map's "
+                                     "columns, driving where the floor is free and flying elsewhere "
+                                     "(heuristics.route_cost_to_go)")
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
@@ -261,6 +267,34 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
     return crossing_heights(occ, k0, float(voxel_m), gi, gj), surcharge
 
 
+def _route_map(occ, origin, voxel_m, goal_p, cfg: SearchConfig) -> np.ndarray:
+    """Route guidance's detour factor per column: the cost to go along the route over the map's columns
+    (heuristics.route_cost_to_go) over the same cost on an empty floor (the octile distance at the ground
+    rate), 1 at the goal's column, inf where the route cannot reach the goal; or a 1 x 1 placeholder of 0
+    (no guidance: off, the parent's cost, a goal off the floor or the grid). A metre costs rho / v on the
+    ground and air_power_ratio times that in the air (v the velocity limit); a flight's climb to height h
+    and back pays the air surcharge over the bang-bang time 4 sqrt(h / a). The kernel multiplies the
+    straight-line heuristic by this factor (kernel._child_f): a node behind a dead end or a barrier
+    weighs what the way round or over costs, not its straight-line distance."""
+    k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
+    gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
+    gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
+    if (not cfg.route_guidance or cfg.parent_frontier_penalty or goal_p[2] >= cfg.ground_z_m
+            or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
+        return np.zeros((1, 1))
+    ground = cfg.rho / cfg.max_vel_mps
+    air = ground * cfg.air_power_ratio if cfg.allow_flight else math.inf
+    climb = (cfg.air_power_ratio - 1.0) * cfg.rho * 4.0 / math.sqrt(cfg.max_acc_mps2) if cfg.allow_flight else 0.0
+    cost = route_cost_to_go(occ, k0, float(voxel_m), gi, gj, ground, air, climb)
+    di = np.abs(np.arange(occ.shape[0]) - gi)[:, None]
+    dj = np.abs(np.arange(occ.shape[1]) - gj)[None, :]
+    empty = ground * voxel_m * (np.maximum(di, dj) + (math.sqrt(2.0) - 1.0) * np.minimum(di, dj))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = cost / empty
+    ratio[gi, gj] = 1.0
+    return ratio
+
+
 def _start_state(start_p, start_v, cfg: SearchConfig) -> tuple[np.ndarray, np.ndarray, bool]:
     """(p, v, on_ground): a start below ground_z_m with |vz| small is put on the floor exactly."""
     sp = np.array(start_p, dtype=float).reshape(3)
@@ -387,10 +421,11 @@ def search(start_p, start_v, goal_p, occupied_inflated: np.ndarray, origin_m, vo
     horizon = cfg.horizon_m if np.linalg.norm(gp - sp) > cfg.horizon_m else math.inf
     params, iparams = _kernel_params(cfg, horizon, n_check)
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
+    route = _route_map(occ, origin, float(voxel_m), gp, cfg)
     status = SearchStatus.RUNNING
     while True:
         _search_chunk(occ, origin, float(voxel_m), cap_arr, ground_speed_cap is not None, soft, soft_cost is not None,
-                      cross, surcharge,
+                      cross, route, surcharge,
                       sp, gp, params, iparams, *nodes, counters, tkeys, tg, tclosed, shot_best, cfg.chunk_expansions)
         code = int(counters[kernel.C_STATUS])  # a Python int: numpy compares with an IntEnum slowly (3 us)
         if code != SearchStatus.RUNNING:
@@ -448,6 +483,7 @@ def trajectory_costs(trajectories, dt_s: float, goal_p, occupied_inflated: np.nd
     inv_vox = 1.0 / float(voxel_m)
     soft = None if soft_cost is None else soft_cost_array(soft_cost, occ.shape, "trajectory_cost: soft_cost")
     cross, surcharge = _crossing_map(occ, origin, float(voxel_m), gp, cfg)
+    route = _route_map(occ, origin, float(voxel_m), gp, cfg)
     air_rate = cfg.rho * (1.0 if cfg.parent_frontier_penalty else cfg.air_power_ratio)  # as the kernel's air_cost
     costs = []
     for p, v, a in trajectories:
@@ -463,7 +499,7 @@ def trajectory_costs(trajectories, dt_s: float, goal_p, occupied_inflated: np.nd
         if soft is not None:  # the kernel's look-up (indices clamped to the grid)
             g += sum(float(kernel._soft_at(soft, origin, inv_vox, x, y, z)) for x, y, z in p[head]) * dt_s
         end_p, end_v, on_ground = _start_state(p[-1], v[-1], cfg)
-        costs.append(float(kernel._child_f(g, end_p, end_v, gp, np.zeros(3), cfg.rho, 1.0, cross, origin, inv_vox,
-                                           surcharge, AIR_HEURISTICS.index(cfg.air_heuristic), cfg.tau_s,
+        costs.append(float(kernel._child_f(g, end_p, end_v, gp, np.zeros(3), cfg.rho, 1.0, cross, route, origin,
+                                           inv_vox, surcharge, AIR_HEURISTICS.index(cfg.air_heuristic), cfg.tau_s,
                                            cfg.max_acc_mps2, on_ground, cfg.parent_frontier_penalty)))
     return costs

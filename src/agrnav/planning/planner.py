@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.config import replace
+from agrnav.paper import PARENT_HORIZON_M
 from agrnav.planning.bspline import GROUND_Z_M, UniformBspline, fit_bspline, ground_air_intervals
 from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search, trajectory_costs
 from agrnav.planning.map_view import PlanningMap
@@ -60,6 +61,9 @@ class PlannerConfig:
                                             "(needs ground_class; else the nominal ground speed everywhere)")
     fallback_heuristic_weight: float = _f(5.0, "greedier retry when the first search runs out of nodes or time")
     first_search_share: float = _f(0.5, "share of the remaining budget the first search may use")
+    fallback_horizon_m: float | None = _f(PARENT_HORIZON_M, "when the search and its greedy retry run out of nodes "
+                                                            "or time, both again with this shorter horizon (null: "
+                                                            "no retry)")
     speed_compensation_in_search: bool = _f(False, "also cap the search's ground primitives (slower search)")
     optimize: bool = _f(True, "run the B-spline optimiser (False: fitted search path only)")
     knot_span_s: float = _f(0.2, "B-spline knot span")
@@ -173,6 +177,9 @@ def limits_bad(cfg: PlannerConfig) -> str | None:
             v = getattr(owner, n)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 return f"{type(owner).__name__}.{n}: expected a finite number > 0, found {v!r}"
+    h = cfg.fallback_horizon_m
+    if h is not None and not (isinstance(h, (int, float)) and not isinstance(h, bool) and math.isfinite(h) and h > 0):
+        return f"PlannerConfig.fallback_horizon_m: expected null or a finite number > 0, found {h!r}"
     m = cfg.commit_margin
     if m is not None and not (isinstance(m, (int, float)) and not isinstance(m, bool) and 0 <= m < 1):
         return f"PlannerConfig.commit_margin: expected null or a number in [0, 1), found {m!r}"
@@ -377,26 +384,38 @@ class Planner:
     def _search(self, p0, v0, goal, pmap: PlanningMap, grid, search_cap, remaining_s: float, budget: float,
                 t_begin: float) -> SearchResult:
         """The front end: the search in its share of the remaining time and, when it ran out of nodes or time,
-        one greedier retry (`fallback_heuristic_weight`) in what is left of the budget."""
+        one greedier retry (`fallback_heuristic_weight`) in what is left of the budget; when both ran out, the
+        pair again with the shorter `fallback_horizon_m` (a longer horizon has more to search before it may
+        stop: behind a full-width barrier on a known map it must find the whole flight)."""
         cfg = self.cfg
-        res = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m, cfg.search,
-                     ground_speed_cap=search_cap, time_budget_s=remaining_s * cfg.first_search_share,
-                     soft_cost=pmap.soft_cost)
-        if res.status in (SearchStatus.BUDGET, SearchStatus.TIMEOUT) and \
-                cfg.fallback_heuristic_weight > cfg.search.heuristic_weight:
-            # The accumulated air cost makes the near-optimal search explore every cheap ground state
-            # before it accepts a flight; a greedier weight finds a (costlier) flight quickly.
-            left = budget - (time.perf_counter() - t_begin)
-            retry = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
-                           replace(cfg.search, heuristic_weight=cfg.fallback_heuristic_weight),
-                           ground_speed_cap=search_cap, time_budget_s=left, soft_cost=pmap.soft_cost)
-            if retry.ok:
-                res = SearchResult(retry.status, retry.edges, retry.cost, res.nodes_expanded + retry.nodes_expanded,
-                                   retry.nodes_stored, res.time_s + retry.time_s, retry.end_state,
-                                   retry.message + f" (greedy retry, w = {cfg.fallback_heuristic_weight})")
-            else:
-                res = retry
-        return res
+        horizons = [cfg.search.horizon_m]
+        if cfg.fallback_horizon_m is not None and cfg.fallback_horizon_m < cfg.search.horizon_m:
+            horizons.append(cfg.fallback_horizon_m)
+        expanded, spent, res = 0, 0.0, None
+        for i, horizon in enumerate(horizons):
+            scfg = cfg.search if i == 0 else replace(cfg.search, horizon_m=horizon)
+            share = cfg.first_search_share if i == 0 else cfg.first_search_share * 0.5
+            left = budget - (time.perf_counter() - t_begin) if i > 0 else remaining_s
+            res = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m, scfg,
+                         ground_speed_cap=search_cap, time_budget_s=left * share, soft_cost=pmap.soft_cost)
+            expanded, spent = expanded + res.nodes_expanded, spent + res.time_s
+            note = "" if i == 0 else f" (horizon {horizon:g} m)"
+            if res.status in (SearchStatus.BUDGET, SearchStatus.TIMEOUT) and \
+                    cfg.fallback_heuristic_weight > scfg.heuristic_weight:
+                # The accumulated air cost makes the near-optimal search explore every cheap ground state
+                # before it accepts a flight; a greedier weight finds a (costlier) flight quickly.
+                left = budget - (time.perf_counter() - t_begin)
+                if i + 1 < len(horizons):
+                    left *= 0.5  # half of what is left stays for the shorter horizon
+                retry = search(p0, v0, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
+                               replace(scfg, heuristic_weight=cfg.fallback_heuristic_weight),
+                               ground_speed_cap=search_cap, time_budget_s=left, soft_cost=pmap.soft_cost)
+                expanded, spent = expanded + retry.nodes_expanded, spent + retry.time_s
+                res, note = retry, note + f" (greedy retry, w = {cfg.fallback_heuristic_weight})"
+            if res.ok or res.status not in (SearchStatus.BUDGET, SearchStatus.TIMEOUT):
+                break
+        return SearchResult(res.status, res.edges, res.cost, expanded, res.nodes_stored, spent, res.end_state,
+                            res.message + note)
 
     def _back_end(self, res: SearchResult, p0, v0, a0, pmap: PlanningMap, cap, remaining_s: float):
         cfg = self.cfg

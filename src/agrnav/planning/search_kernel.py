@@ -189,15 +189,21 @@ def _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, x, y
 
 
 @numba.njit(cache=True, inline="always")
-def _child_f(g, p, v, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge, air_term, tau, amax, on_ground,
-             frontier):
+def _child_f(g, p, v, goal_p, zero3, rho, w_heur, cross, route, origin, inv_vox, surcharge, air_term, tau, amax,
+             on_ground, frontier):
     """f = g + w h + h_air of a new node (inf: it cannot reach the goal). The air-time surcharge is a cost
     every path still has to pay: added unweighted, or the weighted search would rather pay it early (take
     off at once); the plain take-off edge of 'none' stays inside the weighted heuristic (the rule
     before the bound existed).
     With the parent's cost (frontier) an airborne node's f also carries the parent's flying penalty
-    10 z + 10 (its g then charges air time at the ground rate)."""
+    10 z + 10 (its g then charges air time at the ground rate).
+    Route guidance: h is multiplied by the route's detour factor of the node's column (`route` [X, Y],
+    kinodynamic._route_map; a 1 x 1 placeholder of 0 when off); a factor below 1 or inf (a column the
+    route cannot reach) leaves h as it is, so the route never prunes a node."""
     h, _t = time_effort_heuristic(p, v, goal_p, zero3, rho)
+    r = _cell_at(route, origin, inv_vox, p[0], p[1])
+    if r > 1.0 and r < np.inf:
+        h *= r
     h_air = _air_ahead_cost(cross, origin, inv_vox, surcharge, air_term, tau, amax, p[0], p[1], p[2], v[2], on_ground)
     if h_air == np.inf:
         return np.inf
@@ -361,7 +367,7 @@ def _save(counters, size, count):
 # ----- the search loop -------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, surcharge,
+def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, route, surcharge,
                   start_p, goal_p, params, iparams,
                   npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground,
                   hf, hid, counters, tkeys, tg, tclosed, shot_best, n_iter):
@@ -369,7 +375,8 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, surch
 
     Settings: params (P_* slots), iparams (IP_* slots). Nodes: one row per node in npos, nvel, ng, nf,
     nparent, nu, ndur, nkind (NODE_*), nground; open heap hf / hid; closed set and best g per state bin
-    in the hash table tkeys / tg / tclosed; shot_best[0] the cost of the cheapest shot so far. With use_soft,
+    in the hash table tkeys / tg / tclosed; shot_best[0] the cost of the cheapest shot so far; cross and route
+    the per-column grids of the heuristic (_child_f). With use_soft,
     every edge also pays the `soft` rate (per second) of the voxels its samples pass through. The loop
     stops early with counters[C_STATUS] set (a SearchStatus) when the search is over; the caller checks
     the clock between chunks.
@@ -532,7 +539,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, surch
                         g += pen
                         if tkeys[slot] == key and tg[slot] <= g:
                             continue
-                    f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
+                    f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, route, origin, inv_vox, surcharge,
                                  air_term, tau, amax, child_ground, frontier)
                     size, count, status = _push_child(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid,
                                                       tkeys, tg, size, count, max_nodes, slot, key, p_end, v_end, g,
@@ -588,7 +595,7 @@ def _search_chunk(occ, origin, voxel, cap, use_cap, soft, use_soft, cross, surch
                         g += pen
                         if tkeys[slot] == key and tg[slot] <= g:
                             continue
-                    f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, origin, inv_vox, surcharge,
+                    f = _child_f(g, p_end, v_end, goal_p, zero3, rho, w_heur, cross, route, origin, inv_vox, surcharge,
                                  air_term, tau, amax, True, frontier)
                     size, count, status = _push_child(npos, nvel, ng, nf, nparent, nu, ndur, nkind, nground, hf, hid,
                                                       tkeys, tg, size, count, max_nodes, slot, key, p_end, v_end, g,

@@ -13,8 +13,9 @@ A method is the triple the paper varies: (perception, map update rule, planner).
 | oracle_window | the ground-truth window (a perfect network) | query-based | as agrnav | ceiling |
 | oracle_world | the whole world, known from the start | (written once) | as agrnav | ceiling |
 
-(1) kinodynamic search with the flying penalty on the frontier node only, B-spline, no speed
-compensation. (2) Our planner: the air cost accumulated over the whole flight.
+(1) kinodynamic search with the flying penalty on the frontier node only and the parents' 5 m horizon,
+B-spline, no speed compensation, always the newest plan. (2) Our planner: the air cost accumulated over
+the whole flight, a 10 m horizon, receding-horizon commitment.
 
 `agrnav_nopred` is what prediction is measured against: `agrnav`, `agrnav_nosc` and the two
 oracles differ from it only in what their perception adds to the map (and `agrnav_nosc` in the
@@ -40,6 +41,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from agrnav.errors import BadArgumentError, BadInputFileError
+from agrnav.paper import PARENT_HORIZON_M
 from agrnav.plugins import load_entry_points
 from agrnav.registry import register
 
@@ -183,8 +185,9 @@ def _kinodynamic_planner(planner_config, speed_compensation: bool, parent_fronti
     from agrnav.planning.planner import Planner
 
     cfg = sim_planner_config(speed_compensation, planner_config)
-    if parent_frontier_penalty:  # TABV as published (docs/facts.md, "Search"): its cost, always the newest plan
-        cfg = replace(cfg, commit_margin=None, search=replace(cfg.search, parent_frontier_penalty=True))
+    if parent_frontier_penalty:  # TABV as published (docs/facts.md, "Search"): its cost, its horizon, the newest plan
+        cfg = replace(cfg, commit_margin=None, search=replace(cfg.search, parent_frontier_penalty=True,
+                                                              horizon_m=PARENT_HORIZON_M))
     return Planner(cfg)
 
 
