@@ -3,7 +3,8 @@
     python benchmarks/bench_planning.py [--seeds 10] [--episodes 5]
 
 On the 20 x 20 x 5 m square room at 0.1 m (full voxelised map, inflation one voxel), per seed:
-  * one 5 m search from the world's start towards its goal (horizon 5 m): time and node counts;
+  * one search from the world's start towards its goal at the default horizon (10 m) and at the parents'
+    5 m, side by side: time and node counts;
   * one optimisation of the fitted search path (<= 300 evaluations, 5 ms budget): time, evaluations;
   * one full replan (Planner.plan: search + fit + optimise + checks) with the map and ESDF prebuilt;
   * numba vs pure Python for the search expansion on the first seed (the same search, py_func);
@@ -21,6 +22,7 @@ import numpy as np
 
 from agrnav.bench.plan_demo import build_map
 from agrnav.config import replace
+from agrnav.paper import PARENT_HORIZON_M
 from agrnav.planning import kinodynamic as kino
 from agrnav.planning.bspline import fit_bspline
 from agrnav.planning.kinodynamic import SearchConfig, search
@@ -44,7 +46,11 @@ def main() -> None:
     ap.add_argument("--world", default="square_room")
     args = ap.parse_args()
 
-    search_ms, expanded, stored, opt_ms, evals, plan_ms, statuses = [], [], [], [], [], [], []
+    horizons = (SearchConfig().horizon_m, PARENT_HORIZON_M)
+    search_ms = {h: [] for h in horizons}
+    expanded = {h: [] for h in horizons}
+    stored = {h: [] for h in horizons}
+    opt_ms, evals, plan_ms, statuses = [], [], [], []
     maps = []
     for seed in range(args.seeds):
         world = make_world(args.world, seed)
@@ -55,12 +61,13 @@ def main() -> None:
         if seed == 0:  # warm the numba caches outside the timings
             search(start, np.zeros(3), goal, pmap.occupied_inflated, g.origin, g.voxel_m)
             Planner().plan(State(start), goal, pmap)
-        t0 = time.perf_counter()
-        res = search(start, np.zeros(3), goal, pmap.occupied_inflated, g.origin, g.voxel_m, SearchConfig(),
-                     time_budget_s=1.0)
-        search_ms.append((time.perf_counter() - t0) * 1e3)
-        expanded.append(res.nodes_expanded)
-        stored.append(res.nodes_stored)
+        for h in horizons[::-1]:  # the default (first) last: its result is the one optimised below
+            t0 = time.perf_counter()
+            res = search(start, np.zeros(3), goal, pmap.occupied_inflated, g.origin, g.voxel_m,
+                         SearchConfig(horizon_m=h), time_budget_s=1.0)
+            search_ms[h].append((time.perf_counter() - t0) * 1e3)
+            expanded[h].append(res.nodes_expanded)
+            stored[h].append(res.nodes_stored)
         if res.ok:
             ts, ps, vs, acc = res.sample(0.05)
             fit = fit_bspline(ts, ps, 0.2, start_vel=vs[0], start_acc=acc[0], end_vel=vs[-1], end_acc=acc[-1])
@@ -75,9 +82,13 @@ def main() -> None:
         statuses.append(pr.status.value)
 
     print(f"# planning on {args.world}, 20 x 20 x 5 m at 0.1 m, seeds 0..{args.seeds - 1}")
-    print(f"search 5 m (ms)          {_stats(search_ms)}")
-    print(f"  nodes expanded         {_stats(expanded)}")
-    print(f"  nodes stored           {_stats(stored)}")
+    for h in horizons:
+        print(f"search {h:g} m (ms)         {_stats(search_ms[h])}")
+        print(f"  nodes expanded         {_stats(expanded[h])}")
+        print(f"  nodes stored           {_stats(stored[h])}")
+    h0, h1 = horizons
+    print(f"search time ratio {h0:g} m / {h1:g} m: "
+          f"{np.median(search_ms[h0]) / max(np.median(search_ms[h1]), 1e-9):.2f} (medians, same run)")
     if opt_ms:
         print(f"optimise (ms)            {_stats(opt_ms)}")
         print(f"  evaluations            {_stats(evals)}")
