@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from standins import EchoPredictor, FailingPlanner, HopPlanner, RaisingPlanner, StraightPlanner
 
+from agrnav.errors import BadArgumentError
 from agrnav.sim.episode import EpisodeConfig, occupancy_config, run_episode
 from agrnav.sim.methods import Method
 from agrnav.world.primitives import Box, GroundPatch
@@ -250,8 +251,6 @@ def test_fallback_occupancy_keeps_exactly_the_predictions_near_the_robot():
 @pytest.mark.parametrize("kw", [{"fallback_keep_m": -0.1}, {"fallback_keep_m": float("nan")}, {"dt_s": 0.0},
                                 {"inflation_m": -1.0}, {"max_plan_failures": 0}])
 def test_bad_episode_settings_are_named(kw):
-    from agrnav.errors import BadArgumentError
-
     with pytest.raises(BadArgumentError, match=next(iter(kw))):
         EpisodeConfig(**kw)
 
@@ -368,3 +367,30 @@ def test_a_flight_that_reaches_the_goal_in_its_descent_is_closed_there():
     last_over = t[np.nonzero(p[:, 0] < 0.5 - 1e-9)[0][-1]]
     assert m["landing_after_s"] == pytest.approx(t[-1] - last_over)
     assert m["landing_min_s"] == pytest.approx(2.0 * math.sqrt(1.5 / 2.0)) and m["prompt_landings"] == 0
+
+
+def test_a_led_window_lies_ahead_of_the_robot_in_every_perception_call():
+    """EpisodeConfig.window_lead_m: every window the loop hands its network is centred lead metres from the
+    robot towards the goal (within half a window voxel of the snap), and the robot stays inside it."""
+    from agrnav.sim.methods import make_method
+    from agrnav.world.generators import make_world
+
+    world = make_world("square_room", 0)
+    cfg = EpisodeConfig(timeout_s=4.0, window_lead_m=5.0)
+    samples = []
+    run_episode(world, make_method("zhang"), cfg, recorder=samples.append)
+    assert len(samples) >= 3
+    goal = np.asarray(world.goal_m, dtype=float)
+    for s in samples:
+        w = s.views.window
+        centre = w.origin[:2] + w.size_m[:2] / 2
+        p = np.asarray(s.position_m, dtype=float)[:2]
+        ahead = (goal[:2] - p) / np.linalg.norm(goal[:2] - p)
+        assert np.all(np.abs(centre - (p + 5.0 * ahead)) <= cfg.window_voxel_m / 2 + 1e-9)
+        assert np.all(p > w.origin[:2]) and np.all(p < w.origin[:2] + w.size_m[:2])
+
+
+@pytest.mark.parametrize("lead", [-0.1, 6.5, float("nan"), True])
+def test_a_window_lead_beyond_half_the_window_is_refused(lead):
+    with pytest.raises(BadArgumentError, match="window_lead_m"):
+        EpisodeConfig(window_lead_m=lead)

@@ -271,3 +271,24 @@ def test_a_fine_head_answers_at_the_map_resolution_with_the_map_views():
     # at the window's resolution the fine head is not asked
     with pytest.raises(AssertionError, match="predict_fine answers"):
         predict_window(net, w, x, free=free, fine_views=views)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-2.0, 2.0), st.floats(-1.5, 1.5), st.floats(-20.0, 20.0), st.floats(-20.0, 20.0),
+       st.one_of(st.just(0.0), st.floats(1e-3, 0.8)))
+def test_a_led_window_is_centred_lead_metres_towards_the_goal(x, y, gx, gy, lead):
+    from agrnav.sim.perception_step import window_center
+
+    robot, goal = np.array([x, y, 0.0]), np.array([gx, gy, 0.0])
+    c = window_center(robot, goal, lead)
+    d = np.hypot(gx - x, gy - y)
+    if d <= 1e-9 or lead == 0:
+        np.testing.assert_allclose(c, robot[:2])
+        return
+    np.testing.assert_allclose(np.hypot(*(c - robot[:2])), lead, atol=1e-9)  # lead metres away
+    np.testing.assert_allclose(np.cross(np.append(c - robot[:2], 0), np.append(goal[:2] - robot[:2], 0))[2], 0.0,
+                               atol=1e-9 * max(1.0, d))  # on the line to the goal
+    assert np.dot(c - robot[:2], goal[:2] - robot[:2]) > 0  # on the goal's side
+    w = window_grid(MAP, c, 0.2, (8, 8, 5), -0.2)
+    assert np.all(np.abs(w.origin[:2] + w.size_m[:2] / 2 - c) <= 0.1 + 1e-9)  # snapped within half a voxel
+    assert window_center(robot, None, lead) == pytest.approx(robot[:2])  # no goal (replay): robot-centred

@@ -174,7 +174,7 @@ def _perceive(ep: EpisodeState) -> bool:
     # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
     if (pred is not None or ep.recorder is not None) and (ep.step + ep.lat_steps) % ep.perc_every == 0:
         t0 = time.perf_counter()
-        views, views_at = episode_window(ep.grid, ep.omap, ep.robot.position_m, cfg, ep.last_points)
+        views, views_at = episode_window(ep.grid, ep.omap, ep.robot.position_m, cfg, ep.last_points, ep.goal)
         window = views.window
         wp = None
         if pred is not None:

@@ -57,6 +57,9 @@ class EpisodeConfig:
     window_shape: tuple[int, int, int] = field(default=(64, 64, 16), metadata={
         "help": "perception window in voxels (x, y, z), robot-centred"})
     window_z_min_m: float = field(default=-0.2, metadata={"help": "floor of the perception window (layer 0), m"})
+    window_lead_m: float = field(default=0.0, metadata={
+        "help": "the window's x-y centre lies this far from the robot towards the goal (0: robot-centred, the "
+                "paper's local window); at most half the window's narrower x-y side, so the robot stays inside, m"})
     inflation_m: float = field(default=0.4, metadata={
         "help": "obstacle inflation for the search: body radius + one map voxel, m"})
     body_clearance: str = field(default="capsule", metadata={
@@ -169,6 +172,11 @@ class EpisodeConfig:
         ws = tuple(self.window_shape)
         if len(ws) != 3 or min(ws) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_shape: expected 3 sizes >= 1, found {self.window_shape!r}")
+        lead, half = self.window_lead_m, 0.5 * min(ws[:2]) * self.window_voxel_m
+        if not (isinstance(lead, (int, float)) and not isinstance(lead, bool) and math.isfinite(lead)
+                and 0 <= lead <= half):
+            raise BadArgumentError(f"EpisodeConfig.window_lead_m: expected a number in [0, {half:g}] (half the "
+                                   f"window's narrower side), found {lead!r}")
         ratio = self.window_voxel_m / self.map_voxel_m
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_voxel_m: expected a whole multiple of map_voxel_m "

@@ -321,14 +321,26 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     return WindowPrediction(out_grid, occ_w, cls_w, x, float(started_s), wall, free, coarse)
 
 
-def episode_window(map_grid: GridSpec, omap, robot_m, cfg, last_points=None):
-    """(views, views_at): the robot-centred window of the episode settings `cfg` (an EpisodeConfig:
-    `window_voxel_m`, `window_shape`, `window_z_min_m`, `perception_input`) around `robot_m` and what the
-    map `omap` knows of it (`window_views`), and `views_at(voxel_m)`, the same window on a finer lattice
-    from the same map state (`fine_window`; a fine head's input). One rule for the simulator's loop and
-    `agrnav replay`."""
-    window = window_grid(map_grid, np.asarray(robot_m, dtype=float)[:2], cfg.window_voxel_m, cfg.window_shape,
-                         cfg.window_z_min_m)
+def window_center(robot_m, toward_m, lead_m: float) -> np.ndarray:
+    """The window's x-y centre: the robot's, moved `lead_m` towards `toward_m` (the goal) in x-y; the robot's
+    own when the lead is 0, there is no `toward_m`, or the robot stands on it."""
+    c = np.asarray(robot_m, dtype=float).reshape(-1)[:2].copy()
+    if lead_m > 0 and toward_m is not None:
+        d = np.asarray(toward_m, dtype=float).reshape(-1)[:2] - c
+        n = float(np.hypot(d[0], d[1]))
+        if n > 1e-9:
+            c += lead_m * d / n
+    return c
+
+
+def episode_window(map_grid: GridSpec, omap, robot_m, cfg, last_points=None, toward_m=None):
+    """(views, views_at): the window of the episode settings `cfg` (an EpisodeConfig: `window_voxel_m`,
+    `window_shape`, `window_z_min_m`, `window_lead_m`, `perception_input`) around `robot_m` (led towards
+    `toward_m`, the goal, by `window_lead_m`; robot-centred without a goal) and what the map `omap` knows of
+    it (`window_views`), and `views_at(voxel_m)`, the same window on a finer lattice from the same map
+    state (`fine_window`; a fine head's input). One rule for the simulator's loop and `agrnav replay`."""
+    window = window_grid(map_grid, window_center(robot_m, toward_m, cfg.window_lead_m), cfg.window_voxel_m,
+                         cfg.window_shape, cfg.window_z_min_m)
     views = window_views(map_grid, omap, window, cfg.perception_input, last_points)
 
     def views_at(voxel_m: float) -> WindowViews:
