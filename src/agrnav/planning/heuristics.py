@@ -273,3 +273,25 @@ def route_cost_to_go(occ, k0: int, voxel: float, gi: int, gj: int, ground_per_m:
     graph = csr_matrix((np.concatenate(w_l), (np.concatenate(src_l), np.concatenate(dst_l))), shape=(nx * ny,) * 2)
     dist = dijkstra(graph, directed=True, indices=int(gi * ny + gj))
     return dist.reshape(nx, ny)
+
+
+def route_detour_factor(occ, k0: int, voxel: float, gi: int, gj: int, rho: float, vmax_mps: float, amax_mps2: float,
+                        air_ratio: float | None) -> np.ndarray:
+    """float [X, Y]: `route_cost_to_go` over the same cost on an empty floor (the octile distance at the ground
+    rate), 1 at the goal's column (gi, gj), inf where the route cannot reach it: the search's route guidance.
+    A metre costs rho / vmax on the ground and air_ratio times that in the air; a flight's climb to height h
+    and back pays the air surcharge (air_ratio - 1) rho over the bang-bang time 4 sqrt(h / amax). air_ratio
+    None: no flight (flown columns closed)."""
+    ground = rho / vmax_mps
+    if air_ratio is None:
+        air, climb = math.inf, 0.0
+    else:
+        air, climb = ground * air_ratio, (air_ratio - 1.0) * rho * 4.0 / math.sqrt(amax_mps2)
+    cost = route_cost_to_go(occ, k0, voxel, gi, gj, ground, air, climb)
+    di = np.abs(np.arange(cost.shape[0]) - gi)[:, None]
+    dj = np.abs(np.arange(cost.shape[1]) - gj)[None, :]
+    empty = ground * voxel * (np.maximum(di, dj) + (math.sqrt(2.0) - 1.0) * np.minimum(di, dj))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = cost / empty
+    ratio[gi, gj] = 1.0
+    return ratio

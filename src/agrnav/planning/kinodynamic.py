@@ -72,7 +72,7 @@ import numpy as np
 from agrnav.errors import BadArgumentError
 from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2
 from agrnav.planning import search_kernel as kernel
-from agrnav.planning.heuristics import crossing_heights, ground_reach, route_cost_to_go, time_effort_heuristic
+from agrnav.planning.heuristics import crossing_heights, ground_reach, route_detour_factor, time_effort_heuristic
 from agrnav.planning.search_kernel import (  # re-exported: the search's public types and the kernel entry
     AIR_HEURISTICS,
     NODE_LANDING,
@@ -268,31 +268,18 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
 
 
 def _route_map(occ, origin, voxel_m, goal_p, cfg: SearchConfig) -> np.ndarray:
-    """Route guidance's detour factor per column: the cost to go along the route over the map's columns
-    (heuristics.route_cost_to_go) over the same cost on an empty floor (the octile distance at the ground
-    rate), 1 at the goal's column, inf where the route cannot reach the goal; or a 1 x 1 placeholder of 0
-    (no guidance: off, the parent's cost, a goal off the floor or the grid). A metre costs rho / v on the
-    ground and air_power_ratio times that in the air (v the velocity limit); a flight's climb to height h
-    and back pays the air surcharge over the bang-bang time 4 sqrt(h / a). The kernel multiplies the
-    straight-line heuristic by this factor (kernel._child_f): a node behind a dead end or a barrier
-    weighs what the way round or over costs, not its straight-line distance."""
+    """Route guidance's detour factor per column (heuristics.route_detour_factor) on the search's cost scale,
+    or a 1 x 1 placeholder of 0 (no guidance: off, the parent's cost, a goal off the floor or the grid). The
+    kernel multiplies the straight-line heuristic by it (kernel._child_f): a node behind a dead end or a
+    barrier weighs what the way round or over costs, not its straight-line distance."""
     k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
     gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
     gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
     if (not cfg.route_guidance or cfg.parent_frontier_penalty or goal_p[2] >= cfg.ground_z_m
             or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
         return np.zeros((1, 1))
-    ground = cfg.rho / cfg.max_vel_mps
-    air = ground * cfg.air_power_ratio if cfg.allow_flight else math.inf
-    climb = (cfg.air_power_ratio - 1.0) * cfg.rho * 4.0 / math.sqrt(cfg.max_acc_mps2) if cfg.allow_flight else 0.0
-    cost = route_cost_to_go(occ, k0, float(voxel_m), gi, gj, ground, air, climb)
-    di = np.abs(np.arange(occ.shape[0]) - gi)[:, None]
-    dj = np.abs(np.arange(occ.shape[1]) - gj)[None, :]
-    empty = ground * voxel_m * (np.maximum(di, dj) + (math.sqrt(2.0) - 1.0) * np.minimum(di, dj))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = cost / empty
-    ratio[gi, gj] = 1.0
-    return ratio
+    return route_detour_factor(occ, k0, float(voxel_m), gi, gj, cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2,
+                               cfg.air_power_ratio if cfg.allow_flight else None)
 
 
 def _start_state(start_p, start_v, cfg: SearchConfig) -> tuple[np.ndarray, np.ndarray, bool]:

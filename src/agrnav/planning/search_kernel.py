@@ -198,7 +198,7 @@ def _child_f(g, p, v, goal_p, zero3, rho, w_heur, cross, route, origin, inv_vox,
     With the parent's cost (frontier) an airborne node's f also carries the parent's flying penalty
     10 z + 10 (its g then charges air time at the ground rate).
     Route guidance: h is multiplied by the route's detour factor of the node's column (`route` [X, Y],
-    kinodynamic._route_map; a 1 x 1 placeholder of 0 when off); a factor below 1 or inf (a column the
+    heuristics.route_detour_factor; a 1 x 1 placeholder of 0 when off); a factor below 1 or inf (a column the
     route cannot reach) leaves h as it is, so the route never prunes a node."""
     h, _t = time_effort_heuristic(p, v, goal_p, zero3, rho)
     r = _cell_at(route, origin, inv_vox, p[0], p[1])
