@@ -115,9 +115,9 @@ class SearchConfig:
     air_heuristic: str = _f("crossing", "'crossing': the heuristic adds the least air time still ahead (over the "
                                         "lowest barrier to the goal, then down) at the air surcharge; 'none': a ground "
                                         "node that must fly adds one take-off edge only")
-    route_guidance: bool = _f(False, "the heuristic is at least the cost to go along a route over the map's "
-                                     "columns, driving where the floor is free and flying elsewhere "
-                                     "(heuristics.route_cost_to_go)")
+    route_guidance: bool = _f(False, "the heuristic times the detour factor of a route over the map's columns, "
+                                     "driving where the floor is free and flying elsewhere "
+                                     "(heuristics.route_detour_factor)")
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
@@ -252,15 +252,26 @@ def _kernel_params(cfg: SearchConfig, horizon: float, n_check: int) -> tuple[np.
     return np.array(params, dtype=np.float64), np.array(iparams, dtype=np.int64)
 
 
-def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
-    """(cross float [X,Y] m, surcharge): crossing_heights towards the goal's column, and the air
-    surcharge per second of the heuristic (0: no air-time term, e.g. a goal in the air)."""
+def _goal_column(occ, origin, voxel_m, goal_p, cfg: SearchConfig) -> tuple[int, int, int] | None:
+    """(k0, gi, gj): the floor's voxel layer and the goal's column, the cells the per-column grids of the
+    heuristic are built from; None when those grids do not apply (the parent's cost, a goal off the floor,
+    the floor or the goal outside the grid)."""
     k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
     gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
     gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
-    if (cfg.parent_frontier_penalty or not cfg.allow_flight or goal_p[2] >= cfg.ground_z_m
+    if (cfg.parent_frontier_penalty or goal_p[2] >= cfg.ground_z_m
             or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
+        return None
+    return k0, gi, gj
+
+
+def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
+    """(cross float [X,Y] m, surcharge): crossing_heights towards the goal's column, and the air
+    surcharge per second of the heuristic (0: no air-time term, e.g. a goal in the air)."""
+    cells = _goal_column(occ, origin, voxel_m, goal_p, cfg) if cfg.allow_flight else None
+    if cells is None:
         return np.zeros((1, 1)), 0.0
+    k0, gi, gj = cells
     surcharge = (cfg.air_power_ratio - 1.0) * cfg.rho
     if cfg.air_heuristic in ("none", "landing"):
         return ground_reach(occ, k0, gi, gj), surcharge
@@ -268,16 +279,12 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
 
 
 def _route_map(occ, origin, voxel_m, goal_p, cfg: SearchConfig) -> np.ndarray:
-    """Route guidance's detour factor per column (heuristics.route_detour_factor) on the search's cost scale,
-    or a 1 x 1 placeholder of 0 (no guidance: off, the parent's cost, a goal off the floor or the grid). The
-    kernel multiplies the straight-line heuristic by it (kernel._child_f): a node behind a dead end or a
-    barrier weighs what the way round or over costs, not its straight-line distance."""
-    k0 = int(math.floor((0.0 - origin[2]) / voxel_m))
-    gi = int(math.floor((goal_p[0] - origin[0]) / voxel_m))
-    gj = int(math.floor((goal_p[1] - origin[1]) / voxel_m))
-    if (not cfg.route_guidance or cfg.parent_frontier_penalty or goal_p[2] >= cfg.ground_z_m
-            or not (0 <= k0 < occ.shape[2]) or not (0 <= gi < occ.shape[0] and 0 <= gj < occ.shape[1])):
+    """Route guidance's detour factor per column (heuristics.route_detour_factor), which the kernel multiplies
+    the straight-line heuristic by (kernel._child_f), or a 1 x 1 placeholder of 0 (off, or no _goal_column)."""
+    cells = _goal_column(occ, origin, voxel_m, goal_p, cfg) if cfg.route_guidance else None
+    if cells is None:
         return np.zeros((1, 1))
+    k0, gi, gj = cells
     return route_detour_factor(occ, k0, float(voxel_m), gi, gj, cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2,
                                cfg.air_power_ratio if cfg.allow_flight else None)
 
