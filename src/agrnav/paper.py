@@ -25,3 +25,7 @@ MAX_ACC_MPS2 = 2.0
 #: from the start. TABV as published (`zhang`) and the Fan baseline keep it; our planner's default is longer
 #: (planning.kinodynamic.SearchConfig.horizon_m, docs/decisions.md "Receding horizon of 10 m").
 PARENT_HORIZON_M = 5.0
+#: The parent planners' node pool of the kinodynamic search (Fast-Planner's `search/allocate_num`, docs/facts.md
+#: section 4): the search gives up when it has stored this many nodes. Every kinodynamic planner here
+#: (planning.kinodynamic.SearchConfig.max_nodes) uses it; docs/decisions.md "Node budget of the parents".
+PARENT_NODE_BUDGET = 100_000

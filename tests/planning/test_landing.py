@@ -63,7 +63,11 @@ def test_climbing_state_below_the_mode_threshold_stays_airborne(open_room):
 
 
 def test_wall_room_receding_horizon_one_takeoff_one_landing_then_drives(wall_room):
-    planner = make_method("agrnav_nopred").planner
+    """With the landing-aware heuristic (the planner's default 'crossing'), at the 10 m horizon and the parents'
+    100,000 nodes. The simulator's 'none' has no landing term: at 30,000 nodes it came down at x = 2.5 only
+    because its 10 m search ran out of nodes and the 5 m retry ended sooner; with 100,000 it flies 6.2 s and lands
+    at x = 7.7 (docs/decisions.md, "Node budget of the parents")."""
+    planner = _crossing_planner()
     run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
     assert run["reached"]
     p = run["p_m"]
@@ -90,9 +94,9 @@ def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room
     lasts at most 1.3 x the bang-bang bound 4 sqrt(h / a) of climbing to h and back. Without it the
     search stayed airborne ~9 m past the wall (6.0 s in the air on this map; at 2.4 m/s even the
     shortest flight covers several metres past it).
-    At the parents' 5 m horizon: at our 10 m the first search behind the wall runs out of its 30,000 nodes
-    and the greedy retry's flight is 4.4 s, above this bound (4.35 s; 3.5 s with 120,000 nodes)."""
-    planner = _crossing_planner(horizon_m=PARENT_HORIZON_M)
+    At the 10 m horizon and the parents' 100,000 nodes (3.5 s); with 30,000 the first search behind the wall ran
+    out of nodes and the greedy retry's flight was 4.4 s, above this bound."""
+    planner = _crossing_planner()
     amax = planner.cfg.search.max_acc_mps2
     run = receding_horizon(planner, State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0]), wall_room)
     assert run["reached"]
@@ -105,11 +109,12 @@ def test_wall_room_flight_is_close_to_the_least_air_time_over_the_wall(wall_room
 
 
 def test_without_the_air_time_heuristic_the_flight_is_longer(wall_room):
-    # At the parents' 5 m horizon, as above: at 10 m 'crossing' runs out of nodes behind the wall and its greedy
-    # retry flies 4.4 s against 4.05 s for 'none' (docs/decisions.md, "Receding horizon of 10 m").
-    run_off = receding_horizon(_crossing_planner("none", horizon_m=PARENT_HORIZON_M), State(np.array([-8.0, 0.0, 0.0])),
+    # At the 10 m horizon and 100,000 nodes: 3.5 s against 6.2 s for 'none' (with 30,000 nodes 'crossing' ran out of
+    # nodes behind the wall and its greedy retry flew 4.4 s against 4.05 s; docs/decisions.md, "Node budget of the
+    # parents").
+    run_off = receding_horizon(_crossing_planner("none"), State(np.array([-8.0, 0.0, 0.0])),
                                np.array([8.0, 0.0, 0.0]), wall_room)
-    run_on = receding_horizon(_crossing_planner(horizon_m=PARENT_HORIZON_M), State(np.array([-8.0, 0.0, 0.0])),
+    run_on = receding_horizon(_crossing_planner(), State(np.array([-8.0, 0.0, 0.0])),
                               np.array([8.0, 0.0, 0.0]), wall_room)
     assert run_off["reached"] and run_on["reached"]
     e_off, e_on = trip_energy(run_off["t_s"], run_off["p_m"]), trip_energy(run_on["t_s"], run_on["p_m"])

@@ -125,3 +125,40 @@ def test_prediction_cost_must_be_positive_and_finite():
             EpisodeConfig(prediction_cost_per_s=bad)
     assert not EpisodeConfig(prediction_cost_per_s=10.0).fallback_active
     assert EpisodeConfig().fallback_active
+
+
+def test_the_refreshed_box_follows_the_planners_horizon():
+    """local_box_half_m null = the planner's receding horizon + 1 m: with a 6 m box and our 10 m horizon an
+    obstacle 9 m ahead stayed out of the search's map until the robot was within 6 m of it."""
+    from dataclasses import replace
+
+    from agrnav.paper import PARENT_HORIZON_M
+    from agrnav.planning.planner import Planner, PlannerConfig
+    from agrnav.sim.methods import make_method
+    from agrnav.sim.planning_maps import LOCAL_BOX_BEYOND_HORIZON_M, with_local_box
+
+    cfg = EpisodeConfig()
+    assert cfg.local_box_half_m is None
+    for name in ("agrnav_nopred", "zhang", "fan"):
+        planner = make_method(name).planner
+        assert with_local_box(cfg, planner).local_box_half_m == planner.horizon_m + LOCAL_BOX_BEYOND_HORIZON_M
+    assert with_local_box(cfg, make_method("zhang").planner).local_box_half_m == PARENT_HORIZON_M + 1.0
+    base = PlannerConfig()
+    long = Planner(replace(base, search=replace(base.search, horizon_m=17.0)))
+    assert with_local_box(cfg, long).local_box_half_m == 18.0
+    assert with_local_box(cfg, object()).local_box_half_m == PARENT_HORIZON_M + 1.0  # a planner without a horizon
+    assert with_local_box(EpisodeConfig(local_box_half_m=2.5), long).local_box_half_m == 2.5  # as set
+    with pytest.raises(BadArgumentError, match="local_box_half_m"):
+        EpisodeConfig(local_box_half_m=0.0)
+    # An obstacle 9 m from the robot reaches the inflated map with the 11 m box, not with a 6 m one.
+    grid = GridSpec((-10.0, -10.0, 0.0), 0.1, (200, 200, 30))
+    far = np.zeros(grid.shape, bool)
+    far[189, 100, 0:5] = True  # x = 8.95 m, the robot at x = 0
+    robot = (0.0, 0.0, 0.0)
+    for half, seen in ((6.0, False), (11.0, True)):
+        maps = PlanningMaps(grid, with_local_box(EpisodeConfig(local_box_half_m=half), long))
+        maps.refresh(far, robot)
+        assert bool(maps.inflated[189, 100, 2]) == seen
+    maps = PlanningMaps(grid, with_local_box(cfg, make_method("agrnav_nopred").planner))
+    maps.refresh(far, robot)
+    assert maps.inflated[189, 100, 2]

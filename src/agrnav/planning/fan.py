@@ -103,6 +103,11 @@ class FanPlanner:
         self._avoid: np.ndarray | None = None
         self._avoid_goal: np.ndarray | None = None
 
+    @property
+    def horizon_m(self) -> float:
+        """The receding horizon (FanConfig.horizon_m): how far ahead a plan reaches."""
+        return float(self.cfg.horizon_m)
+
     def global_path(self, p0, goal, pmap: PlanningMap, deadline: float | None = None) -> np.ndarray | None:
         """The A* path as world points [M, 3] (cell centres; the ground layer at z = 0), empty when
         there is none, None when the wall clock passed `deadline` (a time.perf_counter() value) first."""

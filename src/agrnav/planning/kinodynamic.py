@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError
-from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2
+from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2, PARENT_NODE_BUDGET
 from agrnav.planning import search_kernel as kernel
 from agrnav.planning.heuristics import crossing_heights, ground_reach, route_detour_factor, time_effort_heuristic
 from agrnav.planning.search_kernel import (  # re-exported: the search's public types and the kernel entry
@@ -121,7 +121,7 @@ class SearchConfig:
     allow_flight: bool = _f(True, "False restricts the robot to the ground")
     max_curvature_1pm: float = _f(0.5, "ground turning curvature limit (car-like mode)")
     curvature_min_speed_mps: float = _f(0.3, "curvature is only checked above this speed")
-    max_nodes: int = _f(30000, "node budget (nodes stored); exhausted -> BUDGET")
+    max_nodes: int = _f(PARENT_NODE_BUDGET, "node budget (nodes stored); exhausted -> BUDGET (the parents' pool)")
     time_budget_s: float = _f(0.05, "wall-clock budget of one search")
     shot_patience: int = _f(150, "expansions allowed after the first feasible shot before its best is taken")
     chunk_expansions: int = _f(64, "expansions per numba call between clock checks")

@@ -261,6 +261,11 @@ class Planner:
     def __init__(self, cfg: PlannerConfig | None = None) -> None:
         self.cfg = cfg or PlannerConfig()
 
+    @property
+    def horizon_m(self) -> float:
+        """The receding horizon of the first search (SearchConfig.horizon_m): how far ahead a plan reaches."""
+        return float(self.cfg.search.horizon_m)
+
     def replan(self, trajectory: Trajectory, t_now_s: float, goal_m, pmap: PlanningMap,
                time_budget_s: float | None = None) -> PlanResult:
         """Plan again from the state of `trajectory` at t_now_s (the receding-horizon loop)."""

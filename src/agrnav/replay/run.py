@@ -149,8 +149,9 @@ class _Run:
         from agrnav.mapping.occupancy import OccupancyMap
         from agrnav.replay.foxglove import ReplayMcap
         from agrnav.sim.episode_config import occupancy_config
-        from agrnav.sim.planning_maps import PlanningMaps, PredictionState
+        from agrnav.sim.planning_maps import PlanningMaps, PredictionState, with_local_box
 
+        cfg = with_local_box(cfg, method.planner)  # the refreshed box follows the planner's horizon
         self.rec, self.s, self.cfg, self.grid, self.intr = rec, s, cfg, grid, intr
         self.track, self.mount, self.method, self.out, self.n_kept = track, mount, method, out, n_kept
         self.goal = np.asarray(s.goal_m, dtype=float)

@@ -80,6 +80,7 @@ from agrnav.sim.planning_maps import (
     fallback_planning_map,
     planning_map,
     prediction_expiry_frames,
+    with_local_box,
 )
 
 __all__ = ["OUTCOMES", "STAGES", "EpisodeConfig", "EpisodeResult", "PerceptionSample", "map_grid", "occupancy_config",
@@ -109,6 +110,7 @@ def _start(world, method, cfg: EpisodeConfig, record_trace: bool, recorder=None)
     from agrnav.sim.robot import RobotState
     from agrnav.world.camera import CameraConfig, DepthCamera
 
+    cfg = with_local_box(cfg, method.planner)  # the refreshed box follows the planner's horizon
     grid = map_grid(world, cfg)
     # No prediction within the search's inflation (+ one voxel) of the robot: the robot stands there
     # collision-free, and a predicted voxel that close would put its own start inside the inflated

@@ -93,9 +93,10 @@ class EpisodeConfig:
                 "camera frames); null = predictions stay until replaced or observed, s"})
     esdf_max_distance_m: float = field(default=1.0, metadata={
         "help": "ESDF cap (above the optimiser's 0.4 m clearance), m"})
-    local_box_half_m: float = field(default=6.0, metadata={
+    local_box_half_m: float | None = field(default=None, metadata={
         "help": "half size (x-y) of the box around the robot where the planner's ESDF and inflation are "
-                "refreshed at a replan (planning horizon 5 m + 1 m), m"})
+                "refreshed at a replan; null = the planner's receding horizon + 1 m (11 m for ours, 6 m for the "
+                "parents' 5 m; sim.planning_maps.with_local_box), m"})
     max_plan_failures: int = field(default=5, metadata={
         "help": "consecutive failed replans with no usable trajectory before 'planner_failure'"})
     plan_retry_s: float = field(default=0.2, metadata={"help": "retry period after a failed replan, sim s"})
@@ -119,12 +120,16 @@ class EpisodeConfig:
 
     def __post_init__(self) -> None:
         positive = ("dt_s", "timeout_s", "goal_tolerance_m", "camera_period_s", "perception_period_s",
-                    "replan_period_s", "map_voxel_m", "window_voxel_m", "esdf_max_distance_m", "local_box_half_m",
+                    "replan_period_s", "map_voxel_m", "window_voxel_m", "esdf_max_distance_m",
                     "plan_retry_s", "camera_height_m", "map_height_m", "stall_time_s", "stall_dist_m")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
+        box = self.local_box_half_m
+        if box is not None and not (isinstance(box, (int, float)) and math.isfinite(box) and box > 0):
+            raise BadArgumentError(f"EpisodeConfig.local_box_half_m: expected null or a finite number > 0, "
+                                   f"found {box!r}")
         if self.prediction_inflation_m is not None and not (
                 isinstance(self.prediction_inflation_m, (int, float)) and math.isfinite(self.prediction_inflation_m)
                 and 0 <= self.prediction_inflation_m <= self.inflation_m):

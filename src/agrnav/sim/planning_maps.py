@@ -14,8 +14,32 @@ import numpy as np
 
 from agrnav.errors import BadArgumentError
 from agrnav.mapping.inflation import body_offsets, inflate, inflated_from_distance, wall_band
+from agrnav.paper import PARENT_HORIZON_M
 from agrnav.sim.episode_config import EpisodeConfig
 from agrnav.world.layout import DRIVE_UNDER_CLEARANCE_M
+
+#: How far the refreshed box reaches beyond the planner's receding horizon (m): the map around a plan's end is
+#: current too (EpisodeConfig.local_box_half_m).
+LOCAL_BOX_BEYOND_HORIZON_M = 1.0
+
+
+def local_box_half_m(cfg: EpisodeConfig, horizon_m: float | None = None) -> float:
+    """`cfg.local_box_half_m`, or (null) the receding horizon `horizon_m` + LOCAL_BOX_BEYOND_HORIZON_M, with the
+    parents' 5 m when the planner has no horizon. A box smaller than the horizon would plan the horizon's far part
+    on a stale map: predictions written there would not reach the search until the robot is within the box."""
+    if cfg.local_box_half_m is not None:
+        return float(cfg.local_box_half_m)
+    return (PARENT_HORIZON_M if horizon_m is None else float(horizon_m)) + LOCAL_BOX_BEYOND_HORIZON_M
+
+
+def with_local_box(cfg: EpisodeConfig, planner) -> EpisodeConfig:
+    """`cfg` with local_box_half_m resolved for `planner` (its `horizon_m`, when it has one): the one place the
+    simulator and `agrnav replay` turn the null default into metres."""
+    from agrnav.config import replace
+
+    if cfg.local_box_half_m is not None:
+        return cfg
+    return replace(cfg, local_box_half_m=local_box_half_m(cfg, getattr(planner, "horizon_m", None)))
 
 
 def fallback_occupancy(grid, observed: np.ndarray, with_predictions: np.ndarray, robot_m, keep_m: float
@@ -76,7 +100,7 @@ class PlanningMaps:
 
         self.grid = grid
         self.inflation_m = cfg.inflation_m
-        self.local_box_half_m = cfg.local_box_half_m
+        self.local_box_half_m = local_box_half_m(cfg)
         self.unseen_overhead_m = cfg.unseen_overhead_m
         self.occupied = np.zeros(grid.shape, dtype=bool)
         self.esdf = EsdfMap(grid, self.occupied, cfg.esdf_max_distance_m)
