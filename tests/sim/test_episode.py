@@ -394,3 +394,41 @@ def test_a_led_window_lies_ahead_of_the_robot_in_every_perception_call():
 def test_a_window_lead_beyond_half_the_window_is_refused(lead):
     with pytest.raises(BadArgumentError, match="window_lead_m"):
         EpisodeConfig(window_lead_m=lead)
+
+
+def test_the_first_plan_waits_for_the_first_prediction():
+    """EpisodeConfig.first_prediction_before_plan: the robot stands one latency at the start, and its first plan
+    is made on a map that already holds the perfect window's obstacle hidden behind a tall box; without it the
+    first plan (t = 0) is made on the first frame alone, and the periodic schedule is otherwise unchanged."""
+    from dataclasses import replace
+
+    from agrnav.sim.methods import make_method
+
+    front = Box((-5.0, -1.0, 0.0), (-4.6, 1.0, 2.0), 1)  # tall, right ahead of the start: hides what lies behind
+    hidden = Box((-3.0, -0.5, 0.0), (-2.4, 0.5, 1.0), 1)  # inside the first window (6.4 m each side of the start)
+    w = _world([front, hidden])
+    oracle = make_method("oracle_window")
+
+    class Spy:  # the oracle's own planner, noting at each call whether the hidden box blocks its map
+        def __init__(self):
+            self.calls = []
+
+        def __getattr__(self, name):
+            return getattr(oracle.planner, name)
+
+        def plan(self, start, goal, pmap, time_budget_s=None):
+            ijk = pmap.grid.world_to_index(np.array([[-2.7, 0.0, 0.5]]))[0]
+            self.calls.append(bool(pmap.occupied_inflated[tuple(ijk)]))
+            return oracle.planner.plan(start, goal, pmap, time_budget_s)
+
+    rows = {}
+    for flag in (False, True):
+        spy = Spy()
+        m = replace(oracle, planner=spy)
+        cfg = EpisodeConfig(timeout_s=3.0, first_prediction_before_plan=flag)
+        r = run_episode(w, m, cfg, record_trace=True)
+        rows[flag] = (spy.calls, r.trace["replan_t_s"], r.metrics["perception_calls"])
+    (calls_off, t_off, n_off), (calls_on, t_on, n_on) = rows[False], rows[True]
+    assert t_off[0] == 0.0 and not calls_off[0]  # planned at once, the hidden box unknown
+    assert math.isclose(t_on[0], EpisodeConfig().perception_latency_s) and calls_on[0]
+    assert n_on == n_off + 1  # one more call, on the first frame; the periodic ones stay where they were

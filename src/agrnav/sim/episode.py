@@ -20,8 +20,10 @@ One step of `dt_s` (sim time), in order:
    usable at t + latency, `latency_mode="configured"` (default, deterministic) using
    `perception_latency_s` = 0.05 s (the paper's 20 FPS), `"measured"` the network's wall clock
    here (realistic, not reproducible bit for bit). It is scheduled `latency` before each periodic
-   replan, so that replan sees it; until then the planner sees the previous prediction. Usable
-   predictions are written by the method's update rule (query or merge, identical layers).
+   replan, so that replan sees it; until then the planner sees the previous prediction. With
+   `first_prediction_before_plan` one more call runs on the first frame and the robot stands until it is
+   usable, so the first plan is made with a prediction. Usable predictions are written by the method's
+   update rule (query or merge, identical layers).
 3. check: after new map data, the rest of the current trajectory is tested against the occupied
    voxels (observed, plus predicted) grown by `inflation_m`; a hit triggers a replan.
 4. replan (periodic every `replan_period_s` on the sim clock, or triggered by 3, or when the
@@ -174,7 +176,9 @@ def _perceive(ep: EpisodeState) -> bool:
     if getattr(ep.method.predictor, "whole_world", False):
         return False
     # Scheduled `latency` ahead of the replanning clock, so a periodic replan meets a fresh prediction.
-    if (pred is not None or ep.recorder is not None) and (ep.step + ep.lat_steps) % ep.perc_every == 0:
+    due = (ep.step + ep.lat_steps) % ep.perc_every == 0
+    first = ep.step == 0 and pred is not None and cfg.first_prediction_before_plan
+    if (pred is not None or ep.recorder is not None) and (due or first):
         t0 = time.perf_counter()
         views, views_at = episode_window(ep.grid, ep.omap, ep.robot.position_m, cfg, ep.last_points, ep.goal)
         window = views.window
@@ -237,7 +241,10 @@ def _rest_blocked(ep: EpisodeState) -> bool:
 
 
 def _needs_replan(ep: EpisodeState, changed: bool) -> bool:
-    """Periodic replan, no trajectory, its end reached, or its rest meets something we now know."""
+    """Periodic replan, no trajectory, its end reached, or its rest meets something we now know; the first plan
+    waits for the first prediction (EpisodeConfig.first_prediction_before_plan)."""
+    if ep.traj is None and ep.n.replans == 0 and ep.pending and ep.cfg.first_prediction_before_plan:
+        return False
     if ep.traj is None or ep.step % ep.replan_every == 0:
         return True
     if ep.traj.finished(ep.step):

@@ -44,6 +44,10 @@ class EpisodeConfig:
                 "prediction), sim s"})
     perception_latency_s: float = field(default=0.05, metadata={
         "help": "delay before a prediction is usable (latency_mode=configured), s"})
+    first_prediction_before_plan: bool = field(default=False, metadata={
+        "help": "methods with a network: one more call on the first frame, and the robot stands until its "
+                "prediction is usable, so the first plan is made with one (false: the first plan, at t = 0, has "
+                "none; the first call lands before the first periodic replan)"})
     perception_input: Literal["map", "last_frame"] = field(default="map", metadata={
         "help": "network input: 'map' (observed occupancy + known floor, as the paper) or 'last_frame' "
                 "(the latest frame's points, the synthetic training rule)"})

@@ -168,9 +168,9 @@ def sim_planner_config(speed_compensation: bool, planner_config=None):
 
     The planners' defaults stop a search after 50 ms and NLopt after 5 ms of wall clock, so on a
     loaded machine the same world would give other trajectories; in the benchmark the node budget
-    (100,000, agrnav.paper.PARENT_NODE_BUDGET) and the evaluation budget (300) bound the work instead, so a seed reproduces its rows
-    on any load and worker count. The wall-clock time of each plan is still reported. Without a
-    `planner_config` the search uses SIM_AIR_HEURISTIC.
+    (100,000, agrnav.paper.PARENT_NODE_BUDGET) and the evaluation budget (300) bound the work instead,
+    so a seed reproduces its rows on any load and worker count. The wall-clock time of each plan is
+    still reported. Without a `planner_config` the search uses SIM_AIR_HEURISTIC.
     """
     from agrnav.config import replace
 
