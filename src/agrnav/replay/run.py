@@ -252,7 +252,7 @@ class _Run:
         from agrnav.sim.planning_maps import prediction_expiry_frames
 
         t0 = time.perf_counter()
-        views, views_at = episode_window(self.grid, self.omap, pose.position_m, self.cfg, surface)
+        views, views_at = episode_window(self.grid, self.omap, pose.position_m, self.cfg, surface, self.goal)
         wp = predict_views(self.method.predictor, views, views_at, self.grid, self.cfg, started_s=t_rel)
         t1 = time.perf_counter()
         self.prediction.apply(wp, self.omap, pose.position_m, prediction_expiry_frames(self.cfg))
