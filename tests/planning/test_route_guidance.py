@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agrnav.config import replace
 from agrnav.grid import GridSpec
 from agrnav.planning.heuristics import route_cost_to_go, time_effort_heuristic
 from agrnav.planning.kinodynamic import SearchConfig, SearchStatus, search, trajectory_cost
@@ -171,3 +172,36 @@ def test_a_column_the_route_cannot_reach_keeps_the_straight_line_heuristic():
     res = search(start, np.zeros(3), outside, occ, GRID.origin_m, GRID.voxel_m, cfg, time_budget_s=30.0)
     assert res.status in (SearchStatus.NO_PATH, SearchStatus.BUDGET)
     assert res.nodes_expanded > 1  # nodes were expanded, not pruned by an inf route
+
+
+def test_commitment_priced_by_the_route_drops_a_kept_plan_that_leads_into_the_cul_de_sac():
+    from agrnav.planning.map_view import PlanningMap
+    from agrnav.planning.planner import Planner, PlannerConfig
+
+    occ = _cul_de_sac()
+    pmap = PlanningMap.from_occupancy(GRID, occ, 0.4)
+    goal, dt = np.array([5.0, 0.0, 0.0]), 0.05
+
+    def line(p1, speed=1.5):
+        p0, p1 = np.array([-4.0, 0.0, 0.0]), np.asarray(p1, float)
+        n = int(round(np.linalg.norm(p1 - p0) / speed / dt))
+        u = (p1 - p0) / np.linalg.norm(p1 - p0)
+        p = p0 + np.multiply.outer(np.arange(n + 1) * dt, u * speed)
+        return p, np.broadcast_to(u * speed, p.shape).copy(), np.zeros_like(p)
+
+    into, beside = line([0.0, 0.0, 0.0]), line([-3.0, -3.5, 0.0])  # into the U / towards its outside
+    assert pmap.is_free(into[0]).all() and pmap.is_free(beside[0]).all()
+    search_cfg = SearchConfig(air_heuristic="none")
+    costs = {}
+    for guided in (False, True):
+        cfg = replace(search_cfg, route_guidance=guided)
+        costs[guided] = [trajectory_cost(*t, dt, goal, pmap.occupied_inflated, GRID.origin_m, GRID.voxel_m, cfg)
+                         for t in (into, beside)]
+    # the straight line prices the way into the U cheaper, the route the way beside it
+    assert costs[False][0] < 0.9 * costs[False][1] and costs[True][1] < 0.9 * costs[True][0]
+    plain = Planner(PlannerConfig(search=search_cfg))
+    priced = Planner(PlannerConfig(search=search_cfg, commit_route_guidance=True))
+    assert plain.keeps_current(into, beside, dt, goal, pmap)        # keeps following into the U
+    assert not priced.keeps_current(into, beside, dt, goal, pmap)   # takes the way round it
+    assert priced.keeps_current(beside, into, dt, goal, pmap)
+    assert not priced.cfg.search.route_guidance  # the search itself is not guided

@@ -99,3 +99,57 @@ def test_the_window_oracle_at_map_resolution_writes_the_world_at_0_1_m():
     assert not (wp.occupied & ~blocks).any() and (blocks & ~wp.occupied).any()
     with pytest.raises(BadArgumentError, match="whole divisor"):
         fine_window(w, 0.15)
+
+
+class _PatternNet:
+    """A stand-in network answering a fixed random pattern with class 7, whatever its input."""
+
+    in_channels = 1
+
+    def __init__(self, shape, seed=0):
+        self.occ = np.random.default_rng(seed).random(shape) < 0.2
+
+    def predict(self, x):
+        return self.occ.copy(), np.where(self.occ, 7, 0).astype(np.uint8)
+
+
+@pytest.mark.parametrize("mode", ["hits", "phantoms"])
+def test_truth_filtered_network_removes_one_kind_of_error_only(room, mode):
+    from agrnav.sim.episode_config import map_grid
+    from agrnav.sim.oracle import TruthFiltered
+
+    window = window_grid(map_grid(room, EpisodeConfig()), (0.0, 0.0), 0.2, (64, 64, 16), -0.2)
+    net = _PatternNet(window.shape)
+    wrapped = TruthFiltered(net, mode)
+    wrapped.bind_world(room)
+    assert wrapped.in_channels == 1 and wrapped.needs_world
+    wp = predict_window(wrapped, window, np.zeros(window.shape, bool))
+    truth, t_cls = room.voxelize(window)
+    assert (net.occ & ~truth).any() and (truth & ~net.occ).any()  # both kinds of error exist to be removed
+    # voxel by voxel against the definition: hits = net and truth; phantoms = net or truth
+    for idx in np.ndindex(*window.shape[:2]):
+        col = (idx[0], idx[1])
+        n, t = net.occ[col], truth[col]
+        want = (n & t) if mode == "hits" else (n | t)
+        assert np.array_equal(wp.occupied[col], want), col
+        want_cls = np.where(n & want, 7, np.where(want, t_cls[col], 0))
+        assert np.array_equal(wp.classes[col], want_cls), col
+    tp, fp = (wp.occupied & truth).sum(), (wp.occupied & ~truth).sum()
+    if mode == "hits":  # precision 1, the network's recall
+        assert fp == 0 and tp == (net.occ & truth).sum()
+    else:  # recall 1, the network's false positives
+        assert tp == truth.sum() and fp == (net.occ & ~truth).sum()
+    with pytest.raises(BadArgumentError, match="mode"):
+        TruthFiltered(net, "both")
+
+
+def test_truth_filtered_methods_wrap_the_network_of_agrnav():
+    from standins import EchoPredictor
+
+    from agrnav.sim.oracle import TruthFiltered
+
+    echo = EchoPredictor()
+    for name, mode in (("agrnav_hits", "hits"), ("oracle_phantoms", "phantoms")):
+        m = make_method(name, predictor=echo)
+        assert isinstance(m.predictor, TruthFiltered) and m.predictor.network is echo and m.predictor.mode == mode
+        assert m.planner.cfg == make_method("agrnav", predictor=echo).planner.cfg and m.update_rule == "query"

@@ -81,6 +81,9 @@ class PlannerConfig:
                                            "the trajectory being followed only when its estimated trip cost is this "
                                            "fraction lower (0.1: a tenth); null: always replace (the parents' rule)")
     commit_min_rest_s: float = _f(1.5, "commitment keeps a trajectory only while at least this much of it is left")
+    commit_route_guidance: bool = _f(False, "commitment prices the kept trajectory and the new plan beyond their ends "
+                                            "with route guidance's detour factor (SearchConfig.route_guidance) even "
+                                            "when the search does not use it")
 
 
 class Trajectory:
@@ -283,7 +286,10 @@ class Planner:
         of its end, on this map) is not `commit_margin` below the rest's. Between near-equal ways
         (two gaps beside one box) a loop that always takes the newest plan can switch every second
         and never pass either (docs/decisions.md, "Receding-horizon commitment"); the margin makes
-        it switch only for a clearly cheaper way, e.g. one that new map data opened.
+        it switch only for a clearly cheaper way, e.g. one that new map data opened. With
+        `commit_route_guidance` both ends are priced with the route's detour factor (the detour a long wall
+        forces beyond the horizon, which the straight-line heuristic does not see; docs/decisions.md, "Route
+        guidance"), whether or not the search itself is guided by it.
         """
         cfg = self.cfg
         if cfg.commit_margin is None or (len(rest[0]) - 1) * dt_s < cfg.commit_min_rest_s:
@@ -297,8 +303,9 @@ class Planner:
         if goal[2] < cfg.ground_z_m:
             goal = np.array([goal[0], goal[1], 0.0])
         grid = pmap.grid
+        scfg = replace(cfg.search, route_guidance=True) if cfg.commit_route_guidance else cfg.search
         j_rest, j_new = trajectory_costs((rest, new), dt_s, goal, pmap.occupied_inflated, grid.origin, grid.voxel_m,
-                                         cfg.search, pmap.soft_cost)
+                                         scfg, pmap.soft_cost)
         return not (j_new < (1.0 - cfg.commit_margin) * j_rest)
 
     def plan(self, start: State, goal_m, pmap: PlanningMap, time_budget_s: float | None = None) -> PlanResult:

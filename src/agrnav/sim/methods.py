@@ -12,6 +12,8 @@ A method is the triple the paper varies: (perception, map update rule, planner).
 | agrnav_nosc | SCONet, semantic | query-based | our planner, no speed compensation | ablation |
 | oracle_window | the ground-truth window (a perfect network) | query-based | as agrnav | ceiling |
 | oracle_world | the whole world, known from the start | (written once) | as agrnav | ceiling |
+| agrnav_hits | SCONet's answer without its false positives (truth-corrected) | query-based | as agrnav | diagnostic |
+| oracle_phantoms | the ground-truth window plus SCONet's false positives | query-based | as agrnav | diagnostic |
 
 (1) kinodynamic search with the flying penalty on the frontier node only and the parents' 5 m horizon,
 B-spline, no speed compensation, always the newest plan. (2) Our planner: the air cost accumulated over
@@ -20,7 +22,8 @@ the whole flight, a 10 m horizon, receding-horizon commitment.
 `agrnav_nopred` is what prediction is measured against: `agrnav`, `agrnav_nosc` and the two
 oracles differ from it only in what their perception adds to the map (and `agrnav_nosc` in the
 speed compensation). The oracles (agrnav.sim.oracle) are the ceiling of every prediction method
-and are not in the benchmark's default set. Adding a method is one decorated factory:
+and are not in the benchmark's default set, nor are the two diagnostics, which split a network's loss
+against the ceiling into what its misses and what its false positives cost. Adding a method is one decorated factory:
 
     @register_method("mine")
     def _mine(checkpoints_dir=None, predictor=None, planner_config=None) -> Method:
@@ -252,3 +255,20 @@ def _oracle_world(checkpoints_dir=None, predictor=None, planner_config=None) -> 
     from agrnav.sim.oracle import WorldOracle
 
     return _ours("oracle_world", planner_config, True, WorldOracle(), "query")
+
+
+# Diagnostics: SCONet's answer corrected by the truth on one side only (agrnav.sim.oracle.TruthFiltered).
+@register_method("agrnav_hits")
+def _agrnav_hits(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
+    from agrnav.sim.oracle import TruthFiltered
+
+    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
+    return _ours("agrnav_hits", planner_config, True, TruthFiltered(pred, "hits"), "query")
+
+
+@register_method("oracle_phantoms")
+def _oracle_phantoms(checkpoints_dir=None, predictor=None, planner_config=None, perception_dtype="auto") -> Method:
+    from agrnav.sim.oracle import TruthFiltered
+
+    pred = predictor if predictor is not None else load_predictor("sconet", checkpoints_dir, perception_dtype)
+    return _ours("oracle_phantoms", planner_config, True, TruthFiltered(pred, "phantoms"), "query")

@@ -11,6 +11,10 @@ worlds and seeds, paired (docs/decisions.md). Two oracles, both run with `agrnav
   perception call is made. The most any foresight can give this planner.
 
 Both carry `needs_world`: the episode binds them to its world (`bind_world`) before its first step.
+
+`TruthFiltered` (methods `agrnav_hits`, `oracle_phantoms`) is a diagnostic between the two ends: a
+network's answer corrected by the truth of its window on one side only, so that what its misses cost
+and what its false positives cost are measured apart, paired on the same worlds.
 """
 
 from __future__ import annotations
@@ -65,3 +69,42 @@ class WorldOracle(WindowOracle):
         ground = world.floor_class(xy).reshape(grid.shape[:2])
         ground = np.where(ground == 0, NO_CLASS, ground).astype(np.uint8)  # no floor patch: none known
         return occ, cls, ground
+
+
+class TruthFiltered:
+    """A network's answer with one kind of its errors removed by the ground truth of its window.
+
+    mode "hits": only the voxels the network predicted that are truly occupied (its false positives
+    removed, its misses kept): what its correct answers alone are worth. mode "phantoms": the perfect
+    window plus the network's false positives (its misses filled): what its phantoms cost a perfect
+    network. Classes: the network's on its own voxels, the truth's on the voxels only the truth adds.
+    Everything else (input channels, probabilities, the confidence rule, a fine head) is the wrapped
+    network's; `predict_window` (agrnav.sim.perception_step) calls `filter_window` on its answer.
+    """
+
+    needs_world = True
+    whole_world = False
+    MODES = ("hits", "phantoms")
+
+    def __init__(self, network, mode: str) -> None:
+        if mode not in self.MODES:
+            raise BadArgumentError(f"TruthFiltered.mode: expected one of {self.MODES}, found {mode!r}")
+        self.network, self.mode, self.truth = network, mode, WindowOracle()
+
+    def __getattr__(self, name):  # the network's own interface (predict, predict_proba, in_channels, ...)
+        if name in ("network", "mode", "truth", "predict_window"):
+            raise AttributeError(name)
+        return getattr(self.network, name)
+
+    def bind_world(self, world) -> None:
+        self.truth.bind_world(world)
+
+    def filter_window(self, window, occupied, classes) -> tuple[np.ndarray, np.ndarray]:
+        """(occupied, classes) on `window` (the grid the answer is on) after the correction of `mode`."""
+        t_occ, t_cls = self.truth.predict_window(window)
+        occupied = np.asarray(occupied, dtype=bool)
+        classes = np.asarray(classes, dtype=np.uint8)
+        if self.mode == "hits":
+            keep = occupied & t_occ
+            return keep, np.where(keep, classes, 0).astype(np.uint8)
+        return occupied | t_occ, np.where(occupied, classes, t_cls).astype(np.uint8)

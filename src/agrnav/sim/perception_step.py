@@ -290,7 +290,9 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     unless it has a fine head (agrnav.perception.fine_head) of that factor: then the head reads the
     map's own window at `map_voxel_m` (`fine_views(map_voxel_m)` -> WindowViews) and its probability,
     thresholded at `min_confidence` (0.5 when None), is what enters the map. The call's wall-clock
-    time is recorded."""
+    time is recorded (the network's alone: a predictor's `filter_window(grid, occupied, classes)`, the
+    diagnostic truth correction of agrnav.sim.oracle.TruthFiltered, is applied after it, to the answer
+    and to `coarse`)."""
     t0 = time.perf_counter()
     by_window = getattr(predictor, "predict_window", None)
     channels = (x, free) if getattr(predictor, "in_channels", 1) > 1 else (x,)
@@ -316,6 +318,11 @@ def predict_window(predictor, window: GridSpec, x: np.ndarray, started_s: float 
     else:
         occ_w, cls_w = predictor.predict(*channels)
     wall = time.perf_counter() - t0
+    correct = getattr(predictor, "filter_window", None)  # a diagnostic correction (agrnav.sim.oracle.TruthFiltered)
+    if callable(correct):
+        occ_w, cls_w = correct(out_grid, occ_w, cls_w)
+        if coarse is not None:
+            coarse, _ = correct(window, coarse, np.zeros(window.shape, dtype=np.uint8))
     occ_w = out_grid.with_shape_check(np.asarray(occ_w, dtype=bool), "predictor occupied")
     cls_w = out_grid.with_shape_check(np.asarray(cls_w, dtype=np.uint8), "predictor classes")
     return WindowPrediction(out_grid, occ_w, cls_w, x, float(started_s), wall, free, coarse)
