@@ -142,3 +142,51 @@ def test_a_bad_fallback_horizon_is_named(value):
     msg = limits_bad(PlannerConfig(fallback_horizon_m=value))
     assert msg is not None and "fallback_horizon_m" in msg and repr(value) in msg
     assert limits_bad(PlannerConfig(fallback_horizon_m=None)) is None
+
+
+def _braking_path_blocked(pmap, p_td, v_td, amax):
+    """Whether the straight braking path on the floor from a touch-down (p, v) (v^2 / 2a long, along v) meets
+    an inflated obstacle of `pmap`."""
+    v = np.array([v_td[0], v_td[1], 0.0])
+    speed = float(np.hypot(v[0], v[1]))
+    s = np.linspace(0.0, speed ** 2 / (2.0 * amax), 40)
+    pts = np.array([p_td[0], p_td[1], 0.05]) + np.outer(s, v / max(speed, 1e-9))
+    return not bool(pmap.is_free(pts).all())
+
+
+@pytest.mark.parametrize("lo, hi", [((1.2, -1.2, 0.0), (2.2, 0.0, 0.5)),   # onto the touch-down of the plain map
+                                    ((2.0, -1.5, 0.0), (2.6, 0.3, 0.5))])  # right in front of it
+def test_a_predicted_obstacle_moves_the_landing_never_onto_or_right_in_front_of_it(wall_room, lo, hi):
+    """The paper's real-world Fig. 6c: foreseeing an unseen obstacle to pick a landing area. A predicted low box
+    (0.5 m, with the predictions' own 0.3 m margin) is placed where the planner touches down behind the known 1 m
+    wall without it, or just ahead of that spot; with it in the map the robot touches down elsewhere, once, with
+    its braking path (v^2 / 2a straight ahead on the floor) clear of the box."""
+    from agrnav.mapping.inflation import inflate
+
+    planner = _crossing_planner()
+    amax = planner.cfg.search.max_acc_mps2
+    start, goal = State(np.array([-8.0, 0.0, 0.0])), np.array([8.0, 0.0, 0.0])
+
+    def touchdowns(run):
+        air = run["p_m"][:, 2] >= 0.1
+        idx = np.nonzero(np.diff(air.astype(int)) == -1)[0] + 1
+        return [(run["p_m"][i], run["v_mps"][i]) for i in idx]
+
+    g = wall_room.grid
+    xs, ys, zs = (g.axis_centers_m(a) for a in range(3))
+    box = ((xs[:, None, None] >= lo[0]) & (xs[:, None, None] <= hi[0]) & (ys[None, :, None] >= lo[1])
+           & (ys[None, :, None] <= hi[1]) & (zs[None, None, :] <= hi[2]))
+    predicted = PlanningMap(g, wall_room.occupied_inflated | inflate(box, g.voxel_m, 0.3), wall_room.esdf, None)
+    box_only = PlanningMap(g, inflate(box, g.voxel_m, 0.3), wall_room.esdf, None)
+    plain = touchdowns(receding_horizon(planner, start, goal, wall_room))
+    assert len(plain) == 1
+    p0, v0 = plain[0]
+    # the box does take the plain map's landing: onto it, or across its braking path
+    assert not box_only.is_free(np.array([[p0[0], p0[1], 0.05]]))[0] or _braking_path_blocked(box_only, p0, v0, amax)
+    run = receding_horizon(planner, start, goal, predicted)
+    assert run["reached"]
+    assert predicted.is_free(run["p_m"]).all()
+    got = touchdowns(run)
+    assert len(got) == 1  # one landing: no touch-down in front of the box and a second hop over it
+    p1, v1 = got[0]
+    assert not _braking_path_blocked(box_only, p1, v1, amax)
