@@ -78,3 +78,27 @@ def test_a_literal_name_that_yaml_reads_as_a_boolean_stays_a_name(tmp_path):
     p.write_text("amp: yes\n")  # no name spelt like True: still refused, naming the field
     with pytest.raises(BadConfigError, match="amp"):
         config.load_yaml(TrainConfig, p)
+
+
+def test_true_where_a_number_belongs_is_named_not_read_as_1():
+    """`is_real` is the one number test of the checks: a bool is refused where an int or float is accepted."""
+    from agrnav.errors import BadArgumentError, BadConfigError, is_real
+    from agrnav.grid import GridSpec
+    from agrnav.planning.planner import PlannerConfig, limits_bad
+    from agrnav.sim.energy import EnergyConfig
+    from agrnav.sim.episode import EpisodeConfig
+    from agrnav.world.camera import CameraConfig
+
+    assert is_real(1) and is_real(0.5) and not is_real(True) and not is_real(False) and not is_real("1")
+    with pytest.raises(BadArgumentError, match="EpisodeConfig.dt_s.*True"):
+        EpisodeConfig(dt_s=True)
+    with pytest.raises(BadArgumentError, match="EnergyConfig.fly_w.*True"):
+        EnergyConfig(fly_w=True)
+    with pytest.raises(BadConfigError, match="CameraConfig.fx_px.*True"):
+        CameraConfig(fx_px=True)
+    with pytest.raises(BadArgumentError, match="voxel_m.*True"):
+        GridSpec.from_bounds((0, 0, 0), (1, 1, 1), True)
+    assert "knot_span_s" in limits_bad(PlannerConfig(knot_span_s=True))
+    # the numbers themselves still pass
+    EpisodeConfig(dt_s=0.05)
+    assert limits_bad(PlannerConfig()) is None

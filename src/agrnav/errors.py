@@ -39,3 +39,10 @@ def install_hint(extra: str) -> str:
     wording every "optional package missing" error uses."""
     return f'pip install -c constraints.txt -e ".[{extra}]"'
 
+
+
+def is_real(value: object) -> bool:
+    """Whether `value` is an int or a float and not a bool (True is an int in Python, and a setting of True
+    where a number belongs is a mistake to name, not 1): the one number test of the checks that name bad
+    values."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)

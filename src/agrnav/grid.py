@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 
 #: Largest grid (in voxels) we allow to be described; beyond it allocation would exhaust memory
 #: on the machines we target (a bool grid of this size is 2 GiB).
@@ -64,7 +64,7 @@ class GridSpec:
             raise BadArgumentError(f"GridSpec.from_bounds: expected two finite 3-vectors, found {min_m!r}, {max_m!r}")
         if np.any(hi <= lo):
             raise BadArgumentError(f"GridSpec.from_bounds: expected max_m > min_m on every axis, found {lo} and {hi}")
-        if not (isinstance(voxel_m, (int, float)) and math.isfinite(voxel_m) and voxel_m > 0):
+        if not (is_real(voxel_m) and math.isfinite(voxel_m) and voxel_m > 0):
             raise BadArgumentError(f"GridSpec.from_bounds: voxel_m expected a finite number > 0, found {voxel_m!r}")
         shape = tuple(int(n) for n in np.ceil((hi - lo) / voxel_m - 1e-9))
         return cls(tuple(lo), voxel_m, shape)

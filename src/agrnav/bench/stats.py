@@ -14,11 +14,11 @@ import math
 import numpy as np
 from scipy import stats as _st
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 
 
 def _check_confidence(confidence: float) -> None:
-    if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
+    if not (is_real(confidence) and 0.0 < confidence < 1.0):
         raise BadArgumentError(f"confidence: expected a number in (0, 1), found {confidence!r}")
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from agrnav.config import save_yaml, to_dict
-from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError
+from agrnav.errors import AgrnavError, BadArgumentError, BadConfigError, is_real
 from agrnav.grid import GridSpec
 from agrnav.world.camera import INTO_SURFACE_M, CameraConfig, CameraPose, DepthCamera
 from agrnav.world.generators import (
@@ -98,7 +98,7 @@ class SynthConfig:
             raise BadConfigError(f"SynthConfig.extra_views: expected an integer >= 0, found {self.extra_views!r}")
         for name in ("ground_probability", "forward_probability", "valid_fraction"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 <= v <= 1):
+            if not (is_real(v) and 0 <= v <= 1):
                 raise BadConfigError(f"SynthConfig.{name}: expected a number in [0, 1], found {v!r}")
         if not 0 < self.flight_height_min_m <= self.flight_height_max_m:
             raise BadConfigError(f"SynthConfig: expected 0 < flight_height_min_m <= flight_height_max_m, found "
@@ -108,7 +108,7 @@ class SynthConfig:
                                  f"{self.pitch_min_rad}, {self.pitch_max_rad}")
         for name in ("ground_camera_height_m", "extra_view_radius_m", "robot_radius_m", "heading_noise_rad"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if not (is_real(v) and math.isfinite(v) and v >= 0):
                 raise BadConfigError(f"SynthConfig.{name}: expected a finite number >= 0, found {v!r}")
 
 

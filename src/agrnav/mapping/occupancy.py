@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from agrnav.errors import BadArgumentError, BadConfigError
+from agrnav.errors import BadArgumentError, BadConfigError, is_real
 from agrnav.grid import GridSpec
 from agrnav.mapping.inflation import inflate
 from agrnav.traversal import walk
@@ -71,7 +71,7 @@ class OccupancyConfig:
     def __post_init__(self) -> None:
         def prob(name: str) -> float:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < 1.0):
+            if isinstance(v, bool) or not is_real(v) or not (0.0 < v < 1.0):
                 raise BadConfigError(f"OccupancyConfig.{name}: expected a probability in (0, 1), found {v!r}")
             return float(v)
 
@@ -90,12 +90,12 @@ class OccupancyConfig:
                 raise BadConfigError(f"OccupancyConfig.p_prior: expected within [p_min, p_occupied) = "
                                      f"[{lo}, {po}), found {pp}")
         r0, r1 = self.min_range_m, self.max_range_m
-        if not (isinstance(r0, (int, float)) and isinstance(r1, (int, float)) and math.isfinite(r1)
+        if not (is_real(r0) and is_real(r1) and math.isfinite(r1)
                 and 0 <= r0 < r1):
             raise BadConfigError(
                 f"OccupancyConfig: expected 0 <= min_range_m < max_range_m < inf, found {r0!r}, {r1!r}")
         h = self.local_update_half_m
-        if len(h) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in h):
+        if len(h) != 3 or not all(is_real(v) and math.isfinite(v) and v > 0 for v in h):
             raise BadConfigError(f"OccupancyConfig.local_update_half_m: expected 3 finite numbers > 0, found {h!r}")
         if not (isinstance(self.ground_max_z_m, (int, float)) and math.isfinite(self.ground_max_z_m)):
             raise BadConfigError(f"OccupancyConfig.ground_max_z_m: expected a finite number, found "

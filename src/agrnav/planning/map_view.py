@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 from agrnav.grid import GridSpec
 from agrnav.mapping.esdf import EsdfMap
 from agrnav.mapping.inflation import inflate
@@ -98,7 +98,7 @@ class PlanningMap:
         inflation (docs/bad_inputs.md row 16); the default keeps the parents' unknown-is-free policy.
         """
         occ = grid.with_shape_check(np.asarray(occupied), "occupied").astype(bool)
-        if not (isinstance(inflation_m, (int, float)) and math.isfinite(inflation_m) and inflation_m >= 0):
+        if not (is_real(inflation_m) and math.isfinite(inflation_m) and inflation_m >= 0):
             raise BadArgumentError(f"inflation_m: expected a finite number >= 0, found {inflation_m!r}")
         if unknown_is_occupied:
             if known is None:

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.config import replace
+from agrnav.errors import is_real
 from agrnav.paper import PARENT_HORIZON_M
 from agrnav.planning.bspline import GROUND_Z_M, UniformBspline, fit_bspline, ground_air_intervals
 from agrnav.planning.kinodynamic import SearchConfig, SearchResult, SearchStatus, search, trajectory_costs
@@ -178,16 +179,16 @@ def limits_bad(cfg: PlannerConfig) -> str | None:
                                                                                    "verify_step_s"))):
         for n in names:
             v = getattr(owner, n)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 return f"{type(owner).__name__}.{n}: expected a finite number > 0, found {v!r}"
     h = cfg.fallback_horizon_m
-    if h is not None and not (isinstance(h, (int, float)) and not isinstance(h, bool) and math.isfinite(h) and h > 0):
+    if h is not None and not (is_real(h) and math.isfinite(h) and h > 0):
         return f"PlannerConfig.fallback_horizon_m: expected null or a finite number > 0, found {h!r}"
     m = cfg.commit_margin
-    if m is not None and not (isinstance(m, (int, float)) and not isinstance(m, bool) and 0 <= m < 1):
+    if m is not None and not (is_real(m) and 0 <= m < 1):
         return f"PlannerConfig.commit_margin: expected null or a number in [0, 1), found {m!r}"
     r = cfg.commit_min_rest_s
-    if not (isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r) and r >= 0):
+    if not (is_real(r) and math.isfinite(r) and r >= 0):
         return f"PlannerConfig.commit_min_rest_s: expected a finite number >= 0, found {r!r}"
     return None
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 
 ROAD, PARKING, SIDEWALK, OTHER_GROUND, VEGETATION, TERRAIN = 9, 10, 11, 12, 15, 17
 UNKNOWN = 255
@@ -59,7 +59,7 @@ class SpeedCompensationConfig:
             raise BadArgumentError(f"SpeedCompensationConfig.nominal_mps: expected a finite number > 0, "
                                    f"found {self.nominal_mps!r}")
         for c, g in self.class_gains.items():
-            if not (0 <= int(c) <= 255) or not (isinstance(g, (int, float)) and math.isfinite(g) and g >= 1.0):
+            if not (0 <= int(c) <= 255) or not (is_real(g) and math.isfinite(g) and g >= 1.0):
                 raise BadArgumentError(f"SpeedCompensationConfig.class_gains: expected class 0..255 -> a gain >= 1 "
                                        f"(no class drives below nominal), found {c} -> {g!r}")
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agrnav.errors import AgrnavError, BadArgumentError, BadInputFileError, install_hint
+from agrnav.errors import AgrnavError, BadArgumentError, BadInputFileError, install_hint, is_real
 
 IMAGE = "sensor_msgs/msg/Image"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
@@ -255,11 +255,11 @@ class Intrinsics:
     def __post_init__(self) -> None:
         for name in ("fx_px", "fy_px"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"intrinsics {name}: expected a finite number > 0, found {v!r}")
         for name in ("cx_px", "cy_px"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+            if not (is_real(v) and math.isfinite(v)):
                 raise BadArgumentError(f"intrinsics {name}: expected a finite number, found {v!r}")
 
     def to_dict(self) -> dict:

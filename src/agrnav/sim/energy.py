@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, HOVER_SPEED_MPS
 
 
@@ -49,11 +49,11 @@ class EnergyConfig:
     def __post_init__(self) -> None:
         for name in ("fly_w", "hover_w", "ground_w"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EnergyConfig.{name}: expected a finite power > 0 W, found {v!r}")
         for name in ("ground_z_m", "hover_speed_mps"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if not (is_real(v) and math.isfinite(v) and v >= 0):
                 raise BadArgumentError(f"EnergyConfig.{name}: expected a finite number >= 0, found {v!r}")
 
 

@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 from agrnav.mapping.occupancy import OccupancyConfig, logit
 from agrnav.sim.energy import EnergyConfig
 from agrnav.sim.robot import RobotConfig
@@ -128,10 +128,10 @@ class EpisodeConfig:
                     "plan_retry_s", "camera_height_m", "map_height_m", "stall_time_s", "stall_dist_m")
         for name in positive:
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number > 0, found {v!r}")
         box = self.local_box_half_m
-        if box is not None and not (isinstance(box, (int, float)) and math.isfinite(box) and box > 0):
+        if box is not None and not (is_real(box) and math.isfinite(box) and box > 0):
             raise BadArgumentError(f"EpisodeConfig.local_box_half_m: expected null or a finite number > 0, "
                                    f"found {box!r}")
         if self.prediction_inflation_m is not None and not (
@@ -146,27 +146,27 @@ class EpisodeConfig:
             raise BadArgumentError(f"EpisodeConfig.prediction_resolution: expected 'window' or 'map', found "
                                    f"{self.prediction_resolution!r}")
         e = self.prediction_expiry_s
-        if e is not None and not (isinstance(e, (int, float)) and not isinstance(e, bool) and math.isfinite(e)
+        if e is not None and not (is_real(e) and math.isfinite(e)
                                   and e > 0):
             raise BadArgumentError(f"EpisodeConfig.prediction_expiry_s: expected null or a finite number > 0, "
                                    f"found {e!r}")
         c = self.prediction_min_confidence
-        if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and 0 < c < 1):
+        if c is not None and not (is_real(c) and 0 < c < 1):
             raise BadArgumentError(f"EpisodeConfig.prediction_min_confidence: expected null or a number in (0, 1), "
                                    f"found {c!r}")
         u = self.unseen_overhead_m
-        if u is not None and not (isinstance(u, (int, float)) and not isinstance(u, bool) and math.isfinite(u)
+        if u is not None and not (is_real(u) and math.isfinite(u)
                                   and u > 0):
             raise BadArgumentError(f"EpisodeConfig.unseen_overhead_m: expected null or a finite number > 0, "
                                    f"found {u!r}")
         c = self.prediction_cost_per_s
-        if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+        if c is not None and not (is_real(c) and math.isfinite(c)
                                   and c > 0):
             raise BadArgumentError(f"EpisodeConfig.prediction_cost_per_s: expected null or a finite number > 0, "
                                    f"found {c!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if not (is_real(v) and math.isfinite(v) and v >= 0):
                 raise BadArgumentError(f"EpisodeConfig.{name}: expected a finite number >= 0, found {v!r}")
         if self.camera_stride_px < 1:
             raise BadArgumentError(f"EpisodeConfig.camera_stride_px: expected >= 1, found {self.camera_stride_px}")
@@ -182,7 +182,7 @@ class EpisodeConfig:
         if len(ws) != 3 or min(ws) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_shape: expected 3 sizes >= 1, found {self.window_shape!r}")
         lead, half = self.window_lead_m, 0.5 * min(ws[:2]) * self.window_voxel_m
-        if not (isinstance(lead, (int, float)) and not isinstance(lead, bool) and math.isfinite(lead)
+        if not (is_real(lead) and math.isfinite(lead)
                 and 0 <= lead <= half):
             raise BadArgumentError(f"EpisodeConfig.window_lead_m: expected a number in [0, {half:g}] (half the "
                                    f"window's narrower side), found {lead!r}")

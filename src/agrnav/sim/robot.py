@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError
+from agrnav.errors import BadArgumentError, is_real
 from agrnav.world.layout import ROBOT_RADIUS_M
 
 
@@ -40,7 +40,7 @@ class RobotConfig:
     def __post_init__(self) -> None:
         for name, lo_ok in (("radius_m", False), ("max_speed_mps", False), ("lag_time_constant_s", True)):
             v = getattr(self, name)
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if lo_ok else v > 0)
+            ok = is_real(v) and math.isfinite(v) and (v >= 0 if lo_ok else v > 0)
             if not ok:
                 raise BadArgumentError(
                     f"RobotConfig.{name}: expected a finite number {'>= 0' if lo_ok else '> 0'}, found {v!r}")

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agrnav.errors import AgrnavError, BadArgumentError, install_hint
+from agrnav.errors import AgrnavError, BadArgumentError, install_hint, is_real
 from agrnav.viz.palette import AIR_RGB, GROUND_RGB, class_rgb, distance_rgba, mode_rgb
 
 #: The optional extra that brings rerun-sdk.
@@ -177,7 +177,7 @@ def log_trace(rec, trace: dict, path_every_s: float = 0.25) -> dict[str, int]:
     rr = require_rerun()
     from agrnav.mapping.snapshots import has_log, replay
 
-    if not (isinstance(path_every_s, (int, float)) and path_every_s > 0):
+    if not (is_real(path_every_s) and path_every_s > 0):
         raise BadArgumentError(f"path_every_s: expected a number > 0, found {path_every_s!r}")
     for name in ("t_s", "p_m", "mode"):
         if name not in trace:

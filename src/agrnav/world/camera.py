@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agrnav.errors import BadArgumentError, BadConfigError
+from agrnav.errors import BadArgumentError, BadConfigError, is_real
 from agrnav.world.world import World
 
 #: Distance a depth hit is pushed along its ray into the surface it hit (m): a hit on a face that
@@ -48,14 +48,14 @@ class CameraConfig:
                 raise BadConfigError(f"CameraConfig.{name}: expected an integer >= 1, found {v!r}")
         for name in ("fx_px", "fy_px"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 raise BadConfigError(f"CameraConfig.{name}: expected a finite number > 0, found {v!r}")
         for name in ("cx_px", "cy_px"):
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+            if v is not None and not (is_real(v) and math.isfinite(v)):
                 raise BadConfigError(f"CameraConfig.{name}: expected a finite number or None, found {v!r}")
         lo, hi = self.min_depth_m, self.max_depth_m
-        if not (isinstance(lo, (int, float)) and isinstance(hi, (int, float)) and math.isfinite(hi)
+        if not (is_real(lo) and is_real(hi) and math.isfinite(hi)
                 and 0 <= lo < hi):
             raise BadConfigError(f"CameraConfig: expected 0 <= min_depth_m < max_depth_m < inf, found {lo!r}, {hi!r}")
 
