@@ -1,0 +1,67 @@
+format: agrnav-checkpoint
+format_version: 1
+model_name: sconet
+model_kwargs:
+  grid_z: 16
+num_classes: 20
+grid_shape:
+- 64
+- 64
+- 16
+voxel_m: 0.2
+extra:
+  train:
+    epoch: 58
+    global_step: 2320
+    select_best_by: miou_above_floor
+    value: 0.051662889220852895
+    metrics:
+      val_iou: 0.6337988440151798
+      val_precision: 0.9589818472099002
+      val_recall: 0.6514594057678239
+      val_miou: 0.0746921073141443
+      val_iou_above_floor: 0.48254163914097703
+      val_precision_above_floor: 0.9264535511962503
+      val_recall_above_floor: 0.5017624179952759
+      val_miou_above_floor: 0.051662889220852895
+      val_unobserved_precision: 0.939780180161074
+      val_unobserved_recall: 0.4169326631085477
+      val_unobserved_iou: 0.406083543915196
+  train_config:
+    model: sconet
+    model_kwargs: {}
+    data_root: /work/data/loop_v1b
+    train_split: train
+    train_sequences: null
+    valid_root: null
+    valid_split: valid
+    valid_sequences: null
+    grid_shape:
+    - 64
+    - 64
+    - 16
+    voxel_m: 0.2
+    epochs: 60
+    batch_size: 4
+    lr: 0.001
+    lr_decay: 0.98
+    weight_decay: 0.0
+    class_weights: train_split
+    flip_augment: true
+    select_best_by: miou_above_floor
+    in_channels: 1
+    unobserved_weight: 4.0
+    floor_layers: 1
+    amp: 'off'
+    num_workers: 0
+    seed: 0
+    device: cpu
+    num_threads: 1
+    out_dir: /work/data/agrnav_runs_loop_b/sconet_1ch
+    max_steps_per_epoch: 40
+    max_valid_frames: 96
+    max_time_s: 14400.0
+    progress: false
+    tensorboard: false
+    resume: false
+    init_from: null
