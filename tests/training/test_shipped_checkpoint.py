@@ -88,26 +88,30 @@ def test_shipped_checkpoints_are_one_channel_and_load_strictly_into_an_explicit_
         predictor.predict(np.zeros(cfg.grid_shape, bool), free=np.ones(cfg.grid_shape, bool))
 
 
-@pytest.mark.parametrize("name,floor", [("sconet", 0.74), ("lmscnet_ss", 0.76)])  # measured 0.872 / 0.894 here
-def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(name, floor):
-    """benchmarks/checkpoints_loop/ (in the repository, not the package): 2-channel networks trained on the
-    loop's own windows, scored above the floor layer on windows of a short test-seed episode."""
+@pytest.mark.parametrize("folder,name,channels,floor", [
+    ("checkpoints_loop", "sconet", 2, 0.74), ("checkpoints_loop", "lmscnet_ss", 2, 0.76),  # measured 0.872 / 0.894
+    ("checkpoints_loop_b", "lmscnet_ss", 2, 0.76),  # measured 0.893
+    ("checkpoints_loop_b_1ch", "sconet", 1, 0.71), ("checkpoints_loop_b_1ch", "lmscnet_ss", 1, 0.73)])  # 0.832 / 0.855
+def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(folder, name, channels, floor):
+    """benchmarks/checkpoints_loop*/ (in the repository, not the package): networks trained on the loop's own
+    windows (2 channels, or the paper's 1), scored above the floor layer on windows of a short test-seed episode."""
     from agrnav.metrics import SSCMetrics
     from agrnav.perception import Predictor
     from agrnav.sim.episode import EpisodeConfig, run_episode
     from agrnav.sim.methods import make_method
     from agrnav.world.generators import TEST_SEED_BASE, make_world
 
-    d = Path(__file__).resolve().parents[2] / "benchmarks" / "checkpoints_loop" / name
+    d = Path(__file__).resolve().parents[2] / "benchmarks" / folder / name
     predictor = Predictor.from_checkpoint(d, expect_model=name)
-    assert predictor.in_channels == 2
+    assert predictor.in_channels == channels
     samples = []
     run_episode(make_world("corridor", TEST_SEED_BASE + 7), make_method("zhang"), EpisodeConfig(timeout_s=6.0),
                 recorder=samples.append)
     assert len(samples) >= 4
     metrics = SSCMetrics(20, floor_layers=1)
     for s in samples:
-        _, classes = predictor.predict(s.views.occupied, s.views.free)
+        x = (s.views.occupied, s.views.free) if channels == 2 else (s.views.occupied,)
+        _, classes = predictor.predict(*x)
         target = np.where(s.truth_occupied, s.truth_classes, 0).astype(np.uint8)
         target[~s.views.inside] = 255
         metrics.update(classes, target, unobserved=~s.views.observed)
