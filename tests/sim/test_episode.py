@@ -146,8 +146,9 @@ def test_a_newly_seen_obstacle_on_the_trajectory_stops_the_robot_before_it():
     assert m.metrics["outcome"] == "planner_failure"
     assert m.metrics["blocked_replans"] >= 1 and m.metrics["replans"] >= 1
     x_end = m.trace["p_m"][-1, 0]
-    # it stopped once the box came into the camera's 5 m range (face at x = 1.0), well before touching it
-    assert 1.0 - 5.0 - 0.5 < x_end < 1.0 - 4.0
+    # it stopped once the box came into the camera's 5 m range, well before touching it: 4-5.5 m before its face
+    face_x = box.min_m[0]
+    assert face_x - 5.5 < x_end < face_x - 4.0
 
 
 @pytest.mark.parametrize("rule", ["query", "merge"])

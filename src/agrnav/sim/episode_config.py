@@ -146,8 +146,7 @@ class EpisodeConfig:
             raise BadArgumentError(f"EpisodeConfig.prediction_resolution: expected 'window' or 'map', found "
                                    f"{self.prediction_resolution!r}")
         e = self.prediction_expiry_s
-        if e is not None and not (is_real(e) and math.isfinite(e)
-                                  and e > 0):
+        if e is not None and not (is_real(e) and math.isfinite(e) and e > 0):
             raise BadArgumentError(f"EpisodeConfig.prediction_expiry_s: expected null or a finite number > 0, "
                                    f"found {e!r}")
         c = self.prediction_min_confidence
@@ -155,13 +154,11 @@ class EpisodeConfig:
             raise BadArgumentError(f"EpisodeConfig.prediction_min_confidence: expected null or a number in (0, 1), "
                                    f"found {c!r}")
         u = self.unseen_overhead_m
-        if u is not None and not (is_real(u) and math.isfinite(u)
-                                  and u > 0):
+        if u is not None and not (is_real(u) and math.isfinite(u) and u > 0):
             raise BadArgumentError(f"EpisodeConfig.unseen_overhead_m: expected null or a finite number > 0, "
                                    f"found {u!r}")
         c = self.prediction_cost_per_s
-        if c is not None and not (is_real(c) and math.isfinite(c)
-                                  and c > 0):
+        if c is not None and not (is_real(c) and math.isfinite(c) and c > 0):
             raise BadArgumentError(f"EpisodeConfig.prediction_cost_per_s: expected null or a finite number > 0, "
                                    f"found {c!r}")
         for name in ("perception_latency_s", "inflation_m", "evidence_rate_hz", "fallback_keep_m"):
@@ -182,8 +179,7 @@ class EpisodeConfig:
         if len(ws) != 3 or min(ws) < 1:
             raise BadArgumentError(f"EpisodeConfig.window_shape: expected 3 sizes >= 1, found {self.window_shape!r}")
         lead, half = self.window_lead_m, 0.5 * min(ws[:2]) * self.window_voxel_m
-        if not (is_real(lead) and math.isfinite(lead)
-                and 0 <= lead <= half):
+        if not (is_real(lead) and math.isfinite(lead) and 0 <= lead <= half):
             raise BadArgumentError(f"EpisodeConfig.window_lead_m: expected a number in [0, {half:g}] (half the "
                                    f"window's narrower side), found {lead!r}")
         ratio = self.window_voxel_m / self.map_voxel_m

@@ -55,8 +55,7 @@ class CameraConfig:
             if v is not None and not (is_real(v) and math.isfinite(v)):
                 raise BadConfigError(f"CameraConfig.{name}: expected a finite number or None, found {v!r}")
         lo, hi = self.min_depth_m, self.max_depth_m
-        if not (is_real(lo) and is_real(hi) and math.isfinite(hi)
-                and 0 <= lo < hi):
+        if not (is_real(lo) and is_real(hi) and math.isfinite(hi) and 0 <= lo < hi):
             raise BadConfigError(f"CameraConfig: expected 0 <= min_depth_m < max_depth_m < inf, found {lo!r}, {hi!r}")
 
     @property
