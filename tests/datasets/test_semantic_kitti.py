@@ -1,5 +1,7 @@
 """SemanticKITTI file IO: byte layout, round trips, frames, splits, the Dataset and every bad input."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -197,6 +199,24 @@ def test_unknown_labels_ignored_or_strict(tmp_path):
     assert (t == 9).sum() == t.size - 4
     with pytest.raises(BadInputFileError, match=r"000000\.label: expected raw ids from LEARNING_MAP, found .*\[2\]"):
         sk.read_frame(tmp_path, 0, SHAPE, strict_labels=True)
+
+
+def test_every_reader_words_many_unknown_ids_alike(tmp_path):
+    # Twelve unknown raw ids (2..9, 12, 14, 17, 19 are not SemanticKITTI ids): every strict reader names its file,
+    # lists the first ten in order and counts the rest, in the one wording of labels.unknown_raw_ids_message.
+    raw = np.full(SHAPE, 40, np.uint16)
+    unknown = [2, 3, 4, 5, 6, 7, 8, 9, 12, 14, 17, 19]
+    raw.flat[:len(unknown)] = unknown[::-1]
+    sk.write_frame(tmp_path, 0, np.ones(SHAPE, bool), raw, np.zeros(SHAPE, bool))
+    sk.write_label(sk.prediction_path(tmp_path, 8, 0), raw)
+    first_ten = re.escape(str(unknown[:10]))
+    for call in (lambda: sk.read_frame(tmp_path, 0, SHAPE, strict_labels=True),
+                 lambda: sk.read_target(tmp_path, 0, SHAPE, strict_labels=True),
+                 lambda: sk.read_prediction(tmp_path, 8, 0, SHAPE)):
+        with pytest.raises(BadInputFileError,
+                           match=rf"000000\.label: expected raw ids from LEARNING_MAP, found unknown ids "
+                                 rf"{first_ten} \(and 2 more\)$"):
+            call()
 
 
 def test_read_frame_round_trip_with_occluded(tmp_path):

@@ -156,6 +156,14 @@ def unknown_raw_ids(raw) -> np.ndarray:
     return np.unique(r[bad]).astype(np.int64)
 
 
+def unknown_raw_ids_message(source, unknown) -> str:
+    """The one wording of "these raw ids are not in `LEARNING_MAP`": `source` (a file or a function name) first,
+    then the first ten unknown ids and how many more there are."""
+    u = np.asarray(unknown).ravel()
+    more = f" (and {u.size - 10} more)" if u.size > 10 else ""
+    return f"{source}: expected raw ids from LEARNING_MAP, found unknown ids {u[:10].tolist()}{more}"
+
+
 def _check_raw(raw, name: str) -> np.ndarray:
     r = np.asarray(raw)
     if r.dtype.kind not in "ui" and r.dtype != np.bool_:
@@ -176,9 +184,7 @@ def raw_to_completion(raw, strict: bool = False) -> np.ndarray:
     if strict:
         unknown = unknown_raw_ids(r)
         if unknown.size:
-            raise BadArgumentError(
-                f"raw_to_completion: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}"
-                + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
+            raise BadArgumentError(unknown_raw_ids_message("raw_to_completion", unknown))
     return apply_lut(_COMPLETION_LUT, r)
 
 
@@ -191,10 +197,7 @@ def raw_to_learning(raw, strict: bool = True) -> np.ndarray:
     r = _check_raw(raw, "raw_to_learning: raw")
     out = apply_lut(_LEARNING_LUT, r)
     if strict and (out == IGNORE_INDEX).any():  # only unknown raw ids map to 255 here
-        unknown = unknown_raw_ids(r)
-        raise BadArgumentError(
-            f"raw_to_learning: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}"
-            + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
+        raise BadArgumentError(unknown_raw_ids_message("raw_to_learning", unknown_raw_ids(r)))
     return out
 
 

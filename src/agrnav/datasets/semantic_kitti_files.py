@@ -40,6 +40,7 @@ from agrnav.datasets.labels import (
     raw_to_completion,
     raw_to_learning,
     unknown_raw_ids,
+    unknown_raw_ids_message,
 )
 from agrnav.errors import BadArgumentError, BadInputFileError
 
@@ -203,10 +204,7 @@ def completion_target(label_raw, invalid=None, strict: bool = False, source: Pat
     if strict:
         unknown = unknown_raw_ids(raw)
         if unknown.size:
-            raise BadInputFileError(
-                f"{source if source is not None else 'label'}: expected raw ids from LEARNING_MAP, "
-                f"found unknown ids {unknown[:10].tolist()}"
-                + (f" (and {unknown.size - 10} more)" if unknown.size > 10 else ""))
+            raise BadInputFileError(unknown_raw_ids_message(source if source is not None else "label", unknown))
     target = raw_to_completion(raw)
     if invalid is not None:
         inv = np.asarray(invalid)
@@ -276,8 +274,7 @@ def read_frame(voxels_dir: PathLike, frame_id, shape=DEFAULT_SHAPE, require_labe
     if label is not None and strict_labels:
         unknown = unknown_raw_ids(label)
         if unknown.size:
-            raise BadInputFileError(
-                f"{paths['label']}: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}")
+            raise BadInputFileError(unknown_raw_ids_message(paths["label"], unknown))
     invalid = read_bin(paths["invalid"], s) if has_invalid else None
     occluded = read_bin(paths["occluded"], s) if paths["occluded"].is_file() else None
     free = read_bin(paths["free"], s) if paths["free"].is_file() else None
@@ -408,6 +405,5 @@ def read_prediction(out_root: PathLike, sequence, frame_id, shape=DEFAULT_SHAPE)
     raw = read_label(path, shape)
     unknown = unknown_raw_ids(raw)
     if unknown.size:
-        raise BadInputFileError(
-            f"{path}: expected raw ids from LEARNING_MAP, found unknown ids {unknown[:10].tolist()}")
+        raise BadInputFileError(unknown_raw_ids_message(path, unknown))
     return raw_to_learning(raw)
