@@ -102,3 +102,22 @@ def test_true_where_a_number_belongs_is_named_not_read_as_1():
     # the numbers themselves still pass
     EpisodeConfig(dt_s=0.05)
     assert limits_bad(PlannerConfig()) is None
+
+
+def test_every_vehicle_speed_limit_is_the_papers():
+    # One home (agrnav.paper.MAX_SPEED_MPS): the simulated robot, the three planners' per-axis velocity limits and
+    # the nominal ground speed all read it; a config that kept its own 2.5 would drift when the number changes.
+    from agrnav.paper import MAX_SPEED_MPS
+    from agrnav.planning.fan import FanConfig
+    from agrnav.planning.kinodynamic import SearchConfig
+    from agrnav.planning.optimizer import OptimizerConfig
+    from agrnav.planning.speed_compensation import SpeedCompensationConfig
+    from agrnav.sim.robot import RobotConfig
+
+    found = {"RobotConfig.max_speed_mps": RobotConfig().max_speed_mps,
+             "SearchConfig.max_vel_mps": SearchConfig().max_vel_mps,
+             "OptimizerConfig.max_vel_mps": OptimizerConfig().max_vel_mps,
+             "FanConfig.max_vel_mps": FanConfig().max_vel_mps,
+             "SpeedCompensationConfig.nominal_mps": SpeedCompensationConfig().nominal_mps}
+    assert found == dict.fromkeys(found, MAX_SPEED_MPS)
+    assert MAX_SPEED_MPS == 2.5  # section V of the paper

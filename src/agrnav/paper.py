@@ -18,6 +18,9 @@ GROUND_POWER_W = 197.52
 GROUND_Z_M = 0.1
 #: Airborne and slower than this horizontally counts as hovering (m/s); the paper gives no number.
 HOVER_SPEED_MPS = 0.2
+#: Section V: the vehicle's speed limit (m/s): the simulated robot's, every planner's velocity limit per axis and the
+#: nominal ground speed of speed compensation.
+MAX_SPEED_MPS = 2.5
 #: The parent planners' acceleration limit per axis (m/s^2, docs/facts.md section 4): the planners' default and
 #: the vehicle limit of the simulator's landing metric.
 MAX_ACC_MPS2 = 2.0

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from agrnav.paper import GROUND_Z_M, MAX_ACC_MPS2, PARENT_HORIZON_M
+from agrnav.paper import GROUND_Z_M, MAX_ACC_MPS2, MAX_SPEED_MPS, PARENT_HORIZON_M
 from agrnav.planning.fan_grid import _densify, _free, _min_clearance, _pool, astar
 from agrnav.planning.heuristics import time_effort_heuristic
 from agrnav.planning.kinodynamic import Edge, SearchResult, SearchStatus, cubic_coeffs
@@ -65,7 +65,7 @@ def _f(default, help_: str):
 
 @dataclass(frozen=True)
 class FanConfig:
-    max_vel_mps: float = _f(2.5, "velocity limit per axis")
+    max_vel_mps: float = _f(MAX_SPEED_MPS, "velocity limit per axis")
     max_acc_mps2: float = _f(MAX_ACC_MPS2, "acceleration limit per axis")
     astar_pool: int = _f(1, "A* runs on the map max-pooled by this factor (1: the map's own cells)")
     astar_margin_cells: int = _f(0, "A* keeps this many (pooled) cells away from the inflated map")

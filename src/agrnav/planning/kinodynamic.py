@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agrnav import paper
 from agrnav.errors import BadArgumentError
 from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2, PARENT_NODE_BUDGET
 from agrnav.planning import search_kernel as kernel
@@ -96,7 +97,7 @@ def _f(default, help_: str):
 
 @dataclass(frozen=True)
 class SearchConfig:
-    max_vel_mps: float = _f(2.5, "velocity limit per axis")
+    max_vel_mps: float = _f(paper.MAX_SPEED_MPS, "velocity limit per axis")
     max_acc_mps2: float = _f(MAX_ACC_MPS2, "acceleration limit per axis (primitive levels +-a, +-a/2, 0)")
     tau_s: float = _f(0.6, "duration a primitive's acceleration is held")
     rho: float = _f(10.0, "time weight of the edge cost (|u|^2 + rho) tau")

@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from agrnav.mapping.esdf import trilinear
-from agrnav.paper import MAX_ACC_MPS2
+from agrnav.paper import MAX_ACC_MPS2, MAX_SPEED_MPS
 from agrnav.planning.bspline import UniformBspline
 
 
@@ -66,7 +66,7 @@ class OptimizerConfig:
     lambda_curvature: float = _f(0.005, "weight of (k - kmax)^2 on ground control points")
     clearance_m: float = _f(0.4, "d0: the collision cost is active below this ESDF distance")
     max_curvature_1pm: float = _f(0.5, "kmax of the ground (car-like) mode")
-    max_vel_mps: float = _f(2.5, "velocity limit per axis")
+    max_vel_mps: float = _f(MAX_SPEED_MPS, "velocity limit per axis")
     max_acc_mps2: float = _f(MAX_ACC_MPS2, "acceleration limit per axis")
     ground_z_bound_m: float = _f(0.01, "control points with |z| <= this in the fit are ground points and keep it")
     max_evaluations: int = _f(300, "NLopt evaluation budget")

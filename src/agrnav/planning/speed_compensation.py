@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError, is_real
+from agrnav.paper import MAX_SPEED_MPS
 
 ROAD, PARKING, SIDEWALK, OTHER_GROUND, VEGETATION, TERRAIN = 9, 10, 11, 12, 15, 17
 UNKNOWN = 255
@@ -42,7 +43,7 @@ UNKNOWN = 255
 #: Gain on the nominal ground speed per passable class (>= 1); classes not listed drive at nominal.
 DEFAULT_CLASS_GAINS = {ROAD: 1.7, PARKING: 1.45, SIDEWALK: 1.3, OTHER_GROUND: 1.3}
 #: The ground speed of every method where no semantics raise it (m/s): the vehicle limit (see above).
-NOMINAL_GROUND_SPEED_MPS = 2.5
+NOMINAL_GROUND_SPEED_MPS = MAX_SPEED_MPS
 
 
 @dataclass(frozen=True)

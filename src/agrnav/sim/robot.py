@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agrnav.errors import BadArgumentError, is_real
+from agrnav.paper import MAX_SPEED_MPS
 from agrnav.world.layout import ROBOT_RADIUS_M
 
 
@@ -33,7 +34,7 @@ class RobotConfig:
     radius_m: float = field(default=ROBOT_RADIUS_M, metadata={
         "help": "radius of the body sphere used for collisions; the planner's inflation covers it "
                 "(EpisodeConfig.body_clearance), m"})
-    max_speed_mps: float = field(default=2.5, metadata={"help": "speed limit of the vehicle (paper), m/s"})
+    max_speed_mps: float = field(default=MAX_SPEED_MPS, metadata={"help": "speed limit of the vehicle (paper), m/s"})
     lag_time_constant_s: float = field(default=0.0, metadata={
         "help": "first-order tracking lag time constant; 0 = perfect tracking, s"})
 
