@@ -32,9 +32,11 @@ def test_data_loop_records_episodes_and_resumes(tmp_path, capsys):
     import json
 
     args = ["data", "loop", "--out", str(tmp_path), "--worlds", "corridor", "--methods", "zhang",
-            "--train-episodes", "1", "--valid-episodes", "0", "--every", "3"]
+            "--train-episodes", "1", "--valid-episodes", "0", "--every", "3", "--episode.timeout-s", "6",
+            "--planner.search.horizon-m", "7"]
     assert main(args) == 0
     index = json.loads((tmp_path / "index.json").read_text())
+    assert index["episode_config"]["timeout_s"] == 6.0 and index["planner_config"]["search"]["horizon_m"] == 7.0
     assert [e["key"] for e in index["episodes"]] == ["train/corridor/zhang/10000000"]
     n = len(index["frames"])
     assert n >= 2 and len(list((tmp_path / "sequences" / "00" / "voxels").glob("*.free"))) == n

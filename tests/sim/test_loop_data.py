@@ -134,6 +134,41 @@ def test_resume_with_other_settings_and_a_live_second_run_are_refused(tmp_path):
     assert not (tmp_path / ".lock").exists()
 
 
+def test_episode_and_planner_configs_are_recorded_used_and_checked_on_resume(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    import agrnav.sim.methods as methods
+    from agrnav.config import to_dict
+    from agrnav.planning.planner import PlannerConfig
+
+    built = []
+    real = methods.make_method
+    monkeypatch.setattr(methods, "make_method", lambda name, **kw: built.append((name, kw)) or real(name, **kw))
+    cfg = LoopDataConfig(worlds=("square_room",), methods=("zhang", "fan"), train_episodes=1, valid_episodes=0)
+    planner = PlannerConfig()
+    planner = replace(planner, search=replace(planner.search, horizon_m=7.0))
+    index = json.loads(generate_loop_dataset(tmp_path, cfg, episode_cfg=SHORT, planner_cfg=planner).read_text())
+    as_json = lambda c: json.loads(json.dumps(to_dict(c)))  # noqa: E731 (the index's JSON has string keys)
+    assert index["episode_config"] == as_json(SHORT) and index["planner_config"] == as_json(planner)
+    # the kinodynamic methods are built with it; fan keeps its own FanConfig
+    assert [(n, kw["planner_config"]) for n, kw in built] == [("zhang", planner), ("fan", None)]
+    with pytest.raises(BadArgumentError, match=r"episode_config .*differs in \['timeout_s'\]"):
+        generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=EpisodeConfig(timeout_s=5.0),
+                              planner_cfg=planner)
+    with pytest.raises(BadArgumentError, match=r"planner_config .*differs in \['search'\]"):
+        generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=SHORT)
+    generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=SHORT, planner_cfg=planner)  # the same: resumes
+
+
+def test_an_index_written_before_planner_config_was_recorded_resumes_with_the_default(tmp_path):
+    cfg = LoopDataConfig(worlds=("square_room",), methods=("zhang",), train_episodes=1, valid_episodes=0)
+    path = generate_loop_dataset(tmp_path, cfg, episode_cfg=SHORT)
+    index = json.loads(path.read_text())
+    del index["planner_config"]  # as the loop datasets of earlier versions were written
+    path.write_text(json.dumps(index))
+    generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=SHORT)  # the default planner: resumes
+
+
 def test_unknown_world_or_method_is_named():
     with pytest.raises(BadConfigError, match="worlds"):
         LoopDataConfig(worlds=("nowhere",))

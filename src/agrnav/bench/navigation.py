@@ -130,13 +130,12 @@ def failure_row(spec: TrialSpec, outcome: str, message: str) -> dict:
 def execute_episode(spec: TrialSpec) -> tuple[dict, dict | None]:
     """The real trial: build the world and the method, run one episode; (metrics, trace or None)."""
     from agrnav.sim.episode import run_episode
-    from agrnav.sim.methods import limit_threads, make_method
+    from agrnav.sim.methods import limit_threads, make_method, planner_config_for
     from agrnav.world.generators import make_world
 
     world = make_world(spec.env, spec.world_seed)
-    # BenchConfig.planner configures the kinodynamic planner; fan has its own FanConfig
-    planner = spec.planner if spec.method != "fan" else None
-    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir, planner_config=planner,
+    method = make_method(spec.method, checkpoints_dir=spec.checkpoints_dir,
+                         planner_config=planner_config_for(spec.method, spec.planner),
                          perception_dtype=spec.perception_dtype)
     prev = limit_threads(1)
     try:
@@ -273,11 +272,11 @@ def _unique(rows: list[dict]) -> list[dict]:
 def preflight(cfg: BenchConfig) -> None:
     """Build every method once here, before the first trial: a method that cannot load its checkpoint
     is a setup fault of the whole run (an error naming it), not an `error` row in every trial."""
-    from agrnav.sim.methods import make_method
+    from agrnav.sim.methods import make_method, planner_config_for
 
     for m in cfg.methods:
         try:
-            make_method(m, checkpoints_dir=cfg.checkpoints_dir, planner_config=cfg.planner if m != "fan" else None,
+            make_method(m, checkpoints_dir=cfg.checkpoints_dir, planner_config=planner_config_for(m, cfg.planner),
                         perception_dtype=cfg.perception_dtype)
         except AgrnavError as e:
             raise type(e)(f"method {m!r} cannot be built, so no trial of it could run: {e}") from None

@@ -24,14 +24,14 @@ from agrnav.errors import AgrnavError
 
 
 def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
-    """The `agrnav` parser; `config_flags=False` leaves out the generated setting flags of `agrnav bench`
-    (~100; building them imports the planner) and `agrnav ssc train` (building them imports torch), for a
-    command line that is neither."""
+    """The `agrnav` parser; `config_flags=False` leaves out the generated setting flags of `agrnav bench` and
+    `agrnav data loop` (~100; building them imports the planner) and `agrnav ssc train` (building them imports
+    torch), for a command line that is none of these."""
     parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
                                      "places: scene completion, map update, planning, benchmark.")
     parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    _add_data_commands(sub)
+    _add_data_commands(sub, config_flags)
     _add_ssc_commands(sub, config_flags)
     _add_predict_command(sub)
     _add_replay_command(sub)
@@ -42,7 +42,7 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(config_flags=argv[:1] == ["bench"] or argv[:2] == ["ssc", "train"])
+    parser = build_parser(config_flags=argv[:1] == ["bench"] or argv[:2] in (["ssc", "train"], ["data", "loop"]))
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         # `agrnav`, `agrnav data`, `agrnav ssc`: show the help of the level reached.

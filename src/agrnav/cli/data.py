@@ -30,12 +30,18 @@ def _cmd_data_loop(args) -> int:
     _load_plugins(args)
     from tqdm import tqdm
 
+    from agrnav.config import apply_fields, field_flag_values
+    from agrnav.planning.planner import PlannerConfig
+    from agrnav.sim.episode_config import EpisodeConfig
     from agrnav.sim.loop_data import LoopDataConfig, episode_specs, generate_loop_dataset
     from agrnav.sim.methods import limit_threads
 
     cfg = LoopDataConfig(worlds=tuple(args.worlds), methods=tuple(args.methods), train_episodes=args.train_episodes,
                          valid_episodes=args.valid_episodes, test_episodes=args.test_episodes, seed=args.seed,
                          every=args.every, checkpoints_dir=args.checkpoints, fine_voxel_m=args.fine_voxel)
+    fields = field_flag_values(args)
+    episode_cfg = apply_fields(EpisodeConfig(), fields, "episode")
+    planner_cfg = apply_fields(PlannerConfig(), fields, "planner")
     limit_threads(1)
     frames = [0]
     with tqdm(total=len(episode_specs(cfg)), desc="loop episodes", unit="episode") as bar:
@@ -43,13 +49,14 @@ def _cmd_data_loop(args) -> int:
             frames[0] += n
             bar.update(1)
 
-        out = generate_loop_dataset(args.out, cfg, resume=args.resume, progress=progress)
+        out = generate_loop_dataset(args.out, cfg, resume=args.resume, progress=progress, episode_cfg=episode_cfg,
+                                    planner_cfg=planner_cfg)
     print(f"wrote {frames[0]} frames in this run; index: {out}")
     return 0
 
 
-def _add_data_commands(sub) -> None:
-    """`agrnav data synth | loop`."""
+def _add_data_commands(sub, config_flags: bool = True) -> None:
+    """`agrnav data synth | loop`; `config_flags` as in `build_parser`."""
     data = sub.add_parser("data", help="datasets").add_subparsers(dest="data_command", metavar="SUBCOMMAND")
     p = data.add_parser("synth", help="generate a synthetic scene-completion dataset in SemanticKITTI format")
     p.add_argument("--out", required=True, help="output root (sequences/NN/voxels/ and index.json go here)")
@@ -82,4 +89,11 @@ def _add_data_commands(sub) -> None:
                         "map's voxels: training data of the fine head, `agrnav ssc train-fine`)")
     p.add_argument("--resume", action="store_true", help="continue a stopped run in --out (same settings)")
     _add_plugin_flag(p)
+    if config_flags:  # the episodes' and planner's settings as in `agrnav bench` (--episode.* / --planner.*)
+        from agrnav.config import add_field_flags
+        from agrnav.planning.planner import PlannerConfig
+        from agrnav.sim.episode_config import EpisodeConfig
+
+        add_field_flags(p, EpisodeConfig, "episode")
+        add_field_flags(p, PlannerConfig, "planner")
     p.set_defaults(func=_cmd_data_loop)

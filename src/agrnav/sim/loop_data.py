@@ -160,17 +160,22 @@ def _write_index(path: Path, index: dict) -> None:
 
 def generate_loop_dataset(out_dir, cfg: LoopDataConfig | None = None, resume: bool = False,
                           progress: Callable[[EpisodeSpec, int], object] | None = None,
-                          episode_cfg=None) -> Path:
+                          episode_cfg=None, planner_cfg=None) -> Path:
     """Run and record the episodes of `cfg` into `out_dir` (see module doc); returns index.json's path.
 
-    A folder that already holds a dataset is an error unless `resume` (then its config must equal
-    `cfg` and the episodes it lists are skipped). `progress(spec, frames_written)` is called after
-    each episode. `episode_cfg` (EpisodeConfig) defaults to the benchmark's.
+    A folder that already holds a dataset is an error unless `resume` (then its config, episode config and
+    planner config must equal these and the episodes it lists are skipped). `progress(spec, frames_written)` is
+    called after each episode. `episode_cfg` (EpisodeConfig) and `planner_cfg` (PlannerConfig, the methods on the
+    kinodynamic planner; `fan` keeps its own) default to the benchmark's.
     """
+    from agrnav.planning.planner import PlannerConfig
     from agrnav.sim.episode import EpisodeConfig
 
     cfg = cfg or LoopDataConfig()
     episode_cfg = episode_cfg or EpisodeConfig()
+    planner_cfg = planner_cfg or PlannerConfig()
+    configs = {"config": (LoopDataConfig(), cfg), "episode_config": (EpisodeConfig(), episode_cfg),
+               "planner_config": (PlannerConfig(), planner_cfg)}
     out = Path(out_dir)
     index_path = out / "index.json"
     if index_path.exists() or (out / "sequences").exists():
@@ -178,17 +183,24 @@ def generate_loop_dataset(out_dir, cfg: LoopDataConfig | None = None, resume: bo
             raise BadArgumentError(f"generate_loop_dataset.out_dir: expected a new or empty folder, found an "
                                    f"existing dataset in {out} (resume=True continues it)")
         index = _read_index(index_path)
-        if {**to_dict(LoopDataConfig()), **index["config"]} != to_dict(cfg):  # fields added since: defaults
-            raise BadArgumentError(f"generate_loop_dataset: {index_path} was written with config {index['config']}, "
-                                   f"expected the same to resume, found {to_dict(cfg)}")
+        as_json = lambda c: json.loads(json.dumps(to_dict(c)))  # noqa: E731 (JSON's string keys, as the index)
+        for key, (default, given) in configs.items():
+            # fields added since the folder was written, and a config it does not record (older folders): defaults
+            written, found = {**as_json(default), **index.get(key, {})}, as_json(given)
+            changed = sorted(k for k in written.keys() | found.keys() if written.get(k) != found.get(k))
+            if changed:
+                raise BadArgumentError(
+                    f"generate_loop_dataset: {index_path} was written with {key} "
+                    f"{ {k: written.get(k) for k in changed} }, expected the same to resume, found "
+                    f"{ {k: found.get(k) for k in changed} } (differs in {changed})")
     else:
         out.mkdir(parents=True, exist_ok=True)
         save_yaml(cfg, out / "loop_config.yaml")
-        index = {"format": INDEX_FORMAT, "config": to_dict(cfg), "episode_config": to_dict(episode_cfg),
+        index = {"format": INDEX_FORMAT, **{key: to_dict(given) for key, (_d, given) in configs.items()},
                  "episodes": [], "frames": [],
                  "splits": {s: [seq] for s, (seq, _) in SPLITS.items()}}
     with FolderLock(out / ".lock"):
-        return _run(out, index_path, index, cfg, episode_cfg, progress)
+        return _run(out, index_path, index, cfg, episode_cfg, planner_cfg, progress)
 
 
 def _drop_orphans(out: Path, counters: dict[str, int]) -> None:
@@ -201,9 +213,10 @@ def _drop_orphans(out: Path, counters: dict[str, int]) -> None:
                         f.unlink()
 
 
-def _run(out: Path, index_path: Path, index: dict, cfg: LoopDataConfig, episode_cfg, progress) -> Path:
+def _run(out: Path, index_path: Path, index: dict, cfg: LoopDataConfig, episode_cfg, planner_cfg, progress
+         ) -> Path:
     from agrnav.sim.episode import run_episode
-    from agrnav.sim.methods import make_method
+    from agrnav.sim.methods import make_method, planner_config_for
     from agrnav.world.generators import make_world
 
     done = {e["key"] for e in index["episodes"]}
@@ -216,7 +229,8 @@ def _run(out: Path, index_path: Path, index: dict, cfg: LoopDataConfig, episode_
         if spec.key in done:
             continue
         if spec.method not in methods:
-            methods[spec.method] = make_method(spec.method, checkpoints_dir=cfg.checkpoints_dir)
+            methods[spec.method] = make_method(spec.method, checkpoints_dir=cfg.checkpoints_dir,
+                                               planner_config=planner_config_for(spec.method, planner_cfg))
         seq = SPLITS[spec.split][0]
         vdir = out / "sequences" / seq / "voxels"
         records: list[dict] = []

@@ -115,6 +115,12 @@ def make_method(name: str, checkpoints_dir: str | Path | None = None, predictor:
                            **extra)
 
 
+def planner_config_for(name: str, planner_config: Any) -> Any:
+    """The planner config that method `name` is built with from a run's `PlannerConfig`: the config itself for the
+    methods on the kinodynamic planner, None (its own FanConfig defaults) for `fan`, whose planner is another one."""
+    return None if name == "fan" else planner_config
+
+
 def shipped_checkpoints_dir() -> Path:
     """The package's checkpoints folder (agrnav/checkpoints), holding sconet/ and opnet/."""
     import agrnav
