@@ -245,6 +245,37 @@ def test_the_folder_gets_provenance_and_an_earlier_replay_is_never_overwritten(r
     assert len(read_provenance(tmp_path / "o")["runs"]) == 2
 
 
+def test_episode_and_planner_flags_reach_the_window_and_the_planner(rec, replays, tmp_path, capsys, monkeypatch):
+    import agrnav.sim.methods as methods
+    from agrnav.planning.planner import PlannerConfig
+
+    built = []
+    real = methods.make_method
+    monkeypatch.setattr(methods, "make_method", lambda name, **kw: built.append(kw) or real(name, **kw))
+    lead = 2.0
+    argv = ["replay", str(rec["bags"]["ros1"]), "--depth-topic", R.DEPTH_TOPIC, "--odom-topic", R.ODOM_TOPIC,
+            "--camera-info-topic", R.INFO_TOPIC, "--goal", *map(str, GOAL), "--out", str(tmp_path / "o"),
+            "--map-bounds", *map(str, BOUNDS), "--perception-dtype", "fp32", "--episode.window-lead-m", str(lead),
+            "--planner.search.horizon-m", "7"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["episode_config"]["window_lead_m"] == lead
+    assert summary["planner_config"]["search"]["horizon_m"] == 7.0
+    assert built[-1]["planner_config"].search.horizon_m == 7.0 and isinstance(built[-1]["planner_config"],
+                                                                               PlannerConfig)
+    # the same calls as the default replay, each window moved `lead` towards the goal (to the lattice's voxel)
+    led = json.loads((tmp_path / "o" / "predictions" / "index.json").read_text())["calls"]
+    base = json.loads((replays["ros1"][0] / "predictions" / "index.json").read_text())["calls"]
+    assert len(led) == len(base) >= 2
+    voxel = EpisodeConfig().window_voxel_m
+    for a, b in zip(led, base, strict=True):
+        robot = np.array([b["pose"]["x_m"], b["pose"]["y_m"]])
+        to_goal = (np.array(GOAL[:2]) - robot) / np.linalg.norm(np.array(GOAL[:2]) - robot)
+        shift = np.array(a["window"]["origin_m"][:2]) - np.array(b["window"]["origin_m"][:2])
+        assert np.all(np.abs(shift - lead * to_goal) <= voxel + 1e-9), (shift, lead * to_goal)
+
+
 def test_pose_stamped_poses_and_flag_intrinsics_give_the_same_map(rec, tmp_path):
     bag = R.write_recording(tmp_path / "ps.bag", 1, R.recording_messages(rec["frames"], 1, pose_type="pose"))
     fx, fy, cx, cy, _, _ = R.ros_intrinsics()

@@ -211,3 +211,20 @@ def test_bad_flag_values_are_named(tmp_path, frames, capsys):
     assert "expected a whole number >= 1, found 0" in capsys.readouterr().err
     err = _error(_argv(bag, tmp_path / "o") + ["--map-bounds", "5", "0", "-5", "1"], capsys)
     assert "expected XMIN < XMAX and YMIN < YMAX, found [5.0, 0.0, -5.0, 1.0]" in err
+    err = _error(_argv(bag, tmp_path / "o", "--episode.window-lead-m", "-1"), capsys)
+    assert "window_lead_m" in err and "-1" in err
+    with pytest.raises(SystemExit):
+        main(_argv(bag, tmp_path / "o", "--planner.search.no-such-field", "1"))
+    assert "unrecognized arguments: --planner.search.no-such-field" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # refused before the output folder is made
+
+
+def test_settings_of_the_wrong_kind_are_named(tmp_path, frames):
+    from agrnav.errors import BadArgumentError
+    from agrnav.replay import ReplaySettings, replay
+
+    bag = _bag(tmp_path, frames)
+    s = ReplaySettings(str(bag), "/depth", "/odom", (1.0, 0.0, 0.0), str(tmp_path / "o"), intrinsics=(1, 1, 1, 1),
+                       episode={"window_lead_m": 2.0})
+    with pytest.raises(BadArgumentError, match=r"ReplaySettings\.episode: expected None or EpisodeConfig, found dict"):
+        replay(s)

@@ -24,9 +24,9 @@ from agrnav.errors import AgrnavError
 
 
 def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
-    """The `agrnav` parser; `config_flags=False` leaves out the generated setting flags of `agrnav bench` and
-    `agrnav data loop` (~100; building them imports the planner) and `agrnav ssc train` (building them imports
-    torch), for a command line that is none of these."""
+    """The `agrnav` parser; `config_flags=False` leaves out the generated setting flags of `agrnav bench`,
+    `agrnav replay` and `agrnav data loop` (~100; building them imports the planner) and `agrnav ssc train`
+    (building them imports torch), for a command line that is none of these."""
     parser = argparse.ArgumentParser(prog="agrnav", description="Air-ground robot navigation in occlusion-prone "
                                      "places: scene completion, map update, planning, benchmark.")
     parser.add_argument("--version", action="version", version=f"agrnav {__version__}")
@@ -34,7 +34,7 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
     _add_data_commands(sub, config_flags)
     _add_ssc_commands(sub, config_flags)
     _add_predict_command(sub)
-    _add_replay_command(sub)
+    _add_replay_command(sub, config_flags)
     _add_plan_command(sub)
     _add_run_commands(sub, config_flags)
     return parser
@@ -42,7 +42,8 @@ def build_parser(config_flags: bool = True) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(config_flags=argv[:1] == ["bench"] or argv[:2] in (["ssc", "train"], ["data", "loop"]))
+    parser = build_parser(config_flags=argv[:1] in (["bench"], ["replay"])
+                          or argv[:2] in (["ssc", "train"], ["data", "loop"]))
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         # `agrnav`, `agrnav data`, `agrnav ssc`: show the help of the level reached.

@@ -21,6 +21,7 @@ def _cmd_predict(args) -> int:
 # ----- agrnav replay -----------------------------------------------------------------------------
 def _cmd_replay(args) -> int:
     _load_plugins(args)
+    from agrnav.config import apply_fields, field_flag_values
     from agrnav.replay import ReplaySettings, replay
 
     given = [n for n in ("fx", "fy", "cx", "cy") if getattr(args, n) is not None]
@@ -28,6 +29,17 @@ def _cmd_replay(args) -> int:
         missing = [f"--{n}" for n in ("fx", "fy", "cx", "cy") if getattr(args, n) is None]
         raise BadArgumentError(f"intrinsics: expected all of --fx --fy --cx --cy (or --camera-info-topic), found "
                                f"{missing} missing")
+    fields = field_flag_values(args)
+
+    def _given_fields(values: dict, prefix: str):
+        """The config of `prefix`'s flags (--episode.* / --planner.*) over its defaults; None when none is given."""
+        if not any(k.startswith(prefix + ".") for k in values):
+            return None
+        from agrnav.planning.planner import PlannerConfig
+        from agrnav.sim.episode_config import EpisodeConfig
+
+        return apply_fields({"episode": EpisodeConfig, "planner": PlannerConfig}[prefix](), values, prefix)
+
     settings = ReplaySettings(
         bag=args.bag, depth_topic=args.depth_topic, odom_topic=args.odom_topic, goal_m=tuple(args.goal),
         out_dir=args.out, camera_info_topic=args.camera_info_topic,
@@ -37,7 +49,7 @@ def _cmd_replay(args) -> int:
         pose_tolerance_s=args.pose_tolerance_s, camera_offset_m=tuple(args.camera_offset) if args.camera_offset
         else None, camera_pitch_rad=args.camera_pitch, pixel_stride=args.pixel_stride,
         map_bounds_m=tuple(args.map_bounds) if args.map_bounds else None, clock=args.clock, overwrite=args.overwrite,
-        rerun=args.rerun)
+        rerun=args.rerun, episode=_given_fields(fields, "episode"), planner=_given_fields(fields, "planner"))
     from tqdm import tqdm
 
     bar = None
@@ -74,8 +86,8 @@ def _add_predict_command(sub) -> None:
 
 
 
-def _add_replay_command(sub) -> None:
-    """`agrnav replay`."""
+def _add_replay_command(sub, config_flags: bool = True) -> None:
+    """`agrnav replay`; `config_flags` as in `build_parser`."""
     p = sub.add_parser("replay", help="a recorded ROS 1 / ROS 2 bag or MCAP file (depth + odometry) through the "
                                       "mapping, the method's network and its planner, frame by frame (no ROS)")
     p.add_argument("bag", help="a ROS 1 .bag file, a ROS 2 bag folder (sqlite3 or mcap) or a ROS 2 .mcap file")
@@ -120,4 +132,11 @@ def _add_replay_command(sub) -> None:
                    "predicted voxels, plans over time) to this file; open it with `rerun FILE.rrd` (optional extra "
                    "viewer)")
     _add_plugin_flag(p)
+    if config_flags:  # the simulator's episode and planner settings, as in `agrnav bench` (--episode.* / --planner.*)
+        from agrnav.config import add_field_flags
+        from agrnav.planning.planner import PlannerConfig
+        from agrnav.sim.episode_config import EpisodeConfig
+
+        add_field_flags(p, EpisodeConfig, "episode")
+        add_field_flags(p, PlannerConfig, "planner")
     p.set_defaults(func=_cmd_replay)

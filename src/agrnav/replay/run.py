@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agrnav.config import to_dict
 from agrnav.errors import BadArgumentError, BadInputFileError
 from agrnav.replay.frames import CameraMount, DepthRays, PixelCounts, PoseTrack, yaw_of
 from agrnav.replay.inputs import _first_frame, _intrinsics, _map_grid, _poses, _stamp
@@ -77,7 +78,7 @@ def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
     """
     from agrnav.config import replace
     from agrnav.sim.episode_config import EpisodeConfig
-    from agrnav.sim.methods import make_method
+    from agrnav.sim.methods import make_method, planner_config_for
 
     s = settings
     _check(s)
@@ -86,7 +87,7 @@ def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
 
         check_target(s.rerun)
     t_wall0 = time.perf_counter()
-    base = EpisodeConfig()
+    base = s.episode if s.episode is not None else EpisodeConfig()
     mount = CameraMount(s.camera_offset_m if s.camera_offset_m is not None else (0.0, 0.0, base.camera_height_m),
                         _finite(s.camera_pitch_rad, "--camera-pitch"))
     with Recording(s.bag) as rec:
@@ -114,6 +115,7 @@ def replay(settings: ReplaySettings, predictor=None, progress=None) -> dict:
                                       " (the map covers the recorded poses and the sensor's range around them; "
                                       "--map-bounds XMIN YMIN XMAX YMAX sets it)"))
         method = make_method(s.method, checkpoints_dir=s.checkpoints_dir, predictor=predictor,
+                             planner_config=planner_config_for(s.method, s.planner),
                              perception_dtype=s.perception_dtype)
         if getattr(method.predictor, "needs_world", False):
             raise BadArgumentError(f"--method {s.method}: expected a method that does not read the simulator's "
@@ -371,6 +373,8 @@ class _Run:
             "frame_period_s": self.cfg.camera_period_s,
             "evidence_frames_per_frame": self.cfg.evidence_rate_hz * self.cfg.camera_period_s,
             "perceive_every_s": self.cfg.perception_period_s, "plan_every_s": self.cfg.replan_period_s,
+            "episode_config": to_dict(self.cfg),
+            "planner_config": None if s.planner is None else to_dict(s.planner),
             "perception_calls": len(self.calls),
             "plans": {"total": self.n_plans, "by_status": dict(sorted(self.statuses.items())),
                       "fallback": self.n_fallback},

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +40,10 @@ class ReplaySettings:
     clock: str = "header"
     overwrite: bool = False
     rerun: str | None = None           # also write a Rerun recording (.rrd) of the replay (the viewer extra)
+    # the simulator's episode settings (EpisodeConfig; None: its defaults): window, update rule, confidence, maps.
+    # The camera period is always the recording's; plan_every_s / perceive_every_s, when given, set the two periods
+    episode: Any = None
+    planner: Any = None                # the planner's settings (PlannerConfig; None: the method's defaults)
 
 
 def _finite(v, what: str, positive: bool = False) -> float:
@@ -55,6 +60,14 @@ def _whole(v, what: str, least: int = 1) -> int:
 
 
 def _check(s: ReplaySettings) -> None:
+    from agrnav.planning.planner import PlannerConfig
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    for name, cls in (("episode", EpisodeConfig), ("planner", PlannerConfig)):
+        v = getattr(s, name)
+        if v is not None and not isinstance(v, cls):
+            raise BadArgumentError(f"ReplaySettings.{name}: expected None or {cls.__name__}, found "
+                                   f"{type(v).__name__}")
     g = s.goal_m
     if not (isinstance(g, (tuple, list)) and len(g) == 3):
         raise BadArgumentError(f"--goal X Y Z: expected 3 numbers, found {g!r}")
