@@ -10,9 +10,10 @@ recall without guessing; the issue's in-loop target (recall >= 0.5 on never-obse
 share to be >= 0.5 or the network to predict unseen obstacles.
 
 With `--checkpoint`, the network's recall on both kinds and its precision on never-observed voxels are printed
-too (argmax, and at `--confidence` on p(occupied), the simulator's `prediction_min_confidence`).
+too (argmax, and at `--confidence` on p(occupied), the simulator's `prediction_min_confidence`), and with `--curve`
+the precision and recall on never-observed voxels per world at each of the listed thresholds on p(occupied).
 
-    python benchmarks/recall_ceiling.py DATA [--sequence 11] [--checkpoint CKPT] [--confidence 0.8]
+    python benchmarks/recall_ceiling.py DATA [--sequence 11] [--checkpoint CKPT] [--confidence 0.8] [--curve 0.3,0.5]
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def main() -> None:
     ap.add_argument("--checkpoint", help="checkpoint folder: also the network's recall on both kinds")
     ap.add_argument("--confidence", type=float, default=0.8, help="p(occupied) threshold (default 0.8)")
     ap.add_argument("--floor-layers", type=int, default=1)
+    ap.add_argument("--curve", default="", help="comma-separated p(occupied) thresholds (with --checkpoint)")
     args = ap.parse_args()
     root = Path(args.data)
     index = json.loads((root / "index.json").read_text())
@@ -63,6 +65,9 @@ def main() -> None:
             "tp_c")
     sums: dict[str, dict[str, int]] = defaultdict(lambda: dict.fromkeys(keys, 0))
     nf = args.floor_layers
+    curve = [float(t) for t in args.curve.split(",") if t]
+    # world -> threshold -> [predicted never-observed, of them truly occupied, never-observed truly occupied]
+    pr: dict[str, dict[float, list[int]]] = defaultdict(lambda: {t: [0, 0, 0] for t in curve})
     for r in frames:
         shape = tuple(r["grid"]["shape"])
         fr = read_frame(root / "sequences" / args.sequence / "voxels", r["frame_id"], shape, require_labels=True)
@@ -82,6 +87,12 @@ def main() -> None:
             p_occ, _ = pred.predict_proba(fr.input, free)
             conf = p_occ >= args.confidence
             unobs = fr.occluded & scored
+            for t in curve:
+                c = pr[r["world"]][t]
+                hit = (p_occ >= t) & unobs
+                c[0] += int(hit.sum())
+                c[1] += int((hit & truth).sum())
+                c[2] += int((unobs & truth).sum())
             for suffix, p in (("", occ), ("_c", conf)):
                 s["hit_att" + suffix] += int((p & att).sum())
                 s["hit_un" + suffix] += int((p & hidden & ~att).sum())
@@ -107,6 +118,12 @@ def main() -> None:
                         f"{f(s['hit_att' + suffix], s['attached']):>15.1f}{f(s['hit_un' + suffix], un):>13.1f}"
                         f"{f(s['tp' + suffix], s['pos' + suffix]):>13.1f}")
         print(row)
+    if curve and pred is not None:
+        print(f"\n{'world':<18}{'threshold':>10}{'precision %':>13}{'recall %':>10}")
+        for world in sorted(pr):
+            for t in curve:
+                npos, tp, ntrue = pr[world][t]
+                print(f"{world:<18}{t:>10.2f}{f(tp, npos):>13.1f}{f(tp, ntrue):>10.1f}")
 
 
 if __name__ == "__main__":
