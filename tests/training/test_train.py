@@ -311,7 +311,7 @@ def test_evaluate_checkpoint_writes_prediction_files(tiny_data, tmp_path):
     assert from_files["metrics"]["miou"] == pytest.approx(res["metrics"]["miou"])
 
 
-@pytest.mark.parametrize("damage", ["state_truncated", "state_foreign", "weights_garbage"])
+@pytest.mark.parametrize("damage", ["state_truncated", "state_foreign", "old_state_weights_garbage"])
 def test_resume_over_a_damaged_last_folder_is_an_error_naming_the_file(tiny_data, tmp_path, damage):
     from agrnav.errors import BadInputFileError
 
@@ -323,13 +323,87 @@ def test_resume_over_a_damaged_last_folder_is_an_error_naming_the_file(tiny_data
     elif damage == "state_foreign":
         target = last / "trainer_state.pt"
         torch.save({"epoch": 1}, target)
-    else:
+    else:  # a state of an earlier version (no weights of its own) resumes from last/'s weights: garbage there
+        state = torch.load(last / "trainer_state.pt", weights_only=True)
+        torch.save({k: v for k, v in state.items() if k not in ("model", "row", "info")}, last / "trainer_state.pt")
         target = last / "model.safetensors"
         target.write_bytes(b"not a safetensors file")
     before = target.read_bytes()
     with pytest.raises(BadInputFileError, match=str(target)):
         train(tiny_cfg(tiny_data, out, "resume=true", "epochs=2", "max_steps_per_epoch=1"))
     assert target.read_bytes() == before  # nothing of the previous run was touched
+
+
+def _same_run(a, b):
+    """The same epochs, losses, scores and final weights (wall-clock fields aside), and a metrics.csv row per
+    log row."""
+    import csv
+
+    from safetensors.torch import load_file
+
+    assert _strip_times(a) == _strip_times(b)
+    with (b / "metrics.csv").open() as f:
+        assert [int(r["epoch"]) for r in csv.DictReader(f)] == [r["epoch"] for r in read_train_log(b)]
+    wa, wb = load_file(str(a / "last" / "model.safetensors")), load_file(str(b / "last" / "model.safetensors"))
+    assert wa.keys() == wb.keys()
+    for k in wa:
+        torch.testing.assert_close(wb[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
+
+
+def _strip_times(out):
+    """The log with its wall-clock fields set to 0 (they differ between two runs of the same work)."""
+    rows = read_train_log(out)
+    for r in rows:
+        for k in [k for k in r if "time" in k or k.endswith("_s")]:
+            r[k] = 0
+    return rows
+
+
+def test_a_run_killed_after_its_trainer_state_resumes_to_the_uninterrupted_run(tiny_data, tmp_path):
+    # Killed right after the epoch-2 state was written, before its copies (last/ and the log row): the state is
+    # the resume point, and the resumed run writes the copies from it.
+    import shutil
+
+    straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
+    killed = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1"))
+    shutil.copy(straight / "last" / "trainer_state.pt", killed / "last" / "trainer_state.pt")
+    assert len(read_train_log(killed)) == 1
+    resumed = train(tiny_cfg(tiny_data, killed, "epochs=2", "resume=true"))
+    assert [r["epoch"] for r in read_train_log(resumed)] == [1, 2]
+    assert read_train_log(resumed)[1] == read_train_log(straight)[1]  # the state's own row, times included
+    _same_run(straight, resumed)
+    info = json.loads((resumed / "last" / "train_state.json").read_text())
+    assert info == json.loads((straight / "last" / "train_state.json").read_text())
+
+
+def test_a_kill_while_the_trainer_state_is_written_keeps_the_previous_epoch(tiny_data, tmp_path, monkeypatch):
+    import agrnav.training.train_state as ts
+
+    straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
+    real_replace, calls = ts.os.replace, []
+
+    def dies_on_the_second_state(src, dst):
+        calls.append(dst)
+        if str(dst).endswith("trainer_state.pt") and sum(str(c).endswith("trainer_state.pt") for c in calls) == 2:
+            raise KeyboardInterrupt  # the process dies with the new state half written in the temporary
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(ts.os, "replace", dies_on_the_second_state)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=2"))
+    monkeypatch.undo()
+    b = tmp_path / "b"
+    assert torch.load(b / "last" / "trainer_state.pt", weights_only=True)["epoch"] == 1  # the previous one, whole
+    resumed = train(tiny_cfg(tiny_data, b, "epochs=2", "resume=true"))
+    _same_run(straight, resumed)
+
+
+def test_a_damaged_last_copy_is_written_again_from_the_trainer_state(tiny_data, tmp_path):
+    straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
+    out = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1"))
+    (out / "last" / "model.safetensors").write_bytes(b"not a safetensors file")
+    resumed = train(tiny_cfg(tiny_data, out, "epochs=2", "resume=true"))
+    _same_run(straight, resumed)  # the weights of last/ readable again, and the uninterrupted run's
 
 
 def test_init_from_starts_at_the_checkpoint_and_refuses_another_model(tiny_data, tmp_path):

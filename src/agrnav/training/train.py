@@ -67,6 +67,8 @@ from agrnav.training.train_state import (
     is_better,
     model_num_classes,
     read_train_log,
+    reconcile_run,
+    save_trainer_state,
 )
 
 
@@ -208,6 +210,8 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     if cfg.resume:
         start_epoch, global_step, elapsed_before, best_value = _resume_state(last_dir, state_path, model, optimizer,
                                                                              scheduler, ctx.device)
+        if ctx.is_main:
+            reconcile_run(out, state_path, model, cfg, model_kwargs)
 
     net = model
     if ctx.distributed:
@@ -300,10 +304,14 @@ def _save_epoch(out: Path, row: dict, value: float, best_value: float | None, im
                                                                           VALIDATION_EXTRA_KEYS))}}
     if improved:
         _save(model, cfg, model_kwargs, out / "best", info)
+    # The resume point first, in one file written whole (weights, optimizer, scheduler, the epoch's log row): a run
+    # killed at any moment resumes from the last complete epoch; `last/` and the log are copies of it
+    # (train_state.save_trainer_state, _resume_state reconciles them).
+    save_trainer_state(out / "last" / "trainer_state.pt", {
+        "epoch": row["epoch"], "global_step": row["global_step"], "elapsed_s": elapsed(), "best_value": best_value,
+        "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+        "model": {k: v.detach().to("cpu") for k, v in model.state_dict().items()}, "row": row, "info": info})
     _save(model, cfg, model_kwargs, out / "last", info)
-    torch.save({"epoch": row["epoch"], "global_step": row["global_step"], "elapsed_s": elapsed(),
-                "best_value": best_value, "optimizer": optimizer.state_dict(),
-                "scheduler": scheduler.state_dict()}, out / "last" / "trainer_state.pt")
     _write_log(out, row)
     if writer is not None:
         tb_log.write_row(writer, row)

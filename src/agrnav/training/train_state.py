@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import torch
@@ -111,14 +112,20 @@ def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler,
     nothing of the previous run is changed."""
     from safetensors.torch import load_file
 
-    weights = last_dir / "model.safetensors"
     try:
-        model.load_state_dict(load_file(str(weights), device=str(device)), strict=True)
+        state = torch.load(state_path, map_location=device, weights_only=True)
+    except Exception as e:  # noqa: BLE001 - a torn, truncated or foreign trainer state
+        raise BadInputFileError(f"{state_path}: expected the trainer state written by this trainer, found a file "
+                                f"that cannot be read ({type(e).__name__}: {e})") from None
+    # The weights of the state's own epoch; a state of an earlier version holds none: those of last/ then
+    weights = state_path if isinstance(state, dict) and "model" in state else last_dir / "model.safetensors"
+    try:
+        model.load_state_dict(state["model"] if weights == state_path
+                              else load_file(str(weights), device=str(device)), strict=True)
     except Exception as e:  # noqa: BLE001 - any failure to read the weights is the file's fault
         raise BadInputFileError(f"{weights}: expected the weights of the run being resumed, found a file that "
                                 f"cannot be loaded ({type(e).__name__}: {e})") from None
     try:
-        state = torch.load(state_path, map_location=device, weights_only=True)
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         out = (int(state["epoch"]), int(state["global_step"]), float(state["elapsed_s"]),
@@ -144,6 +151,35 @@ def _init_weights(model: torch.nn.Module, cfg: TrainConfig, model_kwargs: dict) 
     model.load_state_dict(init.state_dict(), strict=True)
 
 
+def save_trainer_state(path: Path, state: dict) -> None:
+    """Write the resume point `state` to `path` whole or not at all (a temporary, then a rename): a run killed
+    while it writes keeps the previous epoch's state."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def reconcile_run(out: Path, state_path: Path, model, cfg: TrainConfig, model_kwargs: dict) -> None:
+    """After loading the resume point: make `last/` and the log agree with it. `last/` is written again from the
+    loaded `model` (a run killed after the state but before this copy, or a damaged copy); the state's log row is
+    added when the log lacks it, and rows of epochs past the state (none with this trainer's order) are dropped.
+    A state of an earlier version (without its row) leaves both as they are."""
+    state = torch.load(state_path, map_location="cpu", weights_only=True)
+    if "row" not in state:
+        return
+    epoch = int(state["epoch"])
+    _save(model, cfg, model_kwargs, out / "last", state["info"])  # a copy; also mends a damaged one
+    log = out / "train_log.jsonl"
+    rows = read_train_log(out) if log.is_file() else []
+    kept = [r for r in rows if r["epoch"] < epoch] + [state["row"]]
+    if kept != rows:
+        log.unlink(missing_ok=True)
+        (out / "metrics.csv").unlink(missing_ok=True)
+        for r in kept:
+            _write_log(out, r)
+
+
 def _write_log(out: Path, row: dict) -> None:
     with (out / "train_log.jsonl").open("a") as f:
         f.write(json.dumps(row) + "\n")
@@ -165,4 +201,5 @@ def read_train_log(out_dir: str | Path) -> list[dict]:
     return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
 
 
-__all__ = ["VALIDATION_EXTRA_KEYS", "build_train_model", "is_better", "model_num_classes", "read_train_log"]
+__all__ = ["VALIDATION_EXTRA_KEYS", "build_train_model", "is_better", "model_num_classes", "read_train_log",
+           "reconcile_run", "save_trainer_state"]
