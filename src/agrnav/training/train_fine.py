@@ -161,6 +161,7 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
     """Train the head of `cfg` (see module doc); returns the output folder."""
     from agrnav.perception.checkpoint import save_checkpoint
     from agrnav.perception.predictor import Predictor
+    from agrnav.training.train_state import save_trainer_state
 
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
@@ -215,8 +216,8 @@ def train_fine(cfg: FineTrainConfig, resume: bool = False, log=print) -> Path:
                 best = iou
                 save(out / "best", m)
             save(out / "last", m)
-            torch.save({"head": head.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                        "elapsed_s": elapsed(), "best": best}, state_path)
+            save_trainer_state(state_path, {"head": head.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                                            "elapsed_s": elapsed(), "best": best})  # whole or not at all
             losses = []
             if done:
                 return out
