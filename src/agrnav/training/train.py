@@ -306,7 +306,7 @@ def _save_epoch(out: Path, row: dict, value: float, best_value: float | None, im
         _save(model, cfg, model_kwargs, out / "best", info)
     # The resume point first, in one file written whole (weights, optimizer, scheduler, the epoch's log row): a run
     # killed at any moment resumes from the last complete epoch; `last/` and the log are copies of it
-    # (train_state.save_trainer_state, _resume_state reconciles them).
+    # (train_state.save_trainer_state; on resume train_state.reconcile_run writes them again from it).
     save_trainer_state(out / "last" / "trainer_state.pt", {
         "epoch": row["epoch"], "global_step": row["global_step"], "elapsed_s": elapsed(), "best_value": best_value,
         "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
