@@ -37,6 +37,9 @@ def test_data_loop_records_episodes_and_resumes(tmp_path, capsys):
     assert main(args) == 0
     index = json.loads((tmp_path / "index.json").read_text())
     assert index["episode_config"]["timeout_s"] == 6.0 and index["planner_config"]["search"]["horizon_m"] == 7.0
+    from agrnav.sim.methods import SIM_AIR_HEURISTIC  # the flag lands on the simulator's planner, as in agrnav bench
+
+    assert index["planner_config"]["search"]["air_heuristic"] == SIM_AIR_HEURISTIC
     assert [e["key"] for e in index["episodes"]] == ["train/corridor/zhang/10000000"]
     n = len(index["frames"])
     assert n >= 2 and len(list((tmp_path / "sequences" / "00" / "voxels").glob("*.free"))) == n

@@ -264,6 +264,9 @@ def test_episode_and_planner_flags_reach_the_window_and_the_planner(rec, replays
     assert summary["planner_config"]["search"]["horizon_m"] == 7.0
     assert built[-1]["planner_config"].search.horizon_m == 7.0 and isinstance(built[-1]["planner_config"],
                                                                                PlannerConfig)
+    from agrnav.sim.methods import SIM_AIR_HEURISTIC  # over the simulator's planner, as in agrnav bench
+
+    assert built[-1]["planner_config"].search.air_heuristic == SIM_AIR_HEURISTIC
     # the same calls as the default replay, each window moved `lead` towards the goal (to the lattice's voxel)
     led = json.loads((tmp_path / "o" / "predictions" / "index.json").read_text())["calls"]
     base = json.loads((replays["ros1"][0] / "predictions" / "index.json").read_text())["calls"]

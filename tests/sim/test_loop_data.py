@@ -164,6 +164,11 @@ def test_an_index_written_before_planner_config_was_recorded_resumes_with_the_de
     cfg = LoopDataConfig(worlds=("square_room",), methods=("zhang",), train_episodes=1, valid_episodes=0)
     path = generate_loop_dataset(tmp_path, cfg, episode_cfg=SHORT)
     index = json.loads(path.read_text())
+    from agrnav.config import to_dict
+    from agrnav.sim.methods import sim_planner_base
+
+    # without a planner config the episodes ran on the simulator's, and the index says so
+    assert index["planner_config"] == json.loads(json.dumps(to_dict(sim_planner_base())))
     del index["planner_config"]  # as the loop datasets of earlier versions were written
     path.write_text(json.dumps(index))
     generate_loop_dataset(tmp_path, cfg, resume=True, episode_cfg=SHORT)  # the default planner: resumes

@@ -88,26 +88,35 @@ def test_shipped_checkpoints_are_one_channel_and_load_strictly_into_an_explicit_
         predictor.predict(np.zeros(cfg.grid_shape, bool), free=np.ones(cfg.grid_shape, bool))
 
 
+@pytest.fixture(scope="module")
+def loop_windows():
+    """The perception calls of one short test-seed corridor episode of `zhang` (the windows every loop-trained
+    checkpoint below is scored on), run once for the module."""
+    from agrnav.sim.episode import EpisodeConfig, run_episode
+    from agrnav.sim.methods import make_method
+    from agrnav.world.generators import TEST_SEED_BASE, make_world
+
+    samples = []
+    run_episode(make_world("corridor", TEST_SEED_BASE + 7), make_method("zhang"), EpisodeConfig(timeout_s=6.0),
+                recorder=samples.append)
+    return samples
+
+
 @pytest.mark.parametrize("folder,name,channels,floor", [
     ("checkpoints_loop", "sconet", 2, 0.74), ("checkpoints_loop", "lmscnet_ss", 2, 0.76),  # measured 0.872 / 0.894
     ("checkpoints_loop_b", "lmscnet_ss", 2, 0.76),  # measured 0.893
     ("checkpoints_loop_b_s1", "sconet", 2, 0.70), ("checkpoints_loop_b_s1", "lmscnet_ss", 2, 0.73),  # 0.826 / 0.862
     ("checkpoints_loop_b_1ch", "sconet", 1, 0.71), ("checkpoints_loop_b_1ch", "lmscnet_ss", 1, 0.73)])  # 0.832 / 0.855
-def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(folder, name, channels, floor):
+def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(folder, name, channels, floor, loop_windows):
     """benchmarks/checkpoints_loop*/ (in the repository, not the package): networks trained on the loop's own
     windows (2 channels, or the paper's 1), scored above the floor layer on windows of a short test-seed episode."""
     from agrnav.metrics import SSCMetrics
     from agrnav.perception import Predictor
-    from agrnav.sim.episode import EpisodeConfig, run_episode
-    from agrnav.sim.methods import make_method
-    from agrnav.world.generators import TEST_SEED_BASE, make_world
 
     d = Path(__file__).resolve().parents[2] / "benchmarks" / folder / name
     predictor = Predictor.from_checkpoint(d, expect_model=name)
     assert predictor.in_channels == channels
-    samples = []
-    run_episode(make_world("corridor", TEST_SEED_BASE + 7), make_method("zhang"), EpisodeConfig(timeout_s=6.0),
-                recorder=samples.append)
+    samples = loop_windows
     assert len(samples) >= 4
     metrics = SSCMetrics(20, floor_layers=1)
     for s in samples:
@@ -120,22 +129,16 @@ def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(folder, nam
     assert m["iou_above_floor"] > floor, m["iou_above_floor"]
 
 
-def test_loop_trained_opnet_keeps_its_occupancy_quality_on_loop_windows():
+def test_loop_trained_opnet_keeps_its_occupancy_quality_on_loop_windows(loop_windows):
     """benchmarks/checkpoints_loop/opnet (occupancy only): IoU of occupied above the floor layer on the windows of
     the same short test-seed episode (measured 0.877)."""
     from agrnav.perception import Predictor
-    from agrnav.sim.episode import EpisodeConfig, run_episode
-    from agrnav.sim.methods import make_method
-    from agrnav.world.generators import TEST_SEED_BASE, make_world
 
     d = Path(__file__).resolve().parents[2] / "benchmarks" / "checkpoints_loop" / "opnet"
     predictor = Predictor.from_checkpoint(d, expect_model="opnet")
     assert predictor.in_channels == 2 and not predictor.semantic
-    samples = []
-    run_episode(make_world("corridor", TEST_SEED_BASE + 7), make_method("zhang"), EpisodeConfig(timeout_s=6.0),
-                recorder=samples.append)
     tp = fp = fn = 0
-    for s in samples:
+    for s in loop_windows:
         occ, _ = predictor.predict(s.views.occupied, s.views.free)
         scored = s.views.inside.copy()
         scored[:, :, :1] = False

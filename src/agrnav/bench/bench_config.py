@@ -140,10 +140,10 @@ def bench_config_from_args(config_file=None, fields: dict[str, str] | None = Non
         cfg = dataclasses.replace(cfg, **changes)
     if fields:
         from agrnav.config import apply_fields
-        from agrnav.sim.methods import sim_planner_base
+        from agrnav.sim.methods import planner_from_fields
 
         cfg = dataclasses.replace(cfg, episode=apply_fields(cfg.episode, fields, "episode"))
-        if any(k.startswith("planner.") for k in fields):
-            base = cfg.planner if cfg.planner is not None else sim_planner_base()
-            cfg = dataclasses.replace(cfg, planner=apply_fields(base, fields, "planner"))
+        planner = planner_from_fields(fields, cfg.planner)
+        if planner is not None:
+            cfg = dataclasses.replace(cfg, planner=planner)
     return validate(cfg)

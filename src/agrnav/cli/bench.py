@@ -7,7 +7,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from agrnav.cli.common import _add_plugin_flag, _csv_list, _load_plugins, _print_json, _trial_list
+from agrnav.cli.common import _add_plugin_flag, _add_setting_flags, _csv_list, _load_plugins, _print_json, _trial_list
 from agrnav.config import field_flag_values
 
 
@@ -134,12 +134,7 @@ def _add_run_commands(sub, config_flags: bool = True) -> None:
     p.add_argument("--config", help="YAML BenchConfig; command-line flags override it")
     _add_plugin_flag(p)  # BenchConfig.plugins: loaded here and in every worker
     if config_flags:  # every episode and planner setting as a flag, generated from the dataclasses
-        from agrnav.config import add_field_flags
-        from agrnav.planning.planner import PlannerConfig
-        from agrnav.sim.episode_config import EpisodeConfig
-
-        add_field_flags(p, EpisodeConfig, "episode")
-        add_field_flags(p, PlannerConfig, "planner")
+        _add_setting_flags(p)
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("figures", help="draw a benchmark run's figures again from its saved traces, for chosen trials")

@@ -57,6 +57,17 @@ def _add_plugin_flag(p: argparse.ArgumentParser) -> None:
                         "register_model calls take effect (repeatable)")
 
 
+def _add_setting_flags(p: argparse.ArgumentParser) -> None:
+    """Every episode and planner setting as a flag (`--episode.*`, `--planner.*`), generated from the dataclasses
+    (`config.add_field_flags`); `agrnav bench`, `agrnav data loop` and `agrnav replay` take them."""
+    from agrnav.config import add_field_flags
+    from agrnav.planning.planner import PlannerConfig
+    from agrnav.sim.episode_config import EpisodeConfig
+
+    add_field_flags(p, EpisodeConfig, "episode")
+    add_field_flags(p, PlannerConfig, "planner")
+
+
 def _load_plugins(args) -> None:
     from agrnav.plugins import load_plugins
 

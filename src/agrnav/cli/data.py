@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from agrnav.cli.common import (
     _add_plugin_flag,
+    _add_setting_flags,
     _csv_list,
     _load_plugins,
     _nonnegative_int,
@@ -31,17 +32,16 @@ def _cmd_data_loop(args) -> int:
     from tqdm import tqdm
 
     from agrnav.config import apply_fields, field_flag_values
-    from agrnav.planning.planner import PlannerConfig
     from agrnav.sim.episode_config import EpisodeConfig
     from agrnav.sim.loop_data import LoopDataConfig, episode_specs, generate_loop_dataset
-    from agrnav.sim.methods import limit_threads
+    from agrnav.sim.methods import limit_threads, planner_from_fields
 
     cfg = LoopDataConfig(worlds=tuple(args.worlds), methods=tuple(args.methods), train_episodes=args.train_episodes,
                          valid_episodes=args.valid_episodes, test_episodes=args.test_episodes, seed=args.seed,
                          every=args.every, checkpoints_dir=args.checkpoints, fine_voxel_m=args.fine_voxel)
     fields = field_flag_values(args)
     episode_cfg = apply_fields(EpisodeConfig(), fields, "episode")
-    planner_cfg = apply_fields(PlannerConfig(), fields, "planner")
+    planner_cfg = planner_from_fields(fields)  # None: the simulator's
     limit_threads(1)
     frames = [0]
     with tqdm(total=len(episode_specs(cfg)), desc="loop episodes", unit="episode") as bar:
@@ -90,10 +90,5 @@ def _add_data_commands(sub, config_flags: bool = True) -> None:
     p.add_argument("--resume", action="store_true", help="continue a stopped run in --out (same settings)")
     _add_plugin_flag(p)
     if config_flags:  # the episodes' and planner's settings as in `agrnav bench` (--episode.* / --planner.*)
-        from agrnav.config import add_field_flags
-        from agrnav.planning.planner import PlannerConfig
-        from agrnav.sim.episode_config import EpisodeConfig
-
-        add_field_flags(p, EpisodeConfig, "episode")
-        add_field_flags(p, PlannerConfig, "planner")
+        _add_setting_flags(p)
     p.set_defaults(func=_cmd_data_loop)

@@ -3,7 +3,14 @@ the mapping, the network and the planner)."""
 
 from __future__ import annotations
 
-from agrnav.cli.common import _add_plugin_flag, _load_plugins, _positive_float, _positive_int, _print_json
+from agrnav.cli.common import (
+    _add_plugin_flag,
+    _add_setting_flags,
+    _load_plugins,
+    _positive_float,
+    _positive_int,
+    _print_json,
+)
 from agrnav.errors import BadArgumentError
 
 
@@ -29,17 +36,10 @@ def _cmd_replay(args) -> int:
         missing = [f"--{n}" for n in ("fx", "fy", "cx", "cy") if getattr(args, n) is None]
         raise BadArgumentError(f"intrinsics: expected all of --fx --fy --cx --cy (or --camera-info-topic), found "
                                f"{missing} missing")
+    from agrnav.sim.episode_config import EpisodeConfig
+    from agrnav.sim.methods import planner_from_fields
+
     fields = field_flag_values(args)
-
-    def _given_fields(values: dict, prefix: str):
-        """The config of `prefix`'s flags (--episode.* / --planner.*) over its defaults; None when none is given."""
-        if not any(k.startswith(prefix + ".") for k in values):
-            return None
-        from agrnav.planning.planner import PlannerConfig
-        from agrnav.sim.episode_config import EpisodeConfig
-
-        return apply_fields({"episode": EpisodeConfig, "planner": PlannerConfig}[prefix](), values, prefix)
-
     settings = ReplaySettings(
         bag=args.bag, depth_topic=args.depth_topic, odom_topic=args.odom_topic, goal_m=tuple(args.goal),
         out_dir=args.out, camera_info_topic=args.camera_info_topic,
@@ -49,7 +49,8 @@ def _cmd_replay(args) -> int:
         pose_tolerance_s=args.pose_tolerance_s, camera_offset_m=tuple(args.camera_offset) if args.camera_offset
         else None, camera_pitch_rad=args.camera_pitch, pixel_stride=args.pixel_stride,
         map_bounds_m=tuple(args.map_bounds) if args.map_bounds else None, clock=args.clock, overwrite=args.overwrite,
-        rerun=args.rerun, episode=_given_fields(fields, "episode"), planner=_given_fields(fields, "planner"))
+        rerun=args.rerun, episode=apply_fields(EpisodeConfig(), fields, "episode"),
+        planner=planner_from_fields(fields))
     from tqdm import tqdm
 
     bar = None
@@ -133,10 +134,5 @@ def _add_replay_command(sub, config_flags: bool = True) -> None:
                    "viewer)")
     _add_plugin_flag(p)
     if config_flags:  # the simulator's episode and planner settings, as in `agrnav bench` (--episode.* / --planner.*)
-        from agrnav.config import add_field_flags
-        from agrnav.planning.planner import PlannerConfig
-        from agrnav.sim.episode_config import EpisodeConfig
-
-        add_field_flags(p, EpisodeConfig, "episode")
-        add_field_flags(p, PlannerConfig, "planner")
+        _add_setting_flags(p)
     p.set_defaults(func=_cmd_replay)

@@ -166,16 +166,17 @@ def generate_loop_dataset(out_dir, cfg: LoopDataConfig | None = None, resume: bo
     A folder that already holds a dataset is an error unless `resume` (then its config, episode config and
     planner config must equal these and the episodes it lists are skipped). `progress(spec, frames_written)` is
     called after each episode. `episode_cfg` (EpisodeConfig) and `planner_cfg` (PlannerConfig, the methods on the
-    kinodynamic planner; `fan` keeps its own) default to the benchmark's.
+    kinodynamic planner; `fan` keeps its own) default to the benchmark's (the simulator's planner,
+    `sim_planner_base`, which the index records).
     """
-    from agrnav.planning.planner import PlannerConfig
     from agrnav.sim.episode import EpisodeConfig
+    from agrnav.sim.methods import sim_planner_base
 
     cfg = cfg or LoopDataConfig()
     episode_cfg = episode_cfg or EpisodeConfig()
-    planner_cfg = planner_cfg or PlannerConfig()
+    planner_cfg = planner_cfg or sim_planner_base()
     configs = {"config": (LoopDataConfig(), cfg), "episode_config": (EpisodeConfig(), episode_cfg),
-               "planner_config": (PlannerConfig(), planner_cfg)}
+               "planner_config": (sim_planner_base(), planner_cfg)}
     out = Path(out_dir)
     index_path = out / "index.json"
     if index_path.exists() or (out / "sequences").exists():

@@ -172,6 +172,17 @@ def sim_planner_base():
     return replace(default, search=replace(default.search, air_heuristic=SIM_AIR_HEURISTIC))
 
 
+def planner_from_fields(fields: dict[str, str], base=None):
+    """The PlannerConfig that `--planner.*` flags give (`fields` as `config.field_flag_values` returns them) over
+    `base` (default the simulator's, `sim_planner_base`); None when no planner flag is given, which means the
+    simulator's own (`sim_planner_config`). `agrnav bench`, `agrnav data loop` and `agrnav replay` read them so."""
+    if not any(k.startswith("planner.") for k in fields):
+        return None
+    from agrnav.config import apply_fields
+
+    return apply_fields(base if base is not None else sim_planner_base(), fields, "planner")
+
+
 def sim_planner_config(speed_compensation: bool, planner_config=None):
     """The planner config the simulator uses: budgets in nodes and evaluations, no wall-clock limits.
 

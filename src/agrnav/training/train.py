@@ -208,10 +208,10 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     start_epoch, global_step, elapsed_before = 0, 0, 0.0
     best_value: float | None = None
     if cfg.resume:
-        start_epoch, global_step, elapsed_before, best_value = _resume_state(last_dir, state_path, model, optimizer,
-                                                                             scheduler, ctx.device)
+        start_epoch, global_step, elapsed_before, best_value, state = _resume_state(
+            last_dir, state_path, model, optimizer, scheduler, ctx.device)
         if ctx.is_main:
-            reconcile_run(out, state_path, model, cfg, model_kwargs)
+            reconcile_run(out, state, model, cfg, model_kwargs)
 
     net = model
     if ctx.distributed:

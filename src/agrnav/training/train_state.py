@@ -107,7 +107,7 @@ def _check_resume_config(cfg: TrainConfig, saved_path: Path) -> None:
 
 
 def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler, device):
-    """Load `last/` into the model, optimizer and scheduler; (epoch, step, elapsed s, best value).
+    """Load `last/` into the model, optimizer and scheduler; (epoch, step, elapsed s, best value, the state dict).
     A damaged or foreign `last/` is an error naming the file and what it lacks, never a raw traceback;
     nothing of the previous run is changed."""
     from safetensors.torch import load_file
@@ -129,7 +129,7 @@ def _resume_state(last_dir: Path, state_path: Path, model, optimizer, scheduler,
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         out = (int(state["epoch"]), int(state["global_step"]), float(state["elapsed_s"]),
-               None if state["best_value"] is None else float(state["best_value"]))
+               None if state["best_value"] is None else float(state["best_value"]), state)
     except Exception as e:  # noqa: BLE001 - a torn, truncated or foreign trainer state
         raise BadInputFileError(f"{state_path}: expected the trainer state written by this trainer (optimizer, "
                                 f"scheduler, epoch, global_step, elapsed_s, best_value), found a file that cannot be "
@@ -160,12 +160,11 @@ def save_trainer_state(path: Path, state: dict) -> None:
     os.replace(tmp, path)
 
 
-def reconcile_run(out: Path, state_path: Path, model, cfg: TrainConfig, model_kwargs: dict) -> None:
+def reconcile_run(out: Path, state: dict, model, cfg: TrainConfig, model_kwargs: dict) -> None:
     """After loading the resume point: make `last/` and the log agree with it. `last/` is written again from the
     loaded `model` (a run killed after the state but before this copy, or a damaged copy); the state's log row is
     added when the log lacks it, and rows of epochs past the state (none with this trainer's order) are dropped.
-    A state of an earlier version (without its row) leaves both as they are."""
-    state = torch.load(state_path, map_location="cpu", weights_only=True)
+    A state of an earlier version (without its row) leaves both as they are. `state`: the loaded trainer state."""
     if "row" not in state:
         return
     epoch = int(state["epoch"])
