@@ -263,6 +263,30 @@ def test_resume_replays_an_uninterrupted_run(tiny_data, tmp_path):
     assert all(r["extra"]["kind"] == "train" and r["ended_utc"] for r in runs)
 
 
+def test_a_run_copied_elsewhere_resumes_there_and_the_original_stays(tiny_data, tmp_path):
+    """out_dir may change at resume (the run folder copied or moved): the copy continues to the uninterrupted run
+    and the original folder is left as it was."""
+    import shutil
+
+    from safetensors.torch import load_file
+
+    straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
+    half = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1"))
+    before = (half / "train_log.jsonl").read_bytes()
+    shutil.copytree(half, tmp_path / "c")
+    resumed = train(tiny_cfg(tiny_data, tmp_path / "c", "epochs=2", "resume=true"))
+    assert [r["epoch"] for r in read_train_log(resumed)] == [1, 2]
+    assert read_train_log(resumed)[1]["train_loss"] == pytest.approx(read_train_log(straight)[1]["train_loss"],
+                                                                     rel=1e-6)
+    wa = load_file(str(straight / "last" / "model.safetensors"))
+    wc = load_file(str(resumed / "last" / "model.safetensors"))
+    for k in wa:
+        torch.testing.assert_close(wc[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
+    assert (half / "train_log.jsonl").read_bytes() == before and len(read_train_log(half)) == 1
+    # the copy's saved config names where it is now
+    assert str(tmp_path / "c") in (resumed / "config.yaml").read_text()
+
+
 def test_resume_refuses_a_changed_config_and_a_missing_state(tiny_data, tmp_path):
     with pytest.raises(BadArgumentError, match="trainer state"):
         train(tiny_cfg(tiny_data, tmp_path / "none", "resume=true"))

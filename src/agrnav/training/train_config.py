@@ -15,9 +15,12 @@ from agrnav.errors import BadConfigError
 
 PRESETS_DIR = Path(__file__).resolve().parent.parent / "presets"
 
-#: Fields a resumed run may change; every other field must match the saved config.
+#: Fields a resumed run may change; every other field must match the saved config. `out_dir` is where the run is
+#: now: a run folder copied or moved elsewhere resumes there (e.g. a copy trained on for more epochs, the original
+#: kept). `epochs` may grow because the learning rate decays per epoch (`lr * lr_decay**epoch`), so a run resumed with
+#: more epochs is the run that had asked for them from the start.
 RESUMABLE_CHANGES = frozenset({"epochs", "max_time_s", "progress", "num_workers", "device", "num_threads", "resume",
-                               "tensorboard"})
+                               "tensorboard", "out_dir"})
 
 
 @dataclass(frozen=True)
