@@ -22,8 +22,15 @@ def raising_execute(spec):
 
 
 def slow_execute(spec):
+    """Trial 0 sleeps 10 s, then (when `$AGRNAV_TEST_SLEEP_DONE` names a file) writes that file: a sleep cut short
+    by the time limit leaves it unwritten."""
     if spec.trial == 0:
         time.sleep(10.0)
+        import os
+        from pathlib import Path
+
+        if os.environ.get("AGRNAV_TEST_SLEEP_DONE"):
+            Path(os.environ["AGRNAV_TEST_SLEEP_DONE"]).write_text("slept the whole 10 s")
     return fake_execute(spec)
 
 
@@ -47,9 +54,16 @@ def sigkilled_execute(spec):
 
 
 def native_hang_execute(spec):
-    """Trial 0 spins for a minute inside one compiled call, where no Python signal handler can run."""
+    """Trial 0 spins for a minute inside one compiled call, where no Python signal handler can run; its worker's
+    pid is written first to `$AGRNAV_TEST_HANG_DIR/METHOD.pid` (when set), for the test to check it was killed."""
     if spec.trial == 0:
+        import os
+        from pathlib import Path
+
         import numba
+
+        if os.environ.get("AGRNAV_TEST_HANG_DIR"):
+            Path(os.environ["AGRNAV_TEST_HANG_DIR"], f"{spec.method}.pid").write_text(str(os.getpid()))
 
         @numba.njit(cache=False)
         def spin(seconds):

@@ -2,7 +2,7 @@
 
 import functools
 import json
-import time
+from pathlib import Path
 
 import pytest
 from fakes import fake_execute, raising_execute, slow_execute, world_execute
@@ -103,13 +103,14 @@ def test_a_raising_trial_is_recorded_and_the_run_goes_on(tmp_path):
     assert all(e["outcomes"]["error"] == 1 for e in summary["rows"])
 
 
-def test_a_trial_past_its_time_limit_is_stopped_and_recorded(tmp_path):
-    t0 = time.perf_counter()
+def test_a_trial_past_its_time_limit_is_stopped_and_recorded(tmp_path, monkeypatch):
+    done = tmp_path / "slept"
+    monkeypatch.setenv("AGRNAV_TEST_SLEEP_DONE", str(done))
     cfg = _cfg(tmp_path, envs=("square_room",), methods=("zhang",), trials=2, trial_time_limit_s=0.3)
     out = run_benchmark(cfg, trial_fn=functools.partial(run_trial, execute=slow_execute))
     rows = {r["trial"]: r for r in read_rows(out / "results.jsonl")}
     assert rows[0]["outcome"] == "trial_timeout" and rows[1]["outcome"] in ("success", "collision")
-    assert time.perf_counter() - t0 < 8.0
+    assert not done.exists()  # the 10 s sleep was cut short (this process, so nothing runs on behind the run)
 
 
 def test_existing_output_is_never_overwritten(tmp_path):
@@ -292,17 +293,30 @@ def test_sigkilled_workers_lose_exactly_the_killed_trials(tmp_path):
     assert all("exit code -9" in r["error"] for r in rows if r["outcome"] == "error")
 
 
-def test_a_hang_inside_native_code_is_killed_past_the_limit(tmp_path):
+def _process_running(pid: int) -> bool:
+    """True while `pid` is a live process (a zombie, killed but not reaped, counts as gone); Linux /proc."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
+def test_a_hang_inside_native_code_is_killed_past_the_limit(tmp_path, monkeypatch):
     from fakes import native_hang_execute
 
-    t0 = time.perf_counter()
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    monkeypatch.setenv("AGRNAV_TEST_HANG_DIR", str(pids))
     rows = _pool_rows(tmp_path, native_hang_execute, trials=2, trial_time_limit_s=3.0)
-    took = time.perf_counter() - t0
     by = {(r["method"], r["trial"]): r for r in rows}
     assert by[("zhang", 0)]["outcome"] == by[("agrnav", 0)]["outcome"] == "trial_timeout"
     assert "killed" in by[("zhang", 0)]["error"]
     assert by[("zhang", 1)]["outcome"] != "trial_timeout"
-    assert took < 40.0  # the spin alone lasts far longer than that (a minute's worth of iterations)
+    # The hung workers are gone when the run returns (their spin alone lasts a minute): killed, not left behind.
+    hung = sorted(pids.glob("*.pid"))
+    assert [p.stem for p in hung] == ["agrnav", "zhang"]
+    assert not any(_process_running(int(p.read_text())) for p in hung)
 
 
 def test_the_time_limit_is_not_swallowed_as_a_planner_crash():
