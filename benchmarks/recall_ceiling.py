@@ -83,8 +83,7 @@ def main() -> None:
         s["attached"] += int(att.sum())
         if pred is not None:
             free = fr.free if pred.in_channels == 2 else None
-            occ, _ = pred.predict(fr.input, free)
-            p_occ, _ = pred.predict_proba(fr.input, free)
+            occ, _, p_occ = pred.predict_and_proba(fr.input, free)
             conf = p_occ >= args.confidence
             unobs = fr.occluded & scored
             for t in curve:

@@ -123,6 +123,25 @@ def test_nan_logits_raise_never_returned(sconet_dir):
         pred.predict(_grid())
     with pytest.raises(AgrnavError, match="NaN/Inf"):  # the probabilities' path checks the same way
         pred.predict_proba(_grid())
+    with pytest.raises(AgrnavError, match="NaN/Inf"):
+        pred.predict_and_proba(_grid())
+
+
+@pytest.mark.parametrize("which", ["sconet", "opnet"])
+def test_predict_and_proba_is_predict_and_predict_proba_in_one_pass(sconet_dir, opnet_dir, which, monkeypatch):
+    pred = Predictor.from_checkpoint(sconet_dir if which == "sconet" else opnet_dir)
+    occ = _grid(3)
+    occupied, classes = pred.predict(occ)
+    p_occ, _ = pred.predict_proba(occ)
+    calls = []
+    forward = pred.model.forward
+    monkeypatch.setattr(pred.model, "forward", lambda x: calls.append(1) or forward(x))
+    both = pred.predict_and_proba(occ)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(both[0], occupied)
+    np.testing.assert_array_equal(both[1], classes)
+    np.testing.assert_array_equal(both[2], p_occ)
+    assert both[0].dtype == np.bool_ and both[1].dtype == np.uint8 and both[2].dtype == np.float32
 
 
 def test_bf16_predictor_close_to_fp32(sconet_dir):

@@ -207,14 +207,25 @@ class Predictor:
     def predict(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(occupied bool [X,Y,Z], classes uint8 [X,Y,Z]) for one window; see the module doc. `free` as in
         `predict_logits`."""
-        labels, n_bad = _argmax_classes(self._raw_logits(occupancy, free))
+        return self._argmax_answers(self._raw_logits(occupancy, free))
+
+    def _argmax_answers(self, raw: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """`predict`'s (occupied, classes) of raw logits [C,X,Y,Z]."""
+        labels, n_bad = _argmax_classes(raw)
         if n_bad:
             raise self._not_finite(n_bad)
         if self.semantic:
             return labels != 0, labels
         occupied = labels == 1
-        classes = np.where(occupied, OCCUPIED_NO_SEMANTICS, 0).astype(np.uint8)
-        return occupied, classes
+        return occupied, np.where(occupied, OCCUPIED_NO_SEMANTICS, 0).astype(np.uint8)
+
+    def predict_and_proba(self, occupancy: np.ndarray, free: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(occupied, classes, p_occupied): `predict`'s two answers and `predict_proba`'s probability from one pass
+        of the network (for scoring both rules on the same windows)."""
+        raw = self._raw_logits(occupancy, free)
+        occupied, classes = self._argmax_answers(raw)
+        return occupied, classes, self._proba(raw)[0]
 
     def predict_proba(self, occupancy: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(p_occupied float32 [X,Y,Z], classes uint8 [X,Y,Z]) for one window: the probability that a voxel
