@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +39,16 @@ def tiny_data(tmp_path_factory):
 
 def tiny_cfg(data_root, out_dir, *extra: str) -> TrainConfig:
     return load_train_config("tiny", [f"data_root={data_root}", f"out_dir={out_dir}", *extra])
+
+
+def assert_same_last_weights(a: Path, b: Path) -> None:
+    """The two run folders' `last/` weights are the same tensors (up to float noise)."""
+    from safetensors.torch import load_file
+
+    wa, wb = load_file(str(a / "last" / "model.safetensors")), load_file(str(b / "last" / "model.safetensors"))
+    assert wa.keys() == wb.keys()
+    for k in wa:
+        torch.testing.assert_close(wb[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
 
 
 # ----- losses -------------------------------------------------------------------------------------------
@@ -236,7 +247,6 @@ def test_tiny_run_writes_logs_and_keeps_the_best_epoch(tiny_data, tmp_path):
 
 
 def test_resume_replays_an_uninterrupted_run(tiny_data, tmp_path):
-    from safetensors.torch import load_file
 
     straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
     half = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1"))
@@ -247,11 +257,7 @@ def test_resume_replays_an_uninterrupted_run(tiny_data, tmp_path):
     assert [r["epoch"] for r in rows_b] == [1, 2] and [r["global_step"] for r in rows_b] == [2, 4]
     assert rows_b[1]["train_loss"] == pytest.approx(rows_a[1]["train_loss"], rel=1e-6)
     assert rows_b[1]["lr"] == pytest.approx(rows_a[1]["lr"])
-    wa = load_file(str(straight / "last" / "model.safetensors"))
-    wb = load_file(str(resumed / "last" / "model.safetensors"))
-    assert wa.keys() == wb.keys()
-    for k in wa:
-        torch.testing.assert_close(wb[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
+    assert_same_last_weights(straight, resumed)
     sa = torch.load(straight / "last" / "trainer_state.pt", weights_only=True)
     sb = torch.load(resumed / "last" / "trainer_state.pt", weights_only=True)
     assert sa["scheduler"] == sb["scheduler"] and sa["epoch"] == sb["epoch"] == 2
@@ -268,7 +274,6 @@ def test_a_run_copied_elsewhere_resumes_there_and_the_original_stays(tiny_data, 
     and the original folder is left as it was."""
     import shutil
 
-    from safetensors.torch import load_file
 
     straight = train(tiny_cfg(tiny_data, tmp_path / "a", "epochs=2"))
     half = train(tiny_cfg(tiny_data, tmp_path / "b", "epochs=1"))
@@ -278,10 +283,7 @@ def test_a_run_copied_elsewhere_resumes_there_and_the_original_stays(tiny_data, 
     assert [r["epoch"] for r in read_train_log(resumed)] == [1, 2]
     assert read_train_log(resumed)[1]["train_loss"] == pytest.approx(read_train_log(straight)[1]["train_loss"],
                                                                      rel=1e-6)
-    wa = load_file(str(straight / "last" / "model.safetensors"))
-    wc = load_file(str(resumed / "last" / "model.safetensors"))
-    for k in wa:
-        torch.testing.assert_close(wc[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
+    assert_same_last_weights(straight, resumed)
     assert (half / "train_log.jsonl").read_bytes() == before and len(read_train_log(half)) == 1
     # the copy's saved config names where it is now
     assert str(tmp_path / "c") in (resumed / "config.yaml").read_text()
@@ -363,15 +365,11 @@ def _same_run(a, b):
     log row."""
     import csv
 
-    from safetensors.torch import load_file
 
     assert _strip_times(a) == _strip_times(b)
     with (b / "metrics.csv").open() as f:
         assert [int(r["epoch"]) for r in csv.DictReader(f)] == [r["epoch"] for r in read_train_log(b)]
-    wa, wb = load_file(str(a / "last" / "model.safetensors")), load_file(str(b / "last" / "model.safetensors"))
-    assert wa.keys() == wb.keys()
-    for k in wa:
-        torch.testing.assert_close(wb[k], wa[k], atol=1e-6, rtol=1e-5, msg=k)
+    assert_same_last_weights(a, b)
 
 
 def _strip_times(out):
