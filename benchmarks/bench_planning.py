@@ -8,6 +8,7 @@ On the 20 x 20 x 5 m square room at 0.1 m (full voxelised map, inflation one vox
   * one optimisation of the fitted search path (<= 300 evaluations, 5 ms budget): time, evaluations;
   * one full replan (Planner.plan: search + fit + optimise + checks) with the map and ESDF prebuilt;
   * numba vs pure Python for the search expansion on the first seed (the same search, py_func);
+  * route guidance's map on the first seed: built, and given again from its memo (kinodynamic._route_map);
 and over `--episodes` seeds a receding-horizon trip start -> goal with the accumulated air cost
 (AGRNav here) and with the parent's frontier-only penalty (otherwise identical), comparing energy
 and air time. Wall-clock times on a shared machine: compare within one run.
@@ -113,6 +114,21 @@ def main() -> None:
         kino._search_chunk = compiled
     print(f"search expansion numba {t_nb * 1e3:.1f} ms vs python {t_py * 1e3:.1f} ms "
           f"({r_nb.nodes_expanded} / {r_py.nodes_expanded} expansions, x{t_py / max(t_nb, 1e-9):.0f})")
+
+    # route guidance's map: built (memo emptied first) against given again from the memo (same map and goal)
+    rcfg = SearchConfig(route_guidance=True)
+    goal = np.asarray(world.goal_m, float)
+    built, memo = [], []
+    for _ in range(5):
+        kino._ROUTE_MEMO.clear()
+        t0 = time.perf_counter()
+        kino._route_map(pmap.occupied_inflated, g.origin, g.voxel_m, goal, rcfg)
+        built.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        kino._route_map(pmap.occupied_inflated, g.origin, g.voxel_m, goal, rcfg)
+        memo.append((time.perf_counter() - t0) * 1e3)
+    print(f"route map {pmap.occupied_inflated.shape}: built {np.median(built):.1f} ms, from the memo (map digest) "
+          f"{np.median(memo):.1f} ms (medians of 5, x{np.median(built) / max(np.median(memo), 1e-9):.0f})")
 
     # accumulated vs frontier-only air cost
     rows = {"accumulated": [], "frontier-only": []}

@@ -205,3 +205,60 @@ def test_commitment_priced_by_the_route_drops_a_kept_plan_that_leads_into_the_cu
     assert not priced.keeps_current(into, beside, dt, goal, pmap)   # takes the way round it
     assert priced.keeps_current(beside, into, dt, goal, pmap)
     assert not priced.cfg.search.route_guidance  # the search itself is not guided
+
+
+def test_the_route_memo_answers_as_a_fresh_build_and_a_map_changed_in_place_is_built_again(monkeypatch):
+    from agrnav.planning import kinodynamic as kino
+
+    calls = []
+    real = kino.route_detour_factor
+    monkeypatch.setattr(kino, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
+    occ = _cul_de_sac()
+    goal = np.array([5.0, 0.0, 0.0])
+    cfg = SearchConfig(air_heuristic="none", route_guidance=True)
+    kino._ROUTE_MEMO.clear()
+    first = kino._route_map(occ, GRID.origin_m, GRID.voxel_m, goal, cfg)
+    again = kino._route_map(occ.copy(), GRID.origin_m, GRID.voxel_m, goal, cfg)  # equal bytes, another array
+    assert len(calls) == 1 and again is first and not first.flags.writeable
+    fresh = real(occ, 0, 0.1, 110, 60, cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2, cfg.air_power_ratio)
+    np.testing.assert_array_equal(first, fresh)
+    # a wall closed in place, another goal column, another rate: each is a new key and a new build
+    changed = occ.copy()
+    changed[:, 58:62, :] = True
+    keyed = [(changed, goal, cfg), (occ, np.array([5.0, 1.0, 0.0]), cfg), (occ, goal, replace(cfg, rho=20.0)),
+             (occ, goal, replace(cfg, allow_flight=False))]
+    for m, gp, c in keyed:
+        got = kino._route_map(m, GRID.origin_m, GRID.voxel_m, gp, c)
+        k0, gi, gj = kino._goal_column(m, GRID.origin_m, GRID.voxel_m, gp, c)
+        want = real(m, k0, 0.1, gi, gj, c.rho, c.max_vel_mps, c.max_acc_mps2,
+                    c.air_power_ratio if c.allow_flight else None)
+        np.testing.assert_array_equal(got, want)
+    assert len(calls) == 1 + len(keyed)
+    assert not np.array_equal(kino._route_map(changed, GRID.origin_m, GRID.voxel_m, goal, cfg), first)
+
+
+def test_a_guided_replan_and_its_commitment_check_build_the_route_once(monkeypatch):
+    from agrnav.planning import kinodynamic as kino
+    from agrnav.planning.map_view import PlanningMap
+    from agrnav.planning.planner import Planner, PlannerConfig
+    from agrnav.planning.state import State
+
+    calls = []
+    real = kino.route_detour_factor
+    monkeypatch.setattr(kino, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
+    pmap = PlanningMap.from_occupancy(GRID, _cul_de_sac(), 0.4)
+    goal = np.array([5.0, 0.0, 0.0])
+    scfg = SearchConfig(air_heuristic="none", route_guidance=True)
+    planner = Planner(PlannerConfig(search=scfg, commit_route_guidance=True))
+    kino._ROUTE_MEMO.clear()
+    res = planner.plan(State(np.array([-4.0, 0.0, 0.0])), goal, pmap, time_budget_s=30.0)
+    assert res.ok
+    traj = res.trajectory
+    ts = np.arange(0.0, traj.duration_s, 0.05)
+    sampled = tuple(np.asarray(x) for x in traj.sample(ts))[:3]
+    assert len(calls) == 1
+    planner.keeps_current(sampled, sampled, 0.05, goal, pmap)  # the same map and goal: the memo's answer
+    assert len(calls) == 1
+    kino._ROUTE_MEMO.clear()
+    planner.keeps_current(sampled, sampled, 0.05, goal, pmap)  # the check does price with the route
+    assert len(calls) == 2
