@@ -1,6 +1,7 @@
 """TensorBoard scalars of `ssc train` (TrainConfig.tensorboard): the event files of a tiny run, read back with
-TensorBoard's own EventAccumulator, hold exactly the train_log.jsonl values at steps = epochs; turning it on at
-resume is allowed; a missing package is a config error naming the extra, before anything is written."""
+TensorBoard's own EventAccumulator, hold exactly the train_log.jsonl values at steps = epochs, also after a
+resume (turned on then, or after a kill between an epoch's state and its scalars); a missing package is a
+config error naming the extra, before anything is written."""
 
 from __future__ import annotations
 
@@ -75,7 +76,34 @@ def test_tensorboard_may_be_turned_on_at_resume(tiny_data, tmp_path):
     assert not (run / "tensorboard").exists()
     train(load_train_config("tiny", [*base, "epochs=2", "tensorboard=true"], resume=True))
     rows = read_train_log(run)
-    _assert_same(_scalars(run / "tensorboard"), _expected(rows[1:]))  # epoch 2 only: written from then on
+    assert [r["epoch"] for r in rows] == [1, 2]
+    _assert_same(_scalars(run / "tensorboard"), _expected(rows))  # epoch 1 written again from the log at resume
+
+
+def test_a_run_killed_between_its_trainer_state_and_its_scalars_resumes_to_the_logs_scalars(tiny_data, tmp_path,
+                                                                                             monkeypatch):
+    from agrnav.training import tb_log
+
+    run = tmp_path / "run"
+    base = [f"data_root={tiny_data}", f"out_dir={run}", "tensorboard=true"]
+    real = tb_log.write_row
+
+    def killed_at_epoch_2(writer, row):
+        if row["epoch"] == 2:
+            raise KeyboardInterrupt("killed after the state of epoch 2, before its scalars")
+        real(writer, row)
+
+    monkeypatch.setattr(tb_log, "write_row", killed_at_epoch_2)
+    with pytest.raises(KeyboardInterrupt):
+        train(load_train_config("tiny", [*base, "epochs=3"]))
+    monkeypatch.setattr(tb_log, "write_row", real)
+    assert [r["epoch"] for r in read_train_log(run)] == [1, 2]  # the state and the log have epoch 2
+    assert [s for s, _ in _scalars(run / "tensorboard")["train/loss"]] == [1]  # TensorBoard has not
+    train(load_train_config("tiny", [*base, "epochs=3"], resume=True))
+    rows = read_train_log(run)
+    assert [r["epoch"] for r in rows] == [1, 2, 3]
+    _assert_same(_scalars(run / "tensorboard"), _expected(rows))  # each epoch once, epoch 2 included
+    assert len(list((run / "tensorboard").iterdir())) == 2  # two event files; the first one's copies hidden
 
 
 def test_a_missing_tensorboard_package_names_the_extra_before_writing(tiny_data, tmp_path, monkeypatch):

@@ -8,9 +8,10 @@ Rank 0 writes event files to `out_dir/tensorboard/` after every epoch, step = th
                                             the *_above_floor and unobserved_* ones (skipped while None)
     val/per_class_iou/<NN>_<class name>     val_per_class_iou[NN]
 
-View them with `tensorboard --logdir runs/...`. `torch.utils.tensorboard` needs the `tensorboard`
-package; without it a run with `tensorboard: true` stops before it starts, with a BadConfigError
-naming the extra to install.
+A resumed run writes the whole log again behind a purge mark (`open_writer`), so what TensorBoard shows is
+the log's rows, whatever moment an earlier run was stopped at. View them with `tensorboard --logdir runs/...`.
+`torch.utils.tensorboard` needs the `tensorboard` package; without it a run with `tensorboard: true` stops
+before it starts, with a BadConfigError naming the extra to install.
 """
 
 from __future__ import annotations
@@ -36,12 +37,21 @@ def require_tensorboard() -> None:
                              f"extra: {install_hint(EXTRA)}), found it missing ({e})") from None
 
 
-def open_writer(out_dir: str | Path):
-    """A `SummaryWriter` on `out_dir/tensorboard/` (a resumed run adds a new event file there)."""
+def open_writer(out_dir: str | Path, rows: list[dict] | None = None):
+    """A `SummaryWriter` on `out_dir/tensorboard/`. A resumed run passes the rows of its log (after
+    `train_state.reconcile_run`): the new event file starts with a purge mark at step 1, which hides every
+    earlier event file's scalars from TensorBoard, and holds those rows again, so the scalars are the log's
+    rows exactly: none missing (a run killed after an epoch's trainer state but before its scalars, or
+    TensorBoard turned on at resume) and none twice (the earlier files' copies are behind the mark)."""
     require_tensorboard()
     from torch.utils.tensorboard import SummaryWriter
 
-    return SummaryWriter(log_dir=str(Path(out_dir) / FOLDER))
+    if rows is None:
+        return SummaryWriter(log_dir=str(Path(out_dir) / FOLDER))
+    writer = SummaryWriter(log_dir=str(Path(out_dir) / FOLDER), purge_step=1)
+    for row in rows:
+        write_row(writer, row)
+    return writer
 
 
 def _class_names(n: int) -> list[str]:

@@ -199,7 +199,6 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
     out = _open_run(cfg, ctx)
     last_dir = out / "last"
     state_path = last_dir / "trainer_state.pt"
-    writer = tb_log.open_writer(out) if cfg.tensorboard and ctx.is_main else None
 
     train_ds, valid_ds = _datasets(cfg)
     model, model_kwargs, num_classes, weight = _train_model(cfg, ctx, _run_counts(cfg, ctx, out, train_ds))
@@ -212,6 +211,10 @@ def _train(cfg: TrainConfig, ctx: ddp.DistContext) -> Path:
             last_dir, state_path, model, optimizer, scheduler, ctx.device)
         if ctx.is_main:
             reconcile_run(out, state, model, cfg, model_kwargs)
+    writer = None
+    if cfg.tensorboard and ctx.is_main:  # a resumed run writes its log again (tb_log.open_writer)
+        log_rows = read_train_log(out) if cfg.resume and (out / "train_log.jsonl").is_file() else []
+        writer = tb_log.open_writer(out, log_rows if cfg.resume else None)
 
     net = model
     if ctx.distributed:
