@@ -8,7 +8,7 @@ On the 20 x 20 x 5 m square room at 0.1 m (full voxelised map, inflation one vox
   * one optimisation of the fitted search path (<= 300 evaluations, 5 ms budget): time, evaluations;
   * one full replan (Planner.plan: search + fit + optimise + checks) with the map and ESDF prebuilt;
   * numba vs pure Python for the search expansion on the first seed (the same search, py_func);
-  * route guidance's map on the first seed: built, and given again from its memo (kinodynamic._route_map);
+  * route guidance's map on the first seed: built, and given again from its memo (heuristics.route_detour_factor_memo);
 and over `--episodes` seeds a receding-horizon trip start -> goal with the accumulated air cost
 (AGRNav here) and with the parent's frontier-only penalty (otherwise identical), comparing energy
 and air time. Wall-clock times on a shared machine: compare within one run.
@@ -24,6 +24,7 @@ import numpy as np
 from agrnav.bench.plan_demo import build_map
 from agrnav.config import replace
 from agrnav.paper import PARENT_HORIZON_M
+from agrnav.planning import heuristics
 from agrnav.planning import kinodynamic as kino
 from agrnav.planning.bspline import fit_bspline
 from agrnav.planning.kinodynamic import SearchConfig, search
@@ -120,7 +121,7 @@ def main() -> None:
     goal = np.asarray(world.goal_m, float)
     built, memo = [], []
     for _ in range(5):
-        kino._ROUTE_MEMO.clear()
+        heuristics._ROUTE_MEMO.clear()
         t0 = time.perf_counter()
         kino._route_map(pmap.occupied_inflated, g.origin, g.voxel_m, goal, rcfg)
         built.append((time.perf_counter() - t0) * 1e3)

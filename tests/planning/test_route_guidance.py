@@ -208,15 +208,16 @@ def test_commitment_priced_by_the_route_drops_a_kept_plan_that_leads_into_the_cu
 
 
 def test_the_route_memo_answers_as_a_fresh_build_and_a_map_changed_in_place_is_built_again(monkeypatch):
+    from agrnav.planning import heuristics
     from agrnav.planning import kinodynamic as kino
 
     calls = []
-    real = kino.route_detour_factor
-    monkeypatch.setattr(kino, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
+    real = heuristics.route_detour_factor
+    monkeypatch.setattr(heuristics, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
     occ = _cul_de_sac()
     goal = np.array([5.0, 0.0, 0.0])
     cfg = SearchConfig(air_heuristic="none", route_guidance=True)
-    kino._ROUTE_MEMO.clear()
+    heuristics._ROUTE_MEMO.clear()
     first = kino._route_map(occ, GRID.origin_m, GRID.voxel_m, goal, cfg)
     again = kino._route_map(occ.copy(), GRID.origin_m, GRID.voxel_m, goal, cfg)  # equal bytes, another array
     assert len(calls) == 1 and again is first and not first.flags.writeable
@@ -238,19 +239,19 @@ def test_the_route_memo_answers_as_a_fresh_build_and_a_map_changed_in_place_is_b
 
 
 def test_a_guided_replan_and_its_commitment_check_build_the_route_once(monkeypatch):
-    from agrnav.planning import kinodynamic as kino
+    from agrnav.planning import heuristics
     from agrnav.planning.map_view import PlanningMap
     from agrnav.planning.planner import Planner, PlannerConfig
     from agrnav.planning.state import State
 
     calls = []
-    real = kino.route_detour_factor
-    monkeypatch.setattr(kino, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
+    real = heuristics.route_detour_factor
+    monkeypatch.setattr(heuristics, "route_detour_factor", lambda *a: calls.append(a) or real(*a))
     pmap = PlanningMap.from_occupancy(GRID, _cul_de_sac(), 0.4)
     goal = np.array([5.0, 0.0, 0.0])
     scfg = SearchConfig(air_heuristic="none", route_guidance=True)
     planner = Planner(PlannerConfig(search=scfg, commit_route_guidance=True))
-    kino._ROUTE_MEMO.clear()
+    heuristics._ROUTE_MEMO.clear()
     res = planner.plan(State(np.array([-4.0, 0.0, 0.0])), goal, pmap, time_budget_s=30.0)
     assert res.ok
     traj = res.trajectory
@@ -259,6 +260,6 @@ def test_a_guided_replan_and_its_commitment_check_build_the_route_once(monkeypat
     assert len(calls) == 1
     planner.keeps_current(sampled, sampled, 0.05, goal, pmap)  # the same map and goal: the memo's answer
     assert len(calls) == 1
-    kino._ROUTE_MEMO.clear()
+    heuristics._ROUTE_MEMO.clear()
     planner.keeps_current(sampled, sampled, 0.05, goal, pmap)  # the check does price with the route
     assert len(calls) == 2

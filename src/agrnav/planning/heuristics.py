@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numba
@@ -295,3 +296,26 @@ def route_detour_factor(occ, k0: int, voxel: float, gi: int, gj: int, rho: float
         ratio = cost / empty
     ratio[gi, gj] = 1.0
     return ratio
+
+
+# The last route_detour_factor answer in this process, under the key of everything it depends on.
+_ROUTE_MEMO: dict = {}
+
+
+def route_detour_factor_memo(occ: np.ndarray, k0: int, voxel: float, gi: int, gj: int, rho: float, vmax_mps: float,
+                             amax_mps2: float, air_ratio: float | None) -> np.ndarray:
+    """`route_detour_factor`, its last answer kept (read-only) and given again for the same map bytes, cells and
+    rates: a replan asks for it in the search and again in commitment's pricing on the same map and goal. The
+    map enters the key as a digest of its bytes (a map changed in place gets a new key): 2.6 ms on a
+    200 x 200 x 50 map against 23.5 ms for the route (benchmarks/bench_planning.py, "route map")."""
+    occ = np.ascontiguousarray(occ, dtype=np.bool_)
+    key = (hashlib.blake2b(occ.view(np.uint8).data, digest_size=16).digest(), occ.shape, int(k0), float(voxel),
+           int(gi), int(gj), float(rho), float(vmax_mps), float(amax_mps2), air_ratio)
+    hit = _ROUTE_MEMO.get(key)
+    if hit is not None:
+        return hit
+    route = route_detour_factor(occ, k0, voxel, gi, gj, rho, vmax_mps, amax_mps2, air_ratio)
+    route.flags.writeable = False
+    _ROUTE_MEMO.clear()
+    _ROUTE_MEMO[key] = route
+    return route

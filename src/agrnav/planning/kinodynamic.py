@@ -63,7 +63,6 @@ between chunks.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -74,7 +73,7 @@ from agrnav import paper
 from agrnav.errors import BadArgumentError
 from agrnav.paper import FLY_POWER_W, GROUND_POWER_W, GROUND_Z_M, HOVER_POWER_W, MAX_ACC_MPS2, PARENT_NODE_BUDGET
 from agrnav.planning import search_kernel as kernel
-from agrnav.planning.heuristics import crossing_heights, ground_reach, route_detour_factor, time_effort_heuristic
+from agrnav.planning.heuristics import crossing_heights, ground_reach, route_detour_factor_memo, time_effort_heuristic
 from agrnav.planning.search_kernel import (  # re-exported: the search's public types and the kernel entry
     AIR_HEURISTICS,
     NODE_LANDING,
@@ -280,38 +279,15 @@ def _crossing_map(occ, origin, voxel_m, goal_p, cfg):
     return crossing_heights(occ, k0, float(voxel_m), gi, gj), surcharge
 
 
-# The last route map built in this process, keyed by everything it depends on (_route_key): a replan builds it
-# for the search and again for commitment's pricing (Planner.keeps_current) on the same map and goal.
-_ROUTE_MEMO: dict = {}
-
-
-def _route_key(occ: np.ndarray, cells, voxel_m, cfg: SearchConfig) -> tuple:
-    """What route_detour_factor's answer depends on: the map's bytes (a digest, so a map changed in place
-    gets a new key), its shape, the cells and the cost parameters: 2.6 ms on the room's 200 x 200 x 50 map
-    against 23.5 ms for the route itself (benchmarks/bench_planning.py, "route map")."""
-    digest = hashlib.blake2b(occ.view(np.uint8).data, digest_size=16).digest()
-    return (digest, occ.shape, cells, float(voxel_m), cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2,
-            cfg.air_power_ratio if cfg.allow_flight else None)
-
-
 def _route_map(occ, origin, voxel_m, goal_p, cfg: SearchConfig) -> np.ndarray:
-    """Route guidance's detour factor per column (heuristics.route_detour_factor), which the kernel multiplies
-    the straight-line heuristic by (kernel._child_f), or a 1 x 1 placeholder of 0 (off, or no _goal_column).
-    The last answer is kept (read-only) and given again for the same map, cells and parameters."""
+    """Route guidance's detour factor per column (heuristics.route_detour_factor_memo), which the kernel multiplies
+    the straight-line heuristic by (kernel._child_f), or a 1 x 1 placeholder of 0 (off, or no _goal_column)."""
     cells = _goal_column(occ, origin, voxel_m, goal_p, cfg) if cfg.route_guidance else None
     if cells is None:
         return np.zeros((1, 1))
-    key = _route_key(occ, cells, voxel_m, cfg)
-    hit = _ROUTE_MEMO.get(key)
-    if hit is not None:
-        return hit
     k0, gi, gj = cells
-    route = route_detour_factor(occ, k0, float(voxel_m), gi, gj, cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2,
-                                key[-1])
-    route.flags.writeable = False
-    _ROUTE_MEMO.clear()
-    _ROUTE_MEMO[key] = route
-    return route
+    return route_detour_factor_memo(occ, k0, float(voxel_m), gi, gj, cfg.rho, cfg.max_vel_mps, cfg.max_acc_mps2,
+                                    cfg.air_power_ratio if cfg.allow_flight else None)
 
 
 def _start_state(start_p, start_v, cfg: SearchConfig) -> tuple[np.ndarray, np.ndarray, bool]:
