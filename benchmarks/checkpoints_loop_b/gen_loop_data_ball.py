@@ -1,5 +1,11 @@
 """The loop data of benchmarks/checkpoints_loop_b: benchmarks/train_loop.sh's data stage with the episode rules
-it was first made under (the body as a ball, unseen space free). Usage: python gen_loop_data_ball.py [OUT]."""
+it was first made under (the body as a ball, unseen space free). Usage: python gen_loop_data_ball.py [OUT].
+
+A draw is reproducible only on the CPU and code that made it. Its `zhang` and `fan` episodes had the same window
+counts at commit bafb82d and with today's code on one CPU, but `agrnav` drives with the network in the loop, whose
+arithmetic (the CPU's kernels) and the planner rules since then move its episodes. Draw b (6,390 / 488 / 594
+windows) came from an AVX2 CPU at commit bafb82d; the same code on an AVX-512-BF16 CPU gives 496 / 602 valid / test
+windows, today's code there 6,320 / 491 / 626 (draw c)."""
 
 import os
 import sys
