@@ -1,18 +1,22 @@
 #!/usr/bin/env bash
 # One point of the learning-rate sweep (README, "A learning-rate sweep over both models"): model $1 at Adam rate
-# $2, training seed ${3:-1}, on the loop data's second draw, step-matched with the 1e-3 rows (60 epochs of 40 steps,
-# batch 4, 2,400 steps), one thread; then its best checkpoint on the held-out test episodes (sequence 11, floor
-# layer left out of the headline) -> $RUNS/<run>/test_metrics.json. A run folder with a trainer state is resumed.
-# Usage: benchmarks/train_lr_sweep.sh MODEL LR [SEED]      Environment: DATA, RUNS, THREADS
+# $2, training seed ${3:-1}, on the loop data (DATA; the README's rows: the second draw), step-matched with the 1e-3
+# rows (60 epochs of 40 steps, batch 4, 2,400 steps), THREADS threads (1); then its best checkpoint on the held-out
+# test episodes (sequence 11, floor layer left out of the headline) -> $RUNS/<run>/test_metrics.json. A run folder
+# with a trainer state is resumed (a finished one is only evaluated again). With PACK=DIR the run is also copied as
+# the repository ships it: DIR/<model>/ gets the best weights and config, the log, the run's settings
+# (train_config.yaml), the run folder (run.tar.gz) and COMMAND.txt.
+# Usage: benchmarks/train_lr_sweep.sh MODEL LR [SEED]      Environment: DATA, RUNS, THREADS, PACK
 #   Two points side by side (one core each), as the README's rows were made:
 #   benchmarks/train_lr_sweep.sh sconet 0.005 & benchmarks/train_lr_sweep.sh lmscnet_ss 0.0003 & wait
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: $0 MODEL LR [SEED]" >&2; exit 2; }
 model=$1 lr=$2 seed=${3:-1}
-DATA=${DATA:-/work/data/loop_v1b}
-RUNS=${RUNS:-/work/data/agrnav_runs_loop_b}
+DATA=${DATA:-data/loop_v1b}
+RUNS=${RUNS:-runs/loop_b}
 THREADS=${THREADS:-1}
+PACK=${PACK:-}
 run="$RUNS/${model}_s${seed}_lr${lr}"
 [ -e "$DATA/index.json" ] || { echo "$0: no loop data at DATA=$DATA (python benchmarks/checkpoints_loop_b/gen_loop_data_ball.py $DATA)" >&2; exit 2; }
 mkdir -p "$RUNS"
@@ -24,3 +28,19 @@ echo "$(date -u +%FT%TZ) $cmd" | tr -s ' \n' ' '; echo
 $cmd
 agrnav ssc evaluate --checkpoint "$run/best" --data "$DATA" --sequences 11 --floor-layers 1 \
     --json "$run/test_metrics.json"
+[ -n "$PACK" ] || exit 0
+dest="$PACK/$model"
+mkdir -p "$dest"
+cp "$run/best/model.safetensors" "$run/best/config.yaml" "$run/best/train_state.json" "$dest/"
+cp "$run/train_log.jsonl" "$dest/"
+cp "$run/config.yaml" "$dest/train_config.yaml"
+tar -czf "$dest/run.tar.gz" -C "$(dirname "$run")" "$(basename "$run")"
+{
+    echo "# $model on the loop data $DATA, training seed $seed, step-matched (60 epochs of 40 steps, 2,400 steps), at"
+    echo "# learning rate $lr (the loop preset's is 1e-3): one point of the lr sweep, paired by seed with the 1e-3 rows;"
+    echo "# made by benchmarks/train_lr_sweep.sh (two points side by side, one core each). Reproduce (the run folder"
+    echo "# is in run.tar.gz):"
+    echo "$cmd" | tr -s ' \n' ' ' | sed 's/ --resume//; s/ $//'; echo
+    echo "agrnav ssc evaluate --checkpoint $run/best --data $DATA --sequences 11 --floor-layers 1 --json $run/test_metrics.json"
+} > "$dest/COMMAND.txt"
+echo "packed $run -> $dest"

@@ -5,7 +5,8 @@ A draw is reproducible only on the CPU and code that made it. Its `zhang` and `f
 counts at commit bafb82d and with today's code on one CPU, but `agrnav` drives with the network in the loop, whose
 arithmetic (the CPU's kernels) and the planner rules since then move its episodes. Draw b (6,390 / 488 / 594
 windows) came from an AVX2 CPU at commit bafb82d; the same code on an AVX-512-BF16 CPU gives 496 / 602 valid / test
-windows, today's code there 6,320 / 491 / 626 (draw c)."""
+windows, today's code there 6,320 / 491 / 626 (draw c); commit bafb82d on an AMD Zen 3 (AVX2) CPU gives 6,426 / 492 /
+601 (draw d, 1,406 s on one core): two AVX2 CPUs do not agree either."""
 
 import os
 import sys
