@@ -37,9 +37,9 @@ cp "$run/config.yaml" "$dest/train_config.yaml"
 tar -czf "$dest/run.tar.gz" -C "$(dirname "$run")" "$(basename "$run")"
 {
     echo "# $model on the loop data $DATA, training seed $seed, step-matched (60 epochs of 40 steps, 2,400 steps), at"
-    echo "# learning rate $lr (the loop preset's is 1e-3): one point of the lr sweep, paired by seed with the 1e-3 rows;"
-    echo "# made by benchmarks/train_lr_sweep.sh (two points side by side, one core each). Reproduce (the run folder"
-    echo "# is in run.tar.gz):"
+    echo "# learning rate $lr (the loop preset's is 1e-3): one point of the lr sweep (README, \"A learning-rate sweep"
+    echo "# over both models\"), made by benchmarks/train_lr_sweep.sh (two points side by side, one core each)."
+    echo "# Reproduce (the run folder is in run.tar.gz):"
     echo "$cmd" | tr -s ' \n' ' ' | sed 's/ --resume//; s/ $//'; echo
     echo "agrnav ssc evaluate --checkpoint $run/best --data $DATA --sequences 11 --floor-layers 1 --json $run/test_metrics.json"
 } > "$dest/COMMAND.txt"

@@ -117,6 +117,8 @@ def loop_windows():
     ("checkpoints_loop_b_s1_lr3e-3", "lmscnet_ss", 2, 0.69),  # measured 0.818
     ("checkpoints_loop_d_s1_lr3e-3", "sconet", 2, 0.76),  # measured 0.902
     ("checkpoints_loop_d_s1_lr1e-3", "lmscnet_ss", 2, 0.74),  # measured 0.879
+    ("checkpoints_loop_d_s1_lr5e-3", "sconet", 2, 0.70),  # measured 0.825
+    ("checkpoints_loop_d_s1_lr3e-4", "lmscnet_ss", 2, 0.72),  # measured 0.855
     ("checkpoints_loop_b_1ch", "sconet", 1, 0.71), ("checkpoints_loop_b_1ch", "lmscnet_ss", 1, 0.73)])  # 0.832 / 0.855
 def test_loop_trained_checkpoints_keep_their_quality_on_loop_windows(folder, name, channels, floor, loop_windows):
     """benchmarks/checkpoints_loop*/ (in the repository, not the package): networks trained on the loop's own
