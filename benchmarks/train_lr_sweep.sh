@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One point of the learning-rate sweep (README, "A learning-rate sweep over both models"): model $1 at Adam rate
-# $2, training seed ${3:-1}, on the loop data (DATA; the README's rows: the second draw), step-matched with the 1e-3
+# $2, training seed ${3:-1}, on the loop data (DATA; the README's rows: draws b and d), step-matched with the 1e-3
 # rows (60 epochs of 40 steps, batch 4, 2,400 steps), THREADS threads (1); then its best checkpoint on the held-out
 # test episodes (sequence 11, floor layer left out of the headline) -> $RUNS/<run>/test_metrics.json. A run folder
 # with a trainer state is resumed (a finished one is only evaluated again). With PACK=DIR the run is also copied as
@@ -23,11 +23,11 @@ mkdir -p "$RUNS"
 cmd="agrnav ssc train --config loop --override model=$model seed=$seed lr=$lr data_root=$DATA out_dir=$run
      max_time_s=14400 num_threads=$THREADS device=cpu progress=false max_valid_frames=96 batch_size=4
      max_steps_per_epoch=40 epochs=60"
+eval_cmd="agrnav ssc evaluate --checkpoint $run/best --data $DATA --sequences 11 --floor-layers 1 --json $run/test_metrics.json"
 [ -e "$run/last/trainer_state.pt" ] && cmd="$cmd --resume"
 echo "$(date -u +%FT%TZ) $cmd" | tr -s ' \n' ' '; echo
 $cmd
-agrnav ssc evaluate --checkpoint "$run/best" --data "$DATA" --sequences 11 --floor-layers 1 \
-    --json "$run/test_metrics.json"
+$eval_cmd
 [ -n "$PACK" ] || exit 0
 dest="$PACK/$model"
 mkdir -p "$dest"
@@ -41,6 +41,6 @@ tar -czf "$dest/run.tar.gz" -C "$(dirname "$run")" "$(basename "$run")"
     echo "# over both models\"), made by benchmarks/train_lr_sweep.sh (two points side by side, one core each)."
     echo "# Reproduce (the run folder is in run.tar.gz):"
     echo "$cmd" | tr -s ' \n' ' ' | sed 's/ --resume//; s/ $//'; echo
-    echo "agrnav ssc evaluate --checkpoint $run/best --data $DATA --sequences 11 --floor-layers 1 --json $run/test_metrics.json"
+    echo "$eval_cmd"
 } > "$dest/COMMAND.txt"
 echo "packed $run -> $dest"
